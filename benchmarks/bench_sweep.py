@@ -3,17 +3,21 @@
 
 In one run, on this machine:
 
-1. the cold CLI run of the paper grid (fresh process, empty compilation cache): wall time,
-   compile time, cost per trajectory-step [ns] (wall minus compile over the integration
-   steps actually taken by all cells);
+1. the cold CLI run of the paper grid (fresh process, empty compilation cache) with the
+   default fixed-step exponential integrator (exprk4): wall time, compile time, cost per
+   trajectory-step [ns] (wall minus compile over the integration steps of all cells);
 2. the warm CLI run (same command again, JAX's persistent compilation cache populated);
+2b. the same CLI sweep with the adaptive diffrax Tsit5 at rtol 1e-8 (the previous engine,
+   and the reference every cell of the exprk4 cube is compared with; ``--no-adaptive``
+   skips it: about 8 minutes here);
 3. a SciPy ``solve_ivp`` loop (RK45, the paper's ODE45 family, same tolerances) over
    sampled cells, extrapolated to the grid;
 4. a NumPy-vectorised fixed-step RK4 of the same equations over all cells at once (h = 1 ms,
    the largest power of ten stable at the stiff corner), timed on a slice of the run and
    extrapolated, and its accuracy on the sampled cells over the full run;
-5. the accuracy of sampled cells of the cube (the stiff corner included) against a tight
-   independent reference (gyrowave.reference, DOP853 at rtol 1e-11).
+5. the accuracy of sampled cells of both cubes (the stiff corner included) against a tight
+   independent reference (gyrowave.reference, DOP853 at rtol 1e-11), and of every cell of
+   the exprk4 cube against the Tsit5 cube.
 
 Usage::
 
@@ -57,9 +61,11 @@ def machine() -> dict:
                 platform=platform.platform(), devices=[str(d) for d in jax.devices()])
 
 
-def cli_run(grid: Path, out: Path, cache: str) -> dict:
+def cli_run(grid: Path, out: Path, cache: str, *sets: str) -> dict:
     env = dict(os.environ, GYROWAVE_CACHE_DIR=cache)
     cmd = ["gyrowave", "sweep", str(grid), "--quiet", "--overwrite", "--out", str(out)]
+    for item in sets:
+        cmd += ["--set", item]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - t0
@@ -151,6 +157,9 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, default=HERE / "results.json")
     ap.add_argument("--skip-cli", action="store_true", help="reuse --cube instead of running")
     ap.add_argument("--cube", type=Path, default=None)
+    ap.add_argument("--no-adaptive", action="store_true", help="skip the Tsit5 sweep")
+    ap.add_argument("--adaptive-cube", type=Path, default=None,
+                    help="reuse this Tsit5 cube instead of running it")
     args = ap.parse_args(argv)
 
     import jax
@@ -172,6 +181,12 @@ def main(argv=None) -> int:
         print("warm CLI run (persistent compilation cache) ...", flush=True)
         results["warm"] = cli_run(args.grid, cube, cache)
         print(f"  {results['warm']}", flush=True)
+    adaptive = args.adaptive_cube
+    if adaptive is None and not args.no_adaptive:
+        adaptive = tmp / "adaptive.h5"
+        print("adaptive CLI run (tsit5, rtol 1e-8) ...", flush=True)
+        results["adaptive"] = cli_run(args.grid, adaptive, "off", "simulation.solver='tsit5'")
+        print(f"  {results['adaptive']}", flush=True)
 
     import h5py
 
@@ -181,6 +196,22 @@ def main(argv=None) -> int:
     with h5py.File(cube, "r") as f:
         cube_power = f["mean_power"][()]
         cube_steps = f["num_steps"][()]
+        if adaptive is not None:
+            with h5py.File(adaptive, "r") as g:
+                adaptive_power = g["mean_power"][()]
+                grid_err = {}
+                for name in ("mean_power", "rms_power", "peak_power", "precession_min",
+                             "precession_max", "pitch_amplitude"):
+                    e = np.abs(f[name][()] / g[name][()] - 1)
+                    grid_err[name] = dict(max=float(np.max(e)),
+                                          p99=float(np.percentile(e, 99)),
+                                          median=float(np.median(e)))
+                e = np.abs(f["energy_residual"][()])
+                grid_err["abs_energy_residual"] = dict(max=float(e.max()),
+                                                       p99=float(np.percentile(e, 99)),
+                                                       median=float(np.median(e)))
+            results["grid_vs_adaptive"] = grid_err
+            print(f"  every cell vs tsit5: {grid_err}", flush=True)
     rng = np.random.default_rng(2026)
     shape = spec.shape
     picks = [tuple(int(rng.integers(s)) for s in shape) for _ in range(args.samples)]
@@ -195,7 +226,7 @@ def main(argv=None) -> int:
     mps = [lane(picked, i) for i in range(len(picks))]
 
     print("reference (DOP853, rtol 1e-11) and SciPy RK45 loop on sampled cells ...", flush=True)
-    acc, scipy_t, scipy_err, ref_power = [], [], [], []
+    acc, acc_adaptive, scipy_t, scipy_err, ref_power = [], [], [], [], []
     for p, mp in zip(picks, mps):
         ref = reference_solve(mp, settings.duration, settings.dt, settings.average_from)
         t0 = time.perf_counter()
@@ -204,13 +235,16 @@ def main(argv=None) -> int:
         scipy_t.append(time.perf_counter() - t0)
         ref_power.append(ref["mean_power"])
         acc.append(abs(cube_power[p] / ref["mean_power"] - 1))
+        if adaptive is not None:
+            acc_adaptive.append(abs(adaptive_power[p] / ref["mean_power"] - 1))
         scipy_err.append(abs(base["mean_power"] / ref["mean_power"] - 1))
         print(f"  cell {p}: cube rel. error {acc[-1]:.2e}, scipy RK45 {scipy_t[-1]:.1f} s "
               f"(rel. error {scipy_err[-1]:.2e}), steps {int(cube_steps[p])}", flush=True)
     n_cells = spec.n_cells
     results["accuracy"] = dict(cells=[list(p) for p in picks], rel_error=acc,
                                max_rel_error=max(acc), stiff_corner=list(corner),
-                               stiff_corner_rel_error=acc[-1])
+                               stiff_corner_rel_error=acc[-1],
+                               adaptive_rel_error=acc_adaptive or None)
     results["scipy"] = dict(per_cell_s=float(np.mean(scipy_t)),
                             grid_extrapolated_s=float(np.mean(scipy_t)) * n_cells,
                             max_rel_error=max(scipy_err))
@@ -238,6 +272,9 @@ def main(argv=None) -> int:
             scipy_over_cold=results["scipy"]["grid_extrapolated_s"] / cold["wall_s"],
             numpy_rk4_over_cold=results["numpy_rk4"]["grid_extrapolated_s"] / cold["wall_s"],
             cold_over_warm=cold["wall_s"] / warm["wall_s"])
+        if "adaptive" in results:
+            results["ratios"]["adaptive_over_cold"] = (results["adaptive"]["wall_s"]
+                                                       / cold["wall_s"])
     args.json.write_text(json.dumps(results, indent=2, default=float) + "\n")
     print(json.dumps(results, indent=2, default=float))
     return 0

@@ -47,16 +47,21 @@ def broadcast_params(base: SystemParams, values: Mapping[str, np.ndarray],
 
 def _lane(sp: SystemParams, table: HydroTable, settings: SolverSettings,
           with_series: bool) -> dict:
-    out = trajectory(resolve(sp, table), settings, full_series=with_series)
-    if not with_series:
-        del out["ys"]
-    return out
+    return trajectory(resolve(sp, table), settings, full_series=with_series)
 
 
 @eqx.filter_jit
 def _solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings,
                  with_series: bool) -> dict:
     return jax.vmap(lambda sp: _lane(sp, table, settings, with_series))(sps)
+
+
+def precompile(sps: SystemParams, table: HydroTable, settings: SolverSettings, *,
+               with_series: bool = False) -> None:
+    """Compile :func:`solve_batch` for this batch shape and settings without running it,
+    so that threads calling it next share one compilation instead of racing to compile."""
+    with jax.enable_x64(True):
+        _solve_batch.lower(sps, table, settings, bool(with_series)).compile()
 
 
 def solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings, *,

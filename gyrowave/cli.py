@@ -66,8 +66,10 @@ def _cmd_sweep(args) -> int:
     if args.scheduler and args.workers:
         raise ConfigError("--scheduler and --workers exclude each other: use an existing "
                           "cluster or start a local one")
-    if (args.scheduler or args.workers) and args.executor != "dask":
-        raise ConfigError("--scheduler/--workers need --executor dask")
+    if args.scheduler and args.executor != "dask":
+        raise ConfigError("--scheduler needs --executor dask")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: expected an integer >= 1")
     enable_compile_cache()
     summary = run_sweep(cfg, spec, args.out, resume=args.resume, overwrite=args.overwrite,
                         executor=args.executor, scheduler=args.scheduler,
@@ -139,7 +141,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--executor", choices=("local", "dask"), default="local",
                    help="where chunks run (default: in this process)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler of an existing cluster")
-    p.add_argument("--workers", type=int, metavar="N", help="start a local Dask cluster of N")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local: threads (default: one per core); dask: start a local "
+                        "cluster of N worker processes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
 

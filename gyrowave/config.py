@@ -107,13 +107,15 @@ class SimulationConfig:
     average_from: float = _key(100.0, "s", "start of the statistics window", lo=0.0)
     coupling: str = _key("conservative", "", "gyroscopic coupling reading",
                          choices=("conservative", "published"))
-    solver: str = _key("tsit5", "", "diffrax solver (adaptive)",
-                       choices=("tsit5", "dopri8", "kvaerno5"))
+    solver: str = _key("exprk4", "", "integrator: 'exprk4' (fixed-step exponential, "
+                       "stiff-aware) or a diffrax adaptive solver",
+                       choices=("exprk4", "tsit5", "dopri8", "kvaerno5"))
     rtol: float = _key(1e-8, "", "relative tolerance of the adaptive step control",
                        lo=0.0, lo_open=True, hi=1.0)
     atol: float = _key(1e-9, "", "absolute tolerance of the adaptive step control",
                        lo=0.0, lo_open=True)
     max_steps: int = _key(2_000_000, "", "maximum number of integration steps", lo=1)
+    substeps: int = _key(3, "", "integration steps per output step (exprk4 only)", lo=1)
 
 
 @dataclass(frozen=True)

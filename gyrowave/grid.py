@@ -1,7 +1,7 @@
 """The sweep grid: the ``[sweep]`` section of a config turned into a typed, validated spec.
 
     [sweep]
-    chunk_size = 128        # cells per compiled call (default: 128, capped by memory_mb)
+    chunk_size = 1024       # cells per compiled call (default: 1024, capped by memory_mb)
     memory_mb = 1024        # memory budget of one chunk [MiB]
     series_every = 0        # also store time histories every N output steps (0: none)
 
@@ -30,7 +30,7 @@ from .config import Config, ConfigError, all_keys, load_config, parse_set, read_
 from .model import CONFIG_FIELDS
 
 SWEEP_KEYS = {"axes", "chunk_size", "memory_mb", "series_every"}
-DEFAULT_CHUNK_SIZE = 128
+DEFAULT_CHUNK_SIZE = 1024
 DEFAULT_MEMORY_MB = 1024
 TABLE_KEYS = ("hydro.", "auv.length", "auv.diameter", "auv.vcg_from_top", "auv.lcg_from_bow")
 

@@ -28,12 +28,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import fastmath
 from .config import ConfigError
 from .hydro.table import HydroTable
 
 RPM_TO_RAD_S = 2.0 * jnp.pi / 60.0
 COUPLING_SIGN = {"conservative": -1.0, "published": 1.0}
 N_STATE = 8
+BETA_DOT = 3  # index of the precession rate in the state: the stiff, linearly damped one
 
 
 def _as_leaf(x):
@@ -140,6 +142,25 @@ def total_pitch_inertia(pitch_inertia, omega, table: HydroTable) -> np.ndarray:
     return total
 
 
+def oscillation_frequencies(p: SystemParams, table: HydroTable) -> dict[str, np.ndarray]:
+    """The non-stiff angular frequencies [rad/s] of ``p`` (numpy leaves, any shape).
+
+    ``wave``: omega. ``coupled``: the precession-pitch oscillation sqrt((c + h^2/M) / J),
+    the PTO spring c (0 for law 'none') and the gyroscopic stiffness h^2/M acting together
+    on the gimbal (docs/theory.md section 7; 41 rad/s at 40 000 rpm). A fixed integration
+    step must resolve the larger. Checks M > 0 on the way (:func:`total_pitch_inertia`,
+    raises :class:`ConfigError`).
+    """
+    m = total_pitch_inertia(p.pitch_inertia, p.omega, table)
+    j = np.asarray(p.transverse_inertia) + np.asarray(p.pto_inertia)
+    h = np.asarray(p.spin_inertia) * np.asarray(p.spin_rpm) * float(RPM_TO_RAD_S)
+    c = np.abs(p.restoring_coefficient) if p.restoring_law != "none" else 0.0
+    coupled = np.sqrt((c + h**2 / m) / j)
+    shape = np.broadcast_shapes(coupled.shape, np.shape(p.omega))
+    return {"wave": np.broadcast_to(np.abs(p.omega), shape),
+            "coupled": np.broadcast_to(coupled, shape)}
+
+
 def resolve(p: SystemParams, table: HydroTable) -> ModelParams:
     """Interpolate the hydrodynamic table at ``p.omega`` and form the model coefficients.
 
@@ -167,7 +188,7 @@ def restoring_torque(beta, c, law: str):
     """PTO restoring torque C_g(beta) [N m], zero at beta = pi/2."""
     x = beta - jnp.pi / 2
     if law == "sine":
-        return c * jnp.sin(x)
+        return -c * fastmath.cos(beta)  # c sin(beta - pi/2), without rounding pi/2
     if law == "linear":
         return c * x
     if law == "none":
@@ -179,7 +200,7 @@ def restoring_potential(beta, c, law: str):
     """V_g(beta) [J] with V_g' = C_g and V_g(pi/2) = 0."""
     x = beta - jnp.pi / 2
     if law == "sine":
-        return c * (1.0 - jnp.cos(x))
+        return c * (1.0 - fastmath.sin(beta))  # c (1 - cos(beta - pi/2))
     if law == "linear":
         return 0.5 * c * x**2
     if law == "none":
@@ -194,14 +215,14 @@ def ramp_factor(t, ramp):
 
 def wave_moment(t, p: ModelParams):
     """Ramped pitch excitation moment M(t) [N m]."""
-    return ramp_factor(t, p.ramp) * p.excitation * jnp.cos(p.omega * t + p.phase)
+    return ramp_factor(t, p.ramp) * p.excitation * fastmath.cos(p.omega * t + p.phase)
 
 
 def vector_field(t, y, p: ModelParams):
     """dy/dt for the state of this module's docstring: a pure function of (t, y, args)."""
     phi, phi_dot, beta, beta_dot = y[0], y[1], y[2], y[3]
     m = wave_moment(t, p)
-    sb = jnp.sin(beta)
+    sb = fastmath.sin(beta)  # shares its reduction with the cos of restoring_torque
     gyro = p.momentum * sb
     phi_ddot = (m - p.damping * phi_dot - p.restoring * phi + gyro * beta_dot) / p.inertia
     beta_ddot = (p.coupling_sign * gyro * phi_dot - p.pto_damping * beta_dot
@@ -210,6 +231,13 @@ def vector_field(t, y, p: ModelParams):
     power = p.pto_damping * beta_dot**2
     return jnp.stack([phi_dot, phi_ddot, beta_dot, beta_ddot, m * phi_dot,
                       p.damping * phi_dot**2, power, power**2])
+
+
+def damping_rate(p: ModelParams):
+    """B_g / J [1/s]: minus the derivative of the precession acceleration with respect to
+    the precession rate. The vector field is linear in beta_dot there, with this constant
+    rate; the exponential integrator (:mod:`gyrowave.expint`) treats that term exactly."""
+    return p.pto_damping / p.gimbal_inertia
 
 
 def initial_state(dtype=None):

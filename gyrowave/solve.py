@@ -1,18 +1,20 @@
-"""Integrate one trajectory with diffrax and reduce it to its statistics.
+"""Integrate one trajectory and reduce it to its statistics.
 
 Everything here is written for one trajectory; batches come from ``jax.vmap`` over the
 parameter pytree. :class:`SolverSettings` is static (hashable): it fixes the output grid
 and the solver, so one compiled function serves every parameter value.
 
-The default solver is Tsit5 (explicit, order 5, adaptive PID step control). At
-B_g = 10 N m s the precession time constant J / B_g is 0.68 ms and the problem is stiff:
-a fixed-step explicit scheme at the output step dt = 0.05 s blows up. The adaptive
-controller instead finds the stability limit (~2 ms steps there), so the solve stays
-correct at a few times the cost of a mild cell; the tests prove it against SciPy at
-tight tolerance. Measured on the paper's stiff corner (B_g = 10, 40 000 rpm), Kvaerno5
-(implicit ESDIRK) took more steps than Tsit5 and ran ~30x slower, so it is an option, not
-the default. At 40 000 rpm the coupled gyroscopic oscillation is ~30 rad/s: the output
-step ``dt`` is never the integration step.
+The default solver is ``exprk4`` (:mod:`gyrowave.expint`): a fixed-step exponential
+Runge-Kutta method that integrates the PTO damping term, linear in beta_dot with the rate
+B_g / J (1 470 1/s at B_g = 10 N m s), exactly, so its step h = dt / substeps (1/60 s) is
+set by the waves and the coupled oscillation (~41 rad/s at 40 000 rpm), not by the
+stiffness. On the paper grid it is within 4.3e-4 of the tight adaptive solve in mean
+power, at 12 000 steps per cell.
+
+The diffrax solvers (``tsit5`` by default among them; ``dopri8``; ``kvaerno5``) are
+adaptive, with PID step control at ``rtol``/``atol``: the tight reference. Tsit5 rides the
+explicit stability limit at the stiff corner (~2 ms steps, 110 000 per 200 s cell); Kvaerno5
+(implicit ESDIRK) took more steps than that and ran ~30x slower there.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import diffrax
 import jax.numpy as jnp
 import numpy as np
 
+from . import expint
 from .model import ModelParams, initial_state, mechanical_energy, power_bound, vector_field
 
 # Status codes stored with every result.
@@ -43,16 +46,18 @@ class SolverSettings:
     duration: float = 200.0
     dt: float = 0.05
     average_from: float = 100.0
-    solver: str = "tsit5"
+    solver: str = "exprk4"
     rtol: float = 1e-8
     atol: float = 1e-9
     max_steps: int = 2_000_000
+    substeps: int = 3
 
     @classmethod
     def from_config(cls, cfg) -> SolverSettings:
         s = cfg.simulation
         return cls(duration=s.duration, dt=s.dt, average_from=s.average_from,
-                   solver=s.solver, rtol=s.rtol, atol=s.atol, max_steps=s.max_steps)
+                   solver=s.solver, rtol=s.rtol, atol=s.atol, max_steps=s.max_steps,
+                   substeps=s.substeps)
 
     @property
     def n_out(self) -> int:
@@ -90,35 +95,42 @@ def _status(sol, finite):
     return jnp.where((code == STATUS_OK) & ~finite, STATUS_NON_FINITE, code)
 
 
-def statistics(ys, mp: ModelParams, s: SolverSettings, i0: int) -> dict:
-    """Window statistics of one trajectory's output ``ys`` (n_saved, 8).
+def summarize_window(ys, mp: ModelParams) -> dict:
+    """What the statistics need of the output samples of the window, ``ys`` (n, 8):
+    the end states and the extrema over the samples. The exponential integrator
+    accumulates the same quantities while it runs (:func:`gyrowave.expint.integrate`)."""
+    return dict(y_start=ys[0], y_end=ys[-1], peak_power=jnp.max(mp.pto_damping * ys[:, 3] ** 2),
+                precession_min=jnp.min(ys[:, 2]), precession_max=jnp.max(ys[:, 2]),
+                pitch_amplitude=jnp.max(jnp.abs(ys[:, 0])))
+
+
+def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
+    """Window statistics of one trajectory from its :func:`summarize_window`.
 
     Means and energies come from the integrated quadratures, so they are exact integrals
     over [t_w, T] with t_w the first output time >= average_from; peaks and extrema are
-    taken over the output samples of the window. ``i0`` is the row of t_w in ``ys``
-    (``s.window_start`` for a full series from t = 0, 0 for a window-only one).
+    taken over the output samples of the window.
     """
     ts = s.ts
     span = ts[-1] - ts[s.window_start]
-    d = ys[-1] - ys[i0]
+    y0, y1 = window["y_start"], window["y_end"]
+    d = y1 - y0
     wave_work, radiated, absorbed, power_sq = d[4], d[5], d[6], d[7]
-    e_start, e_end = mechanical_energy(ys[i0], mp), mechanical_energy(ys[-1], mp)
+    e_start, e_end = mechanical_energy(y0, mp), mechanical_energy(y1, mp)
     # Energy balance: dE = W - D - E_pto for the conservative coupling; anything else is
     # energy created (or lost) by the coupling terms. Normalised by the energy dissipated.
     imbalance = (e_end - e_start) - wave_work + radiated + absorbed
-    win = ys[i0:]
-    power = mp.pto_damping * win[:, 3] ** 2
     return dict(
         mean_power=absorbed / span,
         rms_power=jnp.sqrt(jnp.maximum(power_sq, 0.0) / span),
-        peak_power=jnp.max(power),
+        peak_power=window["peak_power"],
         power_bound=power_bound(mp),
         energy_residual=imbalance / (radiated + absorbed),
         energy_created=imbalance,
         wave_work=wave_work,
-        precession_min=jnp.min(win[:, 2]),
-        precession_max=jnp.max(win[:, 2]),
-        pitch_amplitude=jnp.max(jnp.abs(win[:, 0])),
+        precession_min=window["precession_min"],
+        precession_max=window["precession_max"],
+        pitch_amplitude=window["pitch_amplitude"],
     )
 
 
@@ -132,20 +144,33 @@ METRIC_UNITS = {"mean_power": "W", "rms_power": "W", "peak_power": "W", "power_b
 
 
 def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True) -> dict:
-    """Solve one trajectory: the output series ``ys``, statistics and status.
+    """Solve one trajectory: statistics, status, steps and, with ``full_series``, the
+    state at every output time ``ys`` (n_out, 8).
 
-    ``ys`` holds the state at every output time (n_out, 8), or with ``full_series=False``
-    only over the statistics window (what a sweep needs: the statistics are the same,
-    the step sequence does not depend on the output times).
-    Not jitted itself; wrap with :func:`jax.jit` (``s`` static) or vmap it.
-    A failed solve has status != 0 and NaN statistics (never a number).
+    ``s.solver == "exprk4"`` integrates with the fixed-step exponential method of
+    :mod:`gyrowave.expint` and reduces the window while it runs; the diffrax solvers save
+    the window's output samples and reduce them after (the step sequence does not depend
+    on the output times). Not jitted itself; wrap with :func:`jax.jit` (``s`` static) or
+    vmap it. A failed solve has status != 0 and NaN statistics (never a number).
     """
-    ts = s.ts if full_series else s.ts[s.window_start:]
-    sol = _diffeqsolve(mp, s, diffrax.SaveAt(ts=jnp.asarray(ts)))
-    ys = sol.ys
-    stats = statistics(ys, mp, s, s.window_start if full_series else 0)
-    finite = jnp.all(jnp.isfinite(ys)) & jnp.all(
+    i0 = s.window_start
+    if s.solver == "exprk4":
+        window, ys = expint.integrate(mp, s.dt, s.substeps, s.n_out, i0, full_series)
+        num_steps = jnp.asarray((s.n_out - 1) * s.substeps)
+        finite = jnp.all(jnp.isfinite(window["y_end"]))
+    else:
+        first = 0 if full_series else i0
+        sol = _diffeqsolve(mp, s, diffrax.SaveAt(ts=jnp.asarray(s.ts[first:])))
+        ys, num_steps = sol.ys, sol.stats["num_steps"]
+        window = summarize_window(ys[i0 - first:], mp)
+        finite = jnp.all(jnp.isfinite(ys))
+    stats = statistics(window, mp, s)
+    finite = finite & jnp.all(
         jnp.stack([jnp.isfinite(v) for k, v in stats.items() if k != "power_bound"]))
-    status = _status(sol, finite)
+    status = (jnp.where(finite, STATUS_OK, STATUS_NON_FINITE) if s.solver == "exprk4"
+              else _status(sol, finite))
     stats = {k: jnp.where(status == STATUS_OK, v, jnp.nan) for k, v in stats.items()}
-    return dict(ys=ys, status=status, num_steps=sol.stats["num_steps"], **stats)
+    out = dict(status=status, num_steps=num_steps, **stats)
+    if full_series:
+        out["ys"] = ys
+    return out

@@ -16,17 +16,20 @@ either way this process is the only writer of the cube.
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
 
 from . import cube
-from .batch import broadcast_params, solve_batch
+from .batch import broadcast_params, precompile, solve_batch
 from .config import Config, ConfigError
+from .expint import check_resolution
 from .grid import SweepSpec
 from .hydro.table import HydroTable, load_table
-from .model import CONFIG_FIELDS, RPM_TO_RAD_S, SystemParams, system_params, total_pitch_inertia
+from .model import CONFIG_FIELDS, SystemParams, oscillation_frequencies, system_params
 from .progress import Progress
 from .solve import METRICS, STATUS_OK, STATUS_TEXT, SolverSettings
 
@@ -80,22 +83,12 @@ class Plan:
         return self.settings.ts[::every] if every else None
 
 
-def _cost_order(spec: SweepSpec, base: SystemParams, table: HydroTable) -> np.ndarray:
-    """Flat cell indices, most expensive first (stiffness + gyroscopic rate, 1/s).
-
-    Also checks M = I55 + A55 > 0 on every cell (:func:`gyrowave.model.total_pitch_inertia`).
-    """
-    flat = np.arange(spec.n_cells)
-    v = {CONFIG_FIELDS[k]: a for k, a in spec.cell_values(flat).items()}
-
-    def get(name):
-        return np.broadcast_to(np.asarray(v.get(name, getattr(base, name)), float), flat.shape)
-
-    j = get("transverse_inertia") + get("pto_inertia")
-    m = total_pitch_inertia(get("pitch_inertia"), get("omega"), table)
-    h = get("spin_inertia") * get("spin_rpm") * float(RPM_TO_RAD_S)
-    cost = get("pto_damping") / j + np.abs(h) / np.sqrt(m * j)
-    return flat[np.argsort(-cost, kind="stable")]
+def _cost_order(cells: SystemParams, freqs: dict) -> np.ndarray:
+    """Flat cell indices, most expensive first (stiffness + coupled oscillation, 1/s): lanes
+    of one chunk then take similar numbers of adaptive steps."""
+    j = np.asarray(cells.transverse_inertia) + np.asarray(cells.pto_inertia)
+    cost = np.asarray(cells.pto_damping) / j + freqs["coupled"]
+    return np.argsort(-cost, kind="stable")
 
 
 def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) -> Plan:
@@ -109,13 +102,24 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
         table.check_omega(cfg.wave.omega)
     settings = SolverSettings.from_config(cfg)
     base = system_params(cfg)
-    samples = settings.n_out if spec.series_every else settings.n_out - settings.window_start
+    flat = np.arange(spec.n_cells)
+    cells = broadcast_params(base, {CONFIG_FIELDS[k]: v
+                                    for k, v in spec.cell_values(flat).items()}, n=len(flat))
+    freqs = oscillation_frequencies(cells, table)  # checks M = I55 + A55 > 0 on every cell
+    if settings.solver == "exprk4":
+        check_resolution(freqs, settings.dt, settings.substeps)
+    if spec.series_every:
+        samples = settings.n_out
+    elif settings.solver == "exprk4":
+        samples = 4  # reduced while integrating: stage values and coefficients only
+    else:
+        samples = settings.n_out - settings.window_start
     cap = int(spec.memory_mb * 2**20 // (samples * BYTES_PER_SAMPLE))
     if cap < 1:
         raise ConfigError(f"sweep.memory_mb = {spec.memory_mb:g} MiB is too small for one "
                           f"trajectory ({samples * BYTES_PER_SAMPLE / 2**20:.2f} MiB)")
     chunk = max(1, min(spec.chunk_size, cap, spec.n_cells))
-    return Plan(spec, table, settings, base, _cost_order(spec, base, table), chunk)
+    return Plan(spec, table, settings, base, _cost_order(cells, freqs), chunk)
 
 
 def compute_chunk(base: SystemParams, table: HydroTable, settings: SolverSettings,
@@ -137,10 +141,26 @@ def _dask_task(static, lanes, chunk):
     return chunk, compute_chunk(base, table, settings, lanes, series_every)
 
 
-def _run_local(plan: Plan, pending, commit) -> None:
-    for i in pending:
-        commit(i, compute_chunk(plan.base, plan.table, plan.settings, plan.lanes(i),
-                                plan.spec.series_every))
+def _run_local(plan: Plan, pending, commit, threads: int | None) -> None:
+    # XLA spreads one large call over the cores only partly (measured: 2 048 lanes ran on
+    # one core); chunks on parallel threads keep every core busy. JAX releases the GIL
+    # while a call runs. This thread alone commits, so the cube has one writer.
+    threads = max(1, min(threads or os.cpu_count() or 1, len(pending)))
+
+    def work(i):
+        return compute_chunk(plan.base, plan.table, plan.settings, plan.lanes(i),
+                             plan.spec.series_every)
+
+    if threads == 1:
+        for i in pending:
+            commit(i, work(i))
+        return
+    precompile(broadcast_params(plan.base, plan.lanes(pending[0])), plan.table,
+               plan.settings, with_series=bool(plan.spec.series_every))
+    with ThreadPoolExecutor(threads) as pool:
+        futures = {pool.submit(work, i): i for i in pending}
+        for fut in as_completed(futures):
+            commit(futures[fut], fut.result())
 
 
 def _run_dask(plan: Plan, pending, commit, scheduler: str | None, workers: int | None) -> None:
@@ -213,7 +233,7 @@ def run_sweep(cfg: Config, spec: SweepSpec, out: str | Path, *, resume: bool = F
             bar.update(n)
 
         if executor == "local":
-            _run_local(plan, pending, commit)
+            _run_local(plan, pending, commit, workers)
         else:
             _run_dask(plan, pending, commit, scheduler, workers)
         bar.close()

@@ -35,7 +35,7 @@ def test_run_file_schema(run_file):
         for k in ("mean_power", "rms_power", "peak_power", "power_bound", "energy_residual"):
             assert np.isfinite(a[k]), k
         assert a["status"] == 0 and a["gyrowave_version"] == gyrowave.__version__
-        assert a["solver_solver"] == "tsit5" and a["solver_rtol"] == 1e-8
+        assert a["solver_solver"] == "exprk4" and a["solver_substeps"] == 3
         cfg = config_from_toml(a["config"])
         assert (cfg.wave.omega, cfg.pto.damping, cfg.flywheel.spin_rpm) == (4.76, 0.3, 30000.0)
 
@@ -52,7 +52,9 @@ def test_run_file_summary_is_consistent_with_its_series(run_file):
     assert a["peak_power"] == pytest.approx(power[w].max(), rel=1e-12)
     assert a["rms_power"] >= a["mean_power"]
     assert a["mean_power"] < a["power_bound"]
-    assert abs(a["energy_residual"]) < 1e-6
+    # conservative coupling: the residual is integration error, at most 3.9e-5 for the
+    # default exprk4 over the paper grid (1.5e-5 here; tsit5 at 1e-8 gives 2e-9)
+    assert abs(a["energy_residual"]) < 1e-4
 
 
 def test_python_api_equals_the_cli_file(run_file):

@@ -15,7 +15,7 @@ import gyrowave
 from gyrowave.config import ConfigError
 from gyrowave.cube import NOT_COMPUTED
 from gyrowave.grid import load_sweep
-from gyrowave.solve import METRICS, STATUS_MAX_STEPS, STATUS_OK
+from gyrowave.solve import METRICS, STATUS_MAX_STEPS, STATUS_NON_FINITE, STATUS_OK
 from gyrowave.sweep import plan_sweep, run_sweep
 
 # Short trajectories keep the suite fast; every test below shares this one compiled shape.
@@ -60,11 +60,12 @@ def test_cube_opens_with_xarray_with_the_axes_as_coordinates(reference_cube):
         assert ds["energy_residual"].attrs["units"] == "1"
         assert int((ds["status"] == STATUS_OK).sum()) == 12
         assert ds.attrs["gyrowave_version"] == gyrowave.__version__
-        assert ds.attrs["solver_solver"] == "tsit5" and ds.attrs["time_wall_s"] > 0
+        assert ds.attrs["solver_solver"] == "exprk4" and ds.attrs["time_wall_s"] > 0
         assert "[wave]" in ds.attrs["config"]
         # the conservative reading never beats the absorption limit on the grid
         assert bool((ds["mean_power"] <= ds["power_bound"]).all())
-        assert float(np.abs(ds["energy_residual"]).max()) < 1e-6
+        # the residual is the integration error of exprk4 here (<= 3.9e-5 on the paper grid)
+        assert float(np.abs(ds["energy_residual"]).max()) < 1e-4
 
 
 @pytest.mark.parametrize("cell", [(1, 0, 1), (2, 1, 1), (0, 1, 0)])
@@ -136,11 +137,27 @@ def test_resume_with_another_config_is_refused(reference_cube, config_file, tmp_
         run_sweep(cfg, spec, tmp_path / "none.h5", resume=True, progress=False)
 
 
+def test_non_finite_cells_of_the_fixed_step_solver_are_marked(config_file, tmp_path):
+    """exprk4 has no step budget to run out of; a cell that overflows (a wave of 1e300 m)
+    is status 2 and NaN, and its neighbours are unaffected."""
+    cfg, spec = load_sweep(config_file, [*SHORT, "sweep.axes.wave.amplitude=[0.1, 1e300]"])
+    out = tmp_path / "overflow.h5"
+    summary = run_sweep(cfg, spec, out, progress=False)
+    with xr.open_dataset(out, engine="h5netcdf") as ds:
+        status = ds["status"].values
+        assert ds["status"].dims[-1] == "wave.amplitude"
+        assert np.all(status[..., 0] == STATUS_OK) and np.all(status[..., 1] == STATUS_NON_FINITE)
+        assert np.all(np.isnan(ds["mean_power"].values[..., 1]))
+        assert np.all(np.isfinite(ds["mean_power"].values[..., 0]))
+    assert summary["failed"] == {"non-finite result": int(status[..., 1].size)}
+
+
 def test_failed_cells_are_marked_and_the_sweep_goes_on(config_file, tmp_path):
-    """A step budget the stiff cells cannot meet: they fail (status 3, NaN), the rest
-    complete, the summary counts them; the decimated series are NaN there too."""
-    cfg, spec = load_sweep(config_file, [*SHORT, "simulation.max_steps=12000",
-                                         "sweep.series_every=100"])
+    """A step budget the stiff cells cannot meet (adaptive tsit5): they fail (status 3,
+    NaN), the rest complete, the summary counts them; the decimated series are NaN there
+    too."""
+    cfg, spec = load_sweep(config_file, [*SHORT, "simulation.solver='tsit5'",
+                                         "simulation.max_steps=12000", "sweep.series_every=100"])
     out = tmp_path / "failing.h5"
     summary = run_sweep(cfg, spec, out, progress=False)
     with xr.open_dataset(out, engine="h5netcdf") as ds:
@@ -164,6 +181,17 @@ def test_failed_cells_are_marked_and_the_sweep_goes_on(config_file, tmp_path):
 
 
 @pytest.mark.slow
+def test_one_thread_equals_one_per_core(reference_cube, tmp_path):
+    """The local executor runs chunks on a thread per core (two here); on one thread, in
+    order, the cube is the same to the bit."""
+    ref, cfg, spec, _ = reference_cube
+    out = tmp_path / "serial.h5"
+    run_sweep(cfg, spec, out, workers=1, progress=False)
+    with h5py.File(out, "r") as a, h5py.File(ref, "r") as b:
+        for name in (*METRICS, "status", "num_steps"):
+            np.testing.assert_array_equal(a[name][()], b[name][()], err_msg=name)
+
+
 def test_dask_local_cluster_equals_in_process(reference_cube, tmp_path):
     ref, cfg, spec, _ = reference_cube
     out = tmp_path / "dask.h5"

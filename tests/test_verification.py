@@ -21,7 +21,10 @@ from gyrowave.model import COUPLING_SIGN, resolve, system_params
 from gyrowave.reference import reference_solve
 from gyrowave.solve import STATUS_OK, SolverSettings
 
-SETTINGS = SolverSettings()  # Table I: 200 s, dt 0.05, window from 100 s; tsit5 1e-8/1e-9
+# Table I: 200 s, dt 0.05, window from 100 s. The model is verified with the tight adaptive
+# solver (tsit5 at 1e-8/1e-9); the default fixed-step exprk4 is verified against it and the
+# same oracles in tests/test_expint.py.
+SETTINGS = SolverSettings(solver="tsit5")
 
 
 def _cfg(**overrides):
@@ -185,7 +188,7 @@ def test_agrees_with_independent_scipy_solver(table, omega, bg, rpm, coupling, m
 def test_mean_power_converges_as_tolerances_tighten(table, case):
     p = {}
     for rtol in (1e-5, 1e-7, 1e-9, 1e-11):
-        s = SolverSettings(rtol=rtol, atol=rtol / 10)
+        s = SolverSettings(solver="tsit5", rtol=rtol, atol=rtol / 10)
         p[rtol] = float(_run(table, s, **case)["mean_power"])
     err = {r: abs(p[r] / p[1e-11] - 1) for r in (1e-5, 1e-7, 1e-9)}
     assert err[1e-9] < err[1e-5]

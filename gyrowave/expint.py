@@ -1,0 +1,195 @@
+"""A fixed-step exponential Runge-Kutta integrator for the stiff PTO damping.
+
+The precession equation is linear in beta_dot with the rate lambda = B_g / J
+(:func:`gyrowave.model.damping_rate`): 1 470 1/s at B_g = 10 N m s. An explicit solver
+must then take ~2 ms steps whatever its tolerance. Writing the vector field as
+
+    y' = L y + N(t, y),   L = diag(0, 0, 0, -lambda, 0, 0, 0, 0),   N = f - L y,
+
+an exponential Runge-Kutta method integrates the L part exactly and N explicitly, so the
+step is set by the wave and the gyroscopic oscillation, not by lambda. The scheme is
+Hochbruck & Ostermann's five-stage method of stiff order four (SIAM J. Numer. Anal. 43,
+2005, eq. 5.19). Cox & Matthews' ETDRK4 is one stage cheaper but loses orders on this
+problem: on 400 cells of the paper grid at h = 1/80 s its worst mean-power error was
+4.1e-3 against 1.7e-4 for this one. For lambda = 0 it is a classical explicit
+Runge-Kutta method of order four; every state component but beta_dot uses those weights.
+
+The step is fixed: ``dt / substeps``. Output times fall on steps, so no interpolation is
+needed, and every lane of a vmapped batch takes the same steps (no lane waits for a
+stiffer one). N is the model's own :func:`gyrowave.model.vector_field` minus the linear
+term: there is no second copy of the equations.
+
+Accuracy is a property of the step, not controlled per run: see
+:func:`max_resolved_frequency` for the guard the configuration edge applies, and
+tests/test_expint.py and benchmarks/README.md for the measured errors.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .config import ConfigError
+from .model import BETA_DOT, N_STATE, ModelParams, damping_rate, initial_state, vector_field
+
+# phi_k(z) = sum_j z^j / (j + k)!; Taylor terms used below |z| = 1 (truncation < 1e-25).
+_TAYLOR_TERMS = 25
+
+
+def phi_functions(z):
+    """(phi_1, phi_2, phi_3)(z) for real z <= 0, stable for every z (arrays allowed).
+
+    phi_1 = (e^z - 1) / z, phi_{k+1} = (phi_k - 1/k!) / z, with phi_k(0) = 1/k!. The
+    recurrence cancels for small |z|, so there the Taylor series is used instead.
+    """
+    z = jnp.asarray(z)
+    small = jnp.abs(z) < 1.0
+    zs = jnp.where(small, z, 0.0)
+    zl = jnp.where(small, -1.0, z)
+
+    def taylor(k):
+        acc = jnp.zeros_like(zs)
+        for j in reversed(range(_TAYLOR_TERMS)):
+            acc = acc * zs + 1.0 / math.factorial(j + k)
+        return acc
+
+    p1 = jnp.expm1(zl) / zl
+    p2 = (p1 - 1.0) / zl
+    p3 = (p2 - 0.5) / zl
+    return tuple(jnp.where(small, taylor(k), p) for k, p in ((1, p1), (2, p2), (3, p3)))
+
+
+NODES = (0.0, 0.5, 0.5, 1.0, 0.5)
+
+
+def tableau(z):
+    """Stage coefficients ``a[i][j]`` and weights ``b[j]`` of the scheme at z = h L.
+
+    Each is a function of z; the stage i value is e^{c_i z} y + h sum_j a[i][j] N_j and
+    the step is e^z y + h sum_j b[j] N_j, with c = :data:`NODES`.
+    """
+    p1, p2, p3 = phi_functions(z)
+    q1, q2, q3 = phi_functions(0.5 * z)
+    a52 = 0.5 * q2 - p3 + 0.25 * p2 - 0.5 * q3
+    a54 = 0.25 * q2 - a52
+    a = ((),
+         (0.5 * q1,),
+         (0.5 * q1 - q2, q2),
+         (p1 - 2.0 * p2, p2, p2),
+         (0.5 * q1 - 2.0 * a52 - a54, a52, a52, a54))
+    b = (p1 - 3.0 * p2 + 4.0 * p3, 0.0, 0.0, 4.0 * p3 - p2, 4.0 * p2 - 8.0 * p3)
+    return a, b
+
+
+def _explicit_tableau():
+    # The tableau at z = 0 (a classical RK4), as Python floats so XLA folds them.
+    with jax.ensure_compile_time_eval():
+        a, b = tableau(np.float64(0.0))
+        return (tuple(tuple(float(v) for v in row) for row in a),
+                tuple(float(v) for v in b))
+
+
+# Largest omega h [rad] of the fastest non-stiff oscillation at which the method is
+# validated. On the paper grid the coupled precession-pitch oscillation reaches 42.8 rad/s
+# (omega h = 0.71 at h = 1/60 s) and every one of the 8 000 cells is within 4.3e-4 of the
+# adaptive reference in mean power; with the spin raised to 72 000 rpm (omega h = 1.09) the
+# worst of 15 cells is 6.5e-4 (tests/test_expint.py, slow).
+MAX_PHASE_PER_STEP = 1.1
+
+
+def check_resolution(frequencies: dict, dt: float, substeps: int) -> None:
+    """Refuse a step that does not resolve the fastest oscillation (raises ConfigError).
+
+    ``frequencies`` as from :func:`gyrowave.model.oscillation_frequencies` (arrays over
+    cells). The fixed step h = dt / substeps must keep omega h <= MAX_PHASE_PER_STEP.
+    """
+    h = dt / substeps
+    name, freq = max(((k, float(np.max(v))) for k, v in frequencies.items()),
+                     key=lambda kv: kv[1])
+    name = {"coupled": "coupled precession-pitch"}.get(name, name)
+    if freq * h > MAX_PHASE_PER_STEP:
+        need = math.ceil(freq * dt / MAX_PHASE_PER_STEP)
+        raise ConfigError(
+            f"simulation.substeps = {substeps}: the {name} frequency reaches {freq:.3g} rad/s, "
+            f"and the exprk4 step dt / substeps = {h:.3g} s resolves up to "
+            f"{MAX_PHASE_PER_STEP / h:.3g} rad/s (validated range); set simulation.substeps "
+            f">= {need}, or simulation.solver = 'tsit5' (adaptive)")
+
+
+def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_start: int,
+              keep_series: bool = False):
+    """One trajectory on the output grid t_i = i dt, i < n_out, reduced over its window.
+
+    Returns ``(window, ys)``: ``window`` is the :func:`gyrowave.solve.summarize_window` of
+    the output samples i >= ``window_start``, accumulated while integrating (no history is
+    kept), and ``ys`` the states at every output time (n_out, 8) if ``keep_series``, else
+    None. ``dt`` [s] is the output step, ``substeps`` the integration steps per output
+    step. Not jitted itself; vmap over ``mp``.
+    """
+    h = dt / substeps
+    ea, eb = _explicit_tableau()
+    z = -h * damping_rate(mp)
+    sa, sb = tableau(z)  # coefficients of the stiff component, one set per trajectory
+    e_node = {c: jnp.exp(c * z) for c in set(NODES) | {1.0}}
+
+    def rhs(t, y):
+        f = vector_field(t, jnp.stack(y), mp)
+        out = [f[i] for i in range(N_STATE)]
+        out[BETA_DOT] = out[BETA_DOT] - z / h * y[BETA_DOT]  # N = f - L y
+        return out
+
+    def combine(y, ci, coeff_e, coeff_s, ns):
+        # e^{c z} y + h sum_j a_j N_j, componentwise (only BETA_DOT is exponential)
+        out = []
+        for m in range(N_STATE):
+            stiff = m == BETA_DOT
+            acc = e_node[ci] * y[m] if stiff else y[m]
+            for j, n_j in enumerate(ns):
+                w = coeff_s[j] if stiff else coeff_e[j]
+                if isinstance(w, float) and w == 0.0:
+                    continue
+                acc = acc + h * w * n_j[m]
+            out.append(acc)
+        return tuple(out)
+
+    def step(y, t):
+        ns = []
+        for i, ci in enumerate(NODES):
+            u = y if i == 0 else combine(y, ci, ea[i], sa[i], ns)
+            ns.append(rhs(t + ci * h, u))
+        return combine(y, 1.0, eb, sb, ns)
+
+    def advance(carry, i):  # from output time i to i + 1; one loop, so one compiled step
+        y, y_start, acc = carry
+        y = jax.lax.fori_loop(0, substeps, lambda k, y: step(y, (i * substeps + k) * h), y)
+        sample = jnp.stack(y)
+        inside = i + 1 >= window_start
+        acc = jax.tree.map(lambda new, old: jnp.where(inside, new, old),
+                           _accumulate(acc, sample, mp), acc)
+        y_start = jnp.where(i + 1 == window_start, sample, y_start)
+        return (y, y_start, acc), (sample if keep_series else None)
+
+    y0 = tuple(initial_state()[m] for m in range(N_STATE))
+    s0 = jnp.stack(y0)
+    acc0 = _accumulate(None, s0, mp)
+    if window_start > 0:  # nothing seen yet: the identity of each reduction
+        acc0 = {k: jnp.full_like(v, -jnp.inf if k != "precession_min" else jnp.inf)
+                for k, v in acc0.items()}
+    (y, y_start, acc), ys = jax.lax.scan(advance, (y0, s0, acc0), jnp.arange(n_out - 1))
+    window = dict(y_start=y_start, y_end=jnp.stack(y), **acc)
+    return window, (jnp.concatenate([s0[None], ys]) if keep_series else None)
+
+
+def _accumulate(acc, y, mp: ModelParams):
+    # running extrema of one output sample, as in gyrowave.solve.summarize_window
+    new = dict(peak_power=mp.pto_damping * y[3] ** 2, precession_min=y[2],
+               precession_max=y[2], pitch_amplitude=jnp.abs(y[0]))
+    if acc is None:
+        return new
+    return dict(peak_power=jnp.maximum(acc["peak_power"], new["peak_power"]),
+                precession_min=jnp.minimum(acc["precession_min"], new["precession_min"]),
+                precession_max=jnp.maximum(acc["precession_max"], new["precession_max"]),
+                pitch_amplitude=jnp.maximum(acc["pitch_amplitude"], new["pitch_amplitude"]))

@@ -1,0 +1,190 @@
+"""The default integrator: fixed-step exponential Runge-Kutta (gyrowave.expint), and the
+fast sin/cos it relies on (gyrowave.fastmath).
+
+Checked against independent things: exact phi-functions in 120-digit arithmetic, numpy's
+sin/cos, the tight adaptive solve (tsit5 at rtol 1e-11, itself checked against SciPy in
+test_verification), the energy identity of the conservative coupling, and the order of
+convergence the scheme must show.
+"""
+
+import math
+from decimal import Decimal, getcontext
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+import gyrowave
+from gyrowave import fastmath
+from gyrowave.batch import broadcast_params, solve_batch
+from gyrowave.config import ConfigError, load_config
+from gyrowave.expint import MAX_PHASE_PER_STEP, check_resolution, phi_functions
+from gyrowave.model import (
+    BETA_DOT,
+    damping_rate,
+    initial_state,
+    oscillation_frequencies,
+    resolve,
+    system_params,
+    vector_field,
+)
+from gyrowave.solve import STATUS_OK, SolverSettings
+
+# (omega [rad/s], B_g [N m s], spin [rpm]): mild, the headline, the stiff corner, and the
+# cells where the paper grid's exprk4 error is largest (high frequency, spin and damping)
+CELLS = [(0.88, 0.1, 5000.0), (4.76, 0.3, 30000.0), (5.7, 10.0, 40000.0),
+         (4.72, 2.3, 40000.0), (5.7, 1.43, 40000.0), (2.0, 10.0, 5000.0)]
+MILD, HEADLINE, STIFF = 0, 1, 2
+
+
+def _exact_phi(k: int, z: float) -> float:
+    # phi_k(z) = (e^z - sum_{j<k} z^j / j!) / z^k in 120 digits
+    getcontext().prec = 120  # e^z - partial sum cancels to z^k: 1e-36 at z = -1e-12
+    zd = Decimal(z)
+    partial = sum(zd**j / math.factorial(j) for j in range(k))
+    return float((zd.exp() - partial) / zd**k)
+
+
+@pytest.mark.parametrize("z", [-1e-12, -1e-6, -0.3, -0.999, -1.0, -1.001, -3.0, -73.5, -1e4])
+def test_phi_functions_match_exact_values(z):
+    with jax.enable_x64(True):
+        got = [float(v) for v in phi_functions(jnp.float64(z))]
+    for k, g in enumerate(got, start=1):
+        assert g == pytest.approx(_exact_phi(k, z), rel=4e-15, abs=0), (k, z)
+
+
+def test_phi_functions_at_zero_are_the_taylor_coefficients():
+    with jax.enable_x64(True):
+        got = [float(v) for v in phi_functions(jnp.float64(0.0))]
+    assert got == [1.0, 0.5, 1.0 / 6.0]
+
+
+def test_fast_sincos_matches_numpy():
+    rng = np.random.default_rng(1)
+    x = np.concatenate([np.linspace(-20.0, 20.0, 400_001), rng.uniform(-1e4, 1e4, 200_000),
+                        rng.uniform(-fastmath.MAX_ARG, fastmath.MAX_ARG, 200_000),
+                        np.arange(-64, 65) * np.pi / 4])
+    with jax.enable_x64(True):
+        s, c = (np.asarray(v) for v in jax.jit(fastmath.sincos)(x))
+    assert np.max(np.abs(s - np.sin(x))) <= 2.3e-16
+    assert np.max(np.abs(c - np.cos(x))) <= 2.3e-16
+    with jax.enable_x64(True):
+        big = np.asarray(fastmath.sincos(np.array([2.0 * fastmath.MAX_ARG, np.inf, np.nan])))
+    assert np.all(np.isnan(big))
+
+
+def test_vector_field_is_linear_in_the_precession_rate_at_the_damping_rate(table):
+    """The integrator's assumption: d(beta_ddot)/d(beta_dot) = -B_g / J everywhere."""
+    cfg = load_config(None, ["pto.damping=2.3", "flywheel.spin_rpm=40000"])
+    with jax.enable_x64(True):
+        mp = resolve(system_params(cfg), table)
+        rng = np.random.default_rng(0)
+        for _ in range(5):
+            y = initial_state() + jnp.asarray(rng.normal(size=8))
+            jac = jax.jacfwd(lambda y: vector_field(1.3, y, mp))(y)
+            hess = jax.hessian(lambda y: vector_field(1.3, y, mp)[BETA_DOT])(y)
+            assert float(jac[BETA_DOT, BETA_DOT]) == pytest.approx(-float(damping_rate(mp)),
+                                                                   rel=1e-14)
+            assert float(jnp.max(jnp.abs(hess[BETA_DOT]))) == 0.0
+
+
+@pytest.fixture(scope="module")
+def cells(table):
+    cfg = load_config(None)
+    c = np.array(CELLS)
+    sps = broadcast_params(system_params(cfg), {"omega": c[:, 0], "pto_damping": c[:, 1],
+                                                 "spin_rpm": c[:, 2]})
+    ref = solve_batch(sps, table, SolverSettings(solver="tsit5", rtol=1e-11, atol=1e-12))
+    assert np.all(ref["status"] == STATUS_OK)
+    runs = {n: solve_batch(sps, table, SolverSettings(substeps=n)) for n in (1, 2, 3, 4)}
+    return ref, runs
+
+
+def test_default_step_is_within_1e3_of_the_tight_adaptive_solve(cells):
+    ref, runs = cells
+    out = runs[3]
+    assert np.all(out["status"] == STATUS_OK)
+    for key in ("mean_power", "rms_power", "peak_power"):
+        err = np.abs(out[key] / ref[key] - 1)
+        assert np.max(err) < 1e-3, (key, err)
+    for key in ("precession_min", "precession_max", "pitch_amplitude"):
+        np.testing.assert_allclose(out[key], ref[key], rtol=2e-4)
+    assert np.all(out["num_steps"] == 3 * 4000)
+
+
+def test_order_of_convergence(cells):
+    """Order 4 where the damping is mild (a classical RK4 there); at the stiff corner the
+    explicit gyroscopic coupling (|h| / J ~ 2 500 1/s) costs orders: measured 2.2."""
+    ref, runs = cells
+    err = {n: np.abs(runs[n]["mean_power"] / ref["mean_power"] - 1) for n in (2, 4)}
+    order = np.log2(err[2] / err[4])
+    assert order[MILD] > 3.5 and order[HEADLINE] > 3.5, order
+    assert order[STIFF] > 1.8, order
+
+
+def test_stable_far_beyond_the_explicit_limit(cells):
+    """One step per output step, h = 0.05 s: lambda h = 73.5 at the stiff corner, where an
+    explicit step must stay below ~2.8 / lambda = 1.9 ms. Still finite and within 1e-3."""
+    ref, runs = cells
+    h = 0.05
+    cfg = load_config(None, ["pto.damping=10"])
+    lam_h = h * float(cfg.pto.damping / (cfg.flywheel.transverse_inertia + cfg.pto.inertia))
+    assert lam_h > 70
+    out = runs[1]
+    assert np.all(out["status"] == STATUS_OK)
+    assert abs(out["mean_power"][STIFF] / ref["mean_power"][STIFF] - 1) < 1e-3
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+          derandomize=True)
+@given(omega=st.floats(0.88, 5.7), log_bg=st.floats(-1.0, 1.0), rpm=st.floats(5000, 40000),
+       amplitude=st.floats(0.02, 0.2), c=st.floats(0.0, 10.0),
+       law=st.sampled_from(["sine", "linear", "none"]), pto_inertia=st.floats(0.003, 0.01))
+def test_energy_balance_closes_at_the_default_step(
+        table, omega, log_bg, rpm, amplitude, c, law, pto_inertia):
+    """For the conservative coupling the residual is pure integration error: at most 3.9e-5
+    on the paper grid; here below 1e-4 wherever the resolution guard accepts the step."""
+    cfg = load_config(None, [f"wave.omega={omega}", f"pto.damping={10**log_bg}",
+                             f"flywheel.spin_rpm={rpm}", f"wave.amplitude={amplitude}",
+                             f"pto.restoring_coefficient={c}", f"pto.restoring_law='{law}'",
+                             f"pto.inertia={pto_inertia}"])
+    try:
+        check_resolution(oscillation_frequencies(system_params(cfg), table), 0.05, 3)
+    except ConfigError:
+        assume(False)
+    out = solve_batch(broadcast_params(system_params(cfg), {}, n=1), table, SolverSettings())
+    assert out["status"][0] == STATUS_OK
+    assert abs(out["energy_residual"][0]) < 1e-4
+    assert out["mean_power"][0] <= out["power_bound"][0]
+
+
+def test_a_step_too_coarse_for_the_gyroscopic_oscillation_is_refused(table):
+    cfg = load_config(None, ["flywheel.spin_rpm=80000"])
+    freq = float(oscillation_frequencies(system_params(cfg), table)["coupled"])
+    need = math.ceil(freq * 0.05 / MAX_PHASE_PER_STEP)
+    assert freq * 0.05 / 3 > MAX_PHASE_PER_STEP and need > 3
+    with pytest.raises(ConfigError, match=rf"simulation.substeps = 3: the coupled precession-pitch "
+                                          rf"frequency "
+                                          rf"reaches {freq:.3g} rad/s.*set simulation.substeps "
+                                          rf">= {need}, or simulation.solver = 'tsit5'"):
+        gyrowave.simulate(cfg)
+    check_resolution(oscillation_frequencies(system_params(cfg), table), 0.05, need)
+    with pytest.raises(ConfigError, match="simulation.substeps"):
+        check_resolution(oscillation_frequencies(system_params(cfg), table), 0.05, need - 1)
+
+
+@pytest.mark.slow
+def test_accuracy_holds_up_to_the_resolution_limit(table):
+    """Spin raised to 72 000 rpm (omega h = 1.09 at the default step, just inside the
+    guard): 15 cells over frequency and damping stay within 1e-3 of the tight solve."""
+    c = np.array([(w, b, 72000.0) for w in (3.0, 4.7, 5.7) for b in (0.1, 0.3, 1.4, 4.0, 10.0)])
+    sps = broadcast_params(system_params(load_config(None)),
+                           {"omega": c[:, 0], "pto_damping": c[:, 1], "spin_rpm": c[:, 2]})
+    phase = oscillation_frequencies(sps, table)["coupled"] * 0.05 / 3
+    assert 1.05 < phase.max() <= MAX_PHASE_PER_STEP
+    ref = solve_batch(sps, table, SolverSettings(solver="tsit5", rtol=1e-10, atol=1e-11))
+    out = solve_batch(sps, table, SolverSettings())
+    assert np.max(np.abs(out["mean_power"] / ref["mean_power"] - 1)) < 1e-3
