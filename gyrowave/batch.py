@@ -68,7 +68,7 @@ def solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings, 
                 with_series: bool = False) -> dict[str, np.ndarray]:
     """Solve every lane of ``sps``; returns numpy arrays of :data:`OUTPUTS` over the lanes.
 
-    Float64 is enabled for the call. ``with_series`` also returns ``ys`` (n, n_out, 8).
+    Float64 is enabled for the call. ``with_series`` also returns ``ys`` (n, n_out, 9).
     A failed lane has ``status != 0`` and NaN metrics; the others are unaffected.
     """
     with jax.enable_x64(True):

@@ -115,7 +115,9 @@ class SimulationConfig:
     atol: float = _key(1e-9, "", "absolute tolerance of the adaptive step control",
                        lo=0.0, lo_open=True)
     max_steps: int = _key(2_000_000, "", "maximum number of integration steps", lo=1)
-    substeps: int = _key(3, "", "integration steps per output step (exprk4 only)", lo=1)
+    substeps: int = _key(0, "", "exprk4 integration steps per output step; 0: automatic, "
+                         "h <= 1/60 s (conservative) or 1/240 s (published): 3 or 12 at "
+                         "dt 0.05", lo=0)
 
 
 @dataclass(frozen=True)

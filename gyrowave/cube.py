@@ -14,7 +14,8 @@ Layout (h5py; opens with ``xarray.open_dataset(path, engine="h5netcdf")``)::
     attributes           config (resolved TOML), sweep (spec JSON), gyrowave_version,
                          solver_* settings, hydro_source, timings (time_*), status_codes
 
-Status codes: -1 not computed yet, 0 ok, 1 solver failure, 2 non-finite, 3 max steps.
+Status codes: -1 not computed yet, 0 ok, 1 solver failure, 2 non-finite, 3 max steps,
+4 inaccurate (energy audit).
 
 Nothing lost: every dataset is allocated in full when the file is created, so committing a
 chunk writes raw data only (no metadata changes) and is followed by a flush; the chunk's
@@ -128,6 +129,30 @@ def _write_points(dset: h5py.Dataset, coords: np.ndarray, data: np.ndarray) -> N
     dset.id.write(mem, space, data)
 
 
+def _write_cells(dset: h5py.Dataset, cells: np.ndarray, data: np.ndarray) -> None:
+    """Write ``data`` at the flat (C-order) cell indices ``cells`` of ``dset``.
+
+    Runs of consecutive cells along the last axis become one hyperslab each, so a chunk of
+    contiguous cells is a handful of writes; scattered cells (cost-ordered chunks) fall
+    back to a point selection. Either way in sorted order, one write call per dataset.
+    """
+    order = np.argsort(cells, kind="stable")
+    cells, data = cells[order], np.ascontiguousarray(data[order], dtype=dset.dtype)
+    shape = dset.shape
+    breaks = np.flatnonzero((np.diff(cells) != 1) | (cells[1:] % shape[-1] == 0)) + 1
+    starts, ends = np.r_[0, breaks], np.r_[breaks, len(cells)]
+    if len(starts) > max(8, len(cells) // 16):
+        _write_points(dset, np.stack(np.unravel_index(cells, shape), axis=1), data)
+        return
+    space = dset.id.get_space()
+    space.select_none()
+    for a, b in zip(starts, ends):
+        start = np.unravel_index(cells[a], shape)
+        count = (1,) * (len(shape) - 1) + (int(b - a),)
+        space.select_hyperslab(tuple(int(i) for i in start), count, op=h5py.h5s.SELECT_OR)
+    dset.id.write(h5py.h5s.create_simple(data.shape), space, data)
+
+
 class CubeWriter:
     """Commits finished chunks to an existing cube (the single writer of the file)."""
 
@@ -138,10 +163,10 @@ class CubeWriter:
     def commit(self, chunk: int, cells: np.ndarray, results: dict[str, np.ndarray],
                series: dict[str, np.ndarray] | None = None) -> None:
         """Write the results of ``cells`` (flat indices), flush, then flag ``chunk`` done."""
-        coords = np.stack(np.unravel_index(cells, self.spec.shape), axis=1)
         for name in (*METRICS, *INT_OUTPUTS):
-            _write_points(self.file[name], coords, results[name])
+            _write_cells(self.file[name], cells, np.asarray(results[name]))
         if series:
+            coords = np.stack(np.unravel_index(cells, self.spec.shape), axis=1)
             n_t = self.file["time"].shape[0]
             for name, values in series.items():
                 d = self.file[f"series_{name}"]

@@ -19,9 +19,10 @@ needed, and every lane of a vmapped batch takes the same steps (no lane waits fo
 stiffer one). N is the model's own :func:`gyrowave.model.vector_field` minus the linear
 term: there is no second copy of the equations.
 
-Accuracy is a property of the step, not controlled per run: see
-:func:`max_resolved_frequency` for the guard the configuration edge applies, and
-tests/test_expint.py and benchmarks/README.md for the measured errors.
+Accuracy is a property of the step, not controlled within a run: :func:`check_resolution`
+is the guard the configuration edge applies (and :func:`auto_substeps` the default step);
+every trajectory's energy audit (``integration_error``, :mod:`gyrowave.solve`) checks it
+afterwards. tests/test_expint.py and benchmarks/README.md have the measured errors.
 """
 
 from __future__ import annotations
@@ -100,13 +101,35 @@ def _explicit_tableau():
 MAX_PHASE_PER_STEP = 1.1
 
 
-def check_resolution(frequencies: dict, dt: float, substeps: int) -> None:
-    """Refuse a step that does not resolve the fastest oscillation (raises ConfigError).
+# The published coupling creates energy and drives the gimbal into large, fast excursions
+# that the linear frequencies above do not see: on the paper grid at h = 1/60 s its worst
+# cell is 5 % off (181 cells beyond 1e-3); at h = 1/240 s all 8 000 are within 4.6e-4.
+MAX_STEP_PUBLISHED = 0.05 / 12
+DEFAULT_STEP = {"conservative": 0.05 / 3, "published": MAX_STEP_PUBLISHED}  # [s]
+
+
+def auto_substeps(dt: float, coupling: str) -> int:
+    """Substeps for ``simulation.substeps = 0``: the fewest with h <= DEFAULT_STEP (3 and
+    12 at dt = 0.05 s)."""
+    return max(1, math.ceil(dt / DEFAULT_STEP[coupling] - 1e-9))
+
+
+def check_resolution(frequencies: dict, dt: float, substeps: int,
+                     coupling: str = "conservative") -> None:
+    """Refuse a step outside the validated range (raises ConfigError).
 
     ``frequencies`` as from :func:`gyrowave.model.oscillation_frequencies` (arrays over
-    cells). The fixed step h = dt / substeps must keep omega h <= MAX_PHASE_PER_STEP.
+    cells). The fixed step h = dt / substeps must keep omega h <= MAX_PHASE_PER_STEP, and
+    for the published coupling h <= MAX_STEP_PUBLISHED.
     """
     h = dt / substeps
+    if coupling == "published" and h > MAX_STEP_PUBLISHED * (1 + 1e-12):
+        raise ConfigError(
+            f"simulation.substeps = {substeps}: with simulation.coupling = 'published' the "
+            f"exprk4 step dt / substeps = {h:.3g} s exceeds the validated "
+            f"{MAX_STEP_PUBLISHED:.3g} s; set simulation.substeps >= "
+            f"{math.ceil(dt / MAX_STEP_PUBLISHED - 1e-9)} (0 chooses it), or "
+            f"simulation.solver = 'tsit5' (adaptive)")
     name, freq = max(((k, float(np.max(v))) for k, v in frequencies.items()),
                      key=lambda kv: kv[1])
     name = {"coupled": "coupled precession-pitch"}.get(name, name)
@@ -125,7 +148,7 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
 
     Returns ``(window, ys)``: ``window`` is the :func:`gyrowave.solve.summarize_window` of
     the output samples i >= ``window_start``, accumulated while integrating (no history is
-    kept), and ``ys`` the states at every output time (n_out, 8) if ``keep_series``, else
+    kept), and ``ys`` the states at every output time (n_out, 9) if ``keep_series``, else
     None. ``dt`` [s] is the output step, ``substeps`` the integration steps per output
     step. Not jitted itself; vmap over ``mp``.
     """

@@ -1,6 +1,6 @@
 """The coupled pitch-precession model: parameters, vector field, energy.
 
-State ``y = (phi, phi_dot, beta, beta_dot, W, D, E_pto, Q)``:
+State ``y = (phi, phi_dot, beta, beta_dot, W, D, E_pto, Q, G)``:
 
     phi [rad], phi_dot [rad/s]     hull pitch and pitch rate
     beta [rad], beta_dot [rad/s]   gimbal precession angle (pi/2 at rest) and rate
@@ -8,8 +8,13 @@ State ``y = (phi, phi_dot, beta, beta_dot, W, D, E_pto, Q)``:
     D [J]      radiated energy,                  integral of B55 phi_dot^2
     E_pto [J]  energy absorbed by the PTO,       integral of P = B_g beta_dot^2
     Q [W^2 s]  integral of P^2 (for the rms power)
+    G [J]      net work of the coupling terms,   integral of (1 + s) h sin(beta) phi_dot beta_dot
+               (zero for the conservative coupling; what the published one creates)
 
-The four quadratures are integrated by the same adaptive solver as the motion, so energy
+The energy identity dE = W - D - E_pto + G holds exactly for either coupling, so its
+residual measures the integration error (docs/theory.md section 4).
+
+The five quadratures are integrated by the same adaptive solver as the motion, so energy
 and power statistics are as accurate as the trajectory (no sampling error).
 
 Equations (docs/theory.md), with M = I55 + A55, J = I_zz + I_g, h = I_yy psi_dot:
@@ -34,7 +39,7 @@ from .hydro.table import HydroTable
 
 RPM_TO_RAD_S = 2.0 * jnp.pi / 60.0
 COUPLING_SIGN = {"conservative": -1.0, "published": 1.0}
-N_STATE = 8
+N_STATE = 9
 BETA_DOT = 3  # index of the precession rate in the state: the stiff, linearly damped one
 
 
@@ -229,8 +234,9 @@ def vector_field(t, y, p: ModelParams):
                  - restoring_torque(beta, p.restoring_coefficient, p.restoring_law)
                  ) / p.gimbal_inertia
     power = p.pto_damping * beta_dot**2
+    coupling_work = (1.0 + p.coupling_sign) * gyro * phi_dot * beta_dot
     return jnp.stack([phi_dot, phi_ddot, beta_dot, beta_ddot, m * phi_dot,
-                      p.damping * phi_dot**2, power, power**2])
+                      p.damping * phi_dot**2, power, power**2, coupling_work])
 
 
 def damping_rate(p: ModelParams):
@@ -242,7 +248,7 @@ def damping_rate(p: ModelParams):
 
 def initial_state(dtype=None):
     """At rest, upright gimbal: phi = 0, beta = pi/2, all rates and quadratures zero."""
-    return jnp.array([0.0, 0.0, jnp.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0], dtype=dtype)
+    return jnp.array([0.0, 0.0, jnp.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], dtype=dtype)
 
 
 def mechanical_energy(y, p: ModelParams):

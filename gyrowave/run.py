@@ -38,7 +38,8 @@ def prepare(cfg: Config, table: HydroTable | None = None) -> HydroTable:
     table.check_omega(cfg.wave.omega)
     freqs = oscillation_frequencies(system_params(cfg), table)  # checks M > 0
     if cfg.simulation.solver == "exprk4":
-        check_resolution(freqs, cfg.simulation.dt, cfg.simulation.substeps)
+        settings = SolverSettings.from_config(cfg)
+        check_resolution(freqs, settings.dt, settings.substeps, cfg.simulation.coupling)
     return table
 
 

@@ -33,8 +33,13 @@ STATUS_OK = 0
 STATUS_SOLVER_FAILED = 1
 STATUS_NON_FINITE = 2
 STATUS_MAX_STEPS = 3
+STATUS_INACCURATE = 4
 STATUS_TEXT = {STATUS_OK: "ok", STATUS_SOLVER_FAILED: "solver failure",
-               STATUS_NON_FINITE: "non-finite result", STATUS_MAX_STEPS: "max steps reached"}
+               STATUS_NON_FINITE: "non-finite result", STATUS_MAX_STEPS: "max steps reached",
+               STATUS_INACCURATE: "inaccurate (energy audit)"}
+# |integration_error| above this marks a trajectory inaccurate (status 4, NaN). In the
+# validated settings it stays below 4e-5 (exprk4) or 1e-8 (tsit5 at rtol 1e-8).
+AUDIT_LIMIT = 1e-3
 
 _SOLVERS = {"kvaerno5": diffrax.Kvaerno5, "tsit5": diffrax.Tsit5, "dopri8": diffrax.Dopri8}
 
@@ -57,7 +62,7 @@ class SolverSettings:
         s = cfg.simulation
         return cls(duration=s.duration, dt=s.dt, average_from=s.average_from,
                    solver=s.solver, rtol=s.rtol, atol=s.atol, max_steps=s.max_steps,
-                   substeps=s.substeps)
+                   substeps=s.substeps or expint.auto_substeps(s.dt, s.coupling))
 
     @property
     def n_out(self) -> int:
@@ -96,7 +101,7 @@ def _status(sol, finite):
 
 
 def summarize_window(ys, mp: ModelParams) -> dict:
-    """What the statistics need of the output samples of the window, ``ys`` (n, 8):
+    """What the statistics need of the output samples of the window, ``ys`` (n, 9):
     the end states and the extrema over the samples. The exponential integrator
     accumulates the same quantities while it runs (:func:`gyrowave.expint.integrate`)."""
     return dict(y_start=ys[0], y_end=ys[-1], peak_power=jnp.max(mp.pto_damping * ys[:, 3] ** 2),
@@ -115,18 +120,24 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
     span = ts[-1] - ts[s.window_start]
     y0, y1 = window["y_start"], window["y_end"]
     d = y1 - y0
-    wave_work, radiated, absorbed, power_sq = d[4], d[5], d[6], d[7]
+    wave_work, radiated, absorbed, power_sq, coupling_work = d[4], d[5], d[6], d[7], d[8]
     e_start, e_end = mechanical_energy(y0, mp), mechanical_energy(y1, mp)
     # Energy balance: dE = W - D - E_pto for the conservative coupling; anything else is
     # energy created (or lost) by the coupling terms. Normalised by the energy dissipated.
     imbalance = (e_end - e_start) - wave_work + radiated + absorbed
+    # With the coupling's own work G the identity is exact for both readings: what is left
+    # is integration error (the accuracy audit of every trajectory), relative to the energy
+    # in play (dissipated, or held: without damping nothing is dissipated).
+    dissipated = radiated + absorbed
+    in_play = dissipated + jnp.maximum(e_start, e_end)
     return dict(
         mean_power=absorbed / span,
         rms_power=jnp.sqrt(jnp.maximum(power_sq, 0.0) / span),
         peak_power=window["peak_power"],
         power_bound=power_bound(mp),
-        energy_residual=imbalance / (radiated + absorbed),
+        energy_residual=imbalance / dissipated,
         energy_created=imbalance,
+        integration_error=(imbalance - coupling_work) / in_play,
         wave_work=wave_work,
         precession_min=window["precession_min"],
         precession_max=window["precession_max"],
@@ -135,17 +146,18 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
 
 
 METRICS = ("mean_power", "rms_power", "peak_power", "power_bound", "energy_residual",
-           "energy_created", "wave_work", "precession_min", "precession_max",
+           "energy_created", "integration_error", "wave_work", "precession_min", "precession_max",
            "pitch_amplitude")
 METRIC_UNITS = {"mean_power": "W", "rms_power": "W", "peak_power": "W", "power_bound": "W",
-                "energy_residual": "1", "energy_created": "J", "wave_work": "J",
+                "energy_residual": "1", "energy_created": "J", "integration_error": "1",
+                "wave_work": "J",
                 "precession_min": "rad", "precession_max": "rad", "pitch_amplitude": "rad",
                 "status": "1"}
 
 
 def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True) -> dict:
     """Solve one trajectory: statistics, status, steps and, with ``full_series``, the
-    state at every output time ``ys`` (n_out, 8).
+    state at every output time ``ys`` (n_out, 9).
 
     ``s.solver == "exprk4"`` integrates with the fixed-step exponential method of
     :mod:`gyrowave.expint` and reduces the window while it runs; the diffrax solvers save
@@ -169,6 +181,8 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True) -> 
         jnp.stack([jnp.isfinite(v) for k, v in stats.items() if k != "power_bound"]))
     status = (jnp.where(finite, STATUS_OK, STATUS_NON_FINITE) if s.solver == "exprk4"
               else _status(sol, finite))
+    status = jnp.where((status == STATUS_OK) & (jnp.abs(stats["integration_error"]) > AUDIT_LIMIT),
+                       STATUS_INACCURATE, status)
     stats = {k: jnp.where(status == STATUS_OK, v, jnp.nan) for k, v in stats.items()}
     out = dict(status=status, num_steps=num_steps, **stats)
     if full_series:

@@ -3,14 +3,16 @@
 Each chunk is one call of the compiled, vmapped one-trajectory solve
 (:func:`gyrowave.batch.solve_batch`) that reduces every trajectory to its metrics inside the
 solve. Every chunk has the same number of lanes (the last one is padded by repeating its
-last cell), so a sweep compiles once. Cells are processed in order of a cost estimate (the
-stiffness rate B_g / J plus the gyroscopic rate h / sqrt(M J)), so lanes of one chunk take
-similar numbers of steps; the order is a pure function of the grid, so a resumed sweep
-forms exactly the same chunks and gives bit-identical results.
+last cell), so a sweep compiles once. With the fixed-step exprk4 every cell costs the same
+and cells keep the grid's order; under an adaptive solver they are processed in order of a
+cost estimate (the stiffness rate B_g / J plus the coupled precession-pitch frequency), so
+lanes of one chunk take similar numbers of steps. The order is a pure function of the grid
+and settings, so a resumed sweep forms exactly the same chunks and gives bit-identical
+results.
 
-Executors: ``local`` (in-process, the default) or ``dask`` (chunks become tasks on the
-workers of an existing cluster, ``scheduler=ADDRESS``, or of a local one, ``workers=N``);
-either way this process is the only writer of the cube.
+Executors: ``local`` (in-process, the default: chunks on a thread per core) or ``dask``
+(chunks become tasks on the workers of an existing cluster, ``scheduler=ADDRESS``, or of a
+local one, ``workers=N``); either way this process is the only writer of the cube.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from .model import CONFIG_FIELDS, SystemParams, oscillation_frequencies, system_
 from .progress import Progress
 from .solve import METRICS, STATUS_OK, STATUS_TEXT, SolverSettings
 
-BYTES_PER_SAMPLE = 8 * 8 * 4  # 8 float64 states, x4 for the solver's working copies
+BYTES_PER_SAMPLE = 9 * 8 * 4  # 9 float64 states, x4 for the solver's working copies
 
 _COMPILE_SECONDS = [0.0]  # tracing, lowering and XLA compilation in this process [s]
 
@@ -107,7 +109,7 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
                                     for k, v in spec.cell_values(flat).items()}, n=len(flat))
     freqs = oscillation_frequencies(cells, table)  # checks M = I55 + A55 > 0 on every cell
     if settings.solver == "exprk4":
-        check_resolution(freqs, settings.dt, settings.substeps)
+        check_resolution(freqs, settings.dt, settings.substeps, cfg.simulation.coupling)
     if spec.series_every:
         samples = settings.n_out
     elif settings.solver == "exprk4":
@@ -119,7 +121,10 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
         raise ConfigError(f"sweep.memory_mb = {spec.memory_mb:g} MiB is too small for one "
                           f"trajectory ({samples * BYTES_PER_SAMPLE / 2**20:.2f} MiB)")
     chunk = max(1, min(spec.chunk_size, cap, spec.n_cells))
-    return Plan(spec, table, settings, base, _cost_order(cells, freqs), chunk)
+    # a fixed step costs every cell the same: keep the grid's order, so chunks are runs of
+    # neighbouring cells and commit as a few hyperslabs
+    order = flat if settings.solver == "exprk4" else _cost_order(cells, freqs)
+    return Plan(spec, table, settings, base, order, chunk)
 
 
 def compute_chunk(base: SystemParams, table: HydroTable, settings: SolverSettings,
@@ -195,7 +200,9 @@ def run_sweep(cfg: Config, spec: SweepSpec, out: str | Path, *, resume: bool = F
               table: HydroTable | None = None) -> dict:
     """Run (or complete, with ``resume``) a sweep into the cube ``out``; returns a summary.
 
-    ``progress``: None shows the bar only when stderr is a terminal.
+    ``workers``: for ``executor="local"`` the number of threads (default: one per core),
+    for ``"dask"`` the size of a local cluster to start (default 2) when no ``scheduler``
+    is given. ``progress``: None shows the bar only when stderr is a terminal.
     """
     out = Path(out)
     if executor not in ("local", "dask"):

@@ -24,6 +24,7 @@ from gyrowave.config import ConfigError, load_config
 from gyrowave.expint import MAX_PHASE_PER_STEP, check_resolution, phi_functions
 from gyrowave.model import (
     BETA_DOT,
+    N_STATE,
     damping_rate,
     initial_state,
     oscillation_frequencies,
@@ -31,7 +32,7 @@ from gyrowave.model import (
     system_params,
     vector_field,
 )
-from gyrowave.solve import STATUS_OK, SolverSettings
+from gyrowave.solve import STATUS_INACCURATE, STATUS_OK, SolverSettings
 
 # (omega [rad/s], B_g [N m s], spin [rpm]): mild, the headline, the stiff corner, and the
 # cells where the paper grid's exprk4 error is largest (high frequency, spin and damping)
@@ -83,7 +84,7 @@ def test_vector_field_is_linear_in_the_precession_rate_at_the_damping_rate(table
         mp = resolve(system_params(cfg), table)
         rng = np.random.default_rng(0)
         for _ in range(5):
-            y = initial_state() + jnp.asarray(rng.normal(size=8))
+            y = initial_state() + jnp.asarray(rng.normal(size=N_STATE))
             jac = jax.jacfwd(lambda y: vector_field(1.3, y, mp))(y)
             hess = jax.hessian(lambda y: vector_field(1.3, y, mp)[BETA_DOT])(y)
             assert float(jac[BETA_DOT, BETA_DOT]) == pytest.approx(-float(damping_rate(mp)),
@@ -188,3 +189,34 @@ def test_accuracy_holds_up_to_the_resolution_limit(table):
     ref = solve_batch(sps, table, SolverSettings(solver="tsit5", rtol=1e-10, atol=1e-11))
     out = solve_batch(sps, table, SolverSettings())
     assert np.max(np.abs(out["mean_power"] / ref["mean_power"] - 1)) < 1e-3
+
+
+# the published coupling's worst cell of the paper grid at h = 1/60 s (5 % off there), the
+# headline case, the pinned limit-beating case, the low-frequency claim of the paper
+PUBLISHED = [(2.3555102040816327, 0.16237767391887217, 40000.0), (4.76, 0.3, 30000.0),
+             (5.7, 1.0, 40000.0), (0.88, 0.1, 40000.0)]
+
+
+def test_published_coupling_needs_and_gets_a_finer_step(table):
+    """The published equations create energy and drive the gimbal harder than the linear
+    frequencies say: at h = 1/60 s the worst grid cell is 5 % off, and the energy audit
+    (exact for both readings with the coupling's work) marks a cell inaccurate; the
+    automatic step for this coupling (1/240 s) is within 1e-3 everywhere; one step per
+    output step is caught by the audit, never stored as a number."""
+    cfg = load_config(None, ["simulation.coupling='published'"])
+    c = np.array(PUBLISHED)
+    sps = broadcast_params(system_params(cfg), {"omega": c[:, 0], "pto_damping": c[:, 1],
+                                                 "spin_rpm": c[:, 2]})
+    ref = solve_batch(sps, table, SolverSettings(solver="tsit5"))
+    assert np.all(np.abs(ref["integration_error"]) < 1e-7)
+    auto = SolverSettings.from_config(cfg)
+    assert auto.substeps == 12
+    out = solve_batch(sps, table, auto)
+    assert np.all(out["status"] == STATUS_OK)
+    assert np.max(np.abs(out["mean_power"] / ref["mean_power"] - 1)) < 1e-3
+    assert np.all(np.abs(out["integration_error"]) < 1e-5)
+    coarse = solve_batch(sps, table, SolverSettings(substeps=1))
+    assert np.all(coarse["status"] == STATUS_INACCURATE)
+    assert np.all(np.isnan(coarse["mean_power"]))
+    with pytest.raises(ConfigError, match=r"coupling = 'published'.*substeps >= 12"):
+        gyrowave.simulate(cfg, {"simulation.substeps": 3})

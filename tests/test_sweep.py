@@ -264,3 +264,23 @@ def test_a_sweep_compiles_once_not_per_chunk(config_file, tmp_path):
     assert plan_sweep(cfg, spec).n_chunks == 3  # 12 cells: 5 + 5 + 2 padded to 5
     run_sweep(cfg, spec, tmp_path / "c.h5", progress=False)
     assert sum(1 for s in compiles if s > 0.3) == 1
+
+
+@pytest.mark.parametrize("kind", ["runs", "scattered"])
+def test_cell_writes_land_where_numpy_puts_them(tmp_path, kind):
+    """The writer turns runs of neighbouring cells into hyperslabs and scattered cells into a
+    point selection; both must put every value at its cell (checked against numpy)."""
+    from gyrowave.cube import _write_cells
+
+    shape = (4, 5, 7)
+    rng = np.random.default_rng(3)
+    cells = (np.r_[3:19, 40:41, 60:75] if kind == "runs"
+             else rng.choice(np.prod(shape), 60, replace=False))
+    rng.shuffle(cells)
+    values = rng.normal(size=len(cells))
+    expect = np.full(shape, np.nan)
+    expect.flat[cells] = values
+    with h5py.File(tmp_path / "w.h5", "w") as f:
+        d = f.create_dataset("x", data=np.full(shape, np.nan))
+        _write_cells(d, cells, values)
+        np.testing.assert_array_equal(d[()], expect)

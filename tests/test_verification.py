@@ -112,6 +112,8 @@ def test_energy_balance_closes_for_the_conservative_coupling(
     assert out["status"] == STATUS_OK
     assert abs(out["energy_residual"]) < 1e-6
     assert out["mean_power"] <= out["power_bound"]
+    # G = 0 for this coupling: the same imbalance, over the dissipated plus the held energy
+    assert abs(out["integration_error"]) <= abs(out["energy_residual"])
 
 
 GRID = np.meshgrid(np.linspace(0.88, 5.7, 8), np.geomspace(0.1, 10, 3), [5000.0, 40000.0],
@@ -145,6 +147,8 @@ def test_pinned_published_case_exceeds_the_absorption_limit(table):
     cons = _run(table, **case)
     assert pub["mean_power"] > 1.3 * pub["power_bound"]
     assert pub["energy_residual"] > 1.0  # it created more energy than was dissipated
+    # ... all of it by the coupling terms: with their work G the identity closes
+    assert abs(pub["integration_error"]) < 1e-7 and abs(cons["integration_error"]) < 1e-7
     assert cons["mean_power"] < cons["power_bound"]
     assert pub["power_bound"] == cons["power_bound"]
 
