@@ -7,16 +7,16 @@ jax.numpy: Cody-Waite reduction by pi/2 in three parts, then the Taylor series o
 cos on [-pi/4, pi/4] up to degree 19 and 18 (truncation below 1e-19 there), picked by
 quadrant. It returns both from one reduction in about 4 ns on this machine.
 
-Accuracy: within 2.3e-16 of numpy's ``sin``/``cos`` for |x| <= 1e6 rad (tests/test_fastmath
-checks this over that range). Beyond :data:`MAX_ARG` the reduction would lose digits, so
-the result is NaN there rather than a wrong number; a trajectory that got there is
-reported as non-finite.
+Accuracy: within 2.3e-16 of numpy's ``sin``/``cos`` for |x| <= :data:`MAX_ARG` = 2^24 rad
+(tests/test_expint.py checks this over that range). Beyond it the reduction would lose
+digits, so the result is NaN there rather than a wrong number; a trajectory that got there
+is reported as non-finite.
 """
 
 from __future__ import annotations
 
 import math
-from decimal import Decimal, getcontext
+from decimal import Decimal, localcontext
 
 import jax.numpy as jnp
 
@@ -34,9 +34,10 @@ def _split(x: Decimal, bits: int, parts: int) -> tuple[float, ...]:
     return tuple(out)
 
 
-getcontext().prec = 60
-_HALF_PI = Decimal("1.57079632679489661923132169163975144209858469968755291048747")
-_C1, _C2, _C3 = _split(_HALF_PI, 28, 3)
+with localcontext() as _ctx:  # 60 digits here only, not for the importing program
+    _ctx.prec = 60
+    _C1, _C2, _C3 = _split(Decimal("1.57079632679489661923132169163975144209858469968755291048747"),
+                           28, 3)
 MAX_ARG = 2.0**24  # |j| < 2**25 keeps j * _C1 and j * _C2 exact
 _SIN = [(-1) ** i / math.factorial(2 * i + 1) for i in range(1, 10)]  # x^3 ... x^19
 _COS = [(-1) ** i / math.factorial(2 * i) for i in range(1, 10)]  # x^2 ... x^18

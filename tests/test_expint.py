@@ -8,7 +8,7 @@ convergence the scheme must show.
 """
 
 import math
-from decimal import Decimal, getcontext
+from decimal import Decimal, localcontext
 
 import jax
 import jax.numpy as jnp
@@ -43,10 +43,11 @@ MILD, HEADLINE, STIFF = 0, 1, 2
 
 def _exact_phi(k: int, z: float) -> float:
     # phi_k(z) = (e^z - sum_{j<k} z^j / j!) / z^k in 120 digits
-    getcontext().prec = 120  # e^z - partial sum cancels to z^k: 1e-36 at z = -1e-12
-    zd = Decimal(z)
-    partial = sum(zd**j / math.factorial(j) for j in range(k))
-    return float((zd.exp() - partial) / zd**k)
+    with localcontext() as ctx:
+        ctx.prec = 120  # e^z - partial sum cancels to z^k: 1e-36 at z = -1e-12
+        zd = Decimal(z)
+        partial = sum(zd**j / math.factorial(j) for j in range(k))
+        return float((zd.exp() - partial) / zd**k)
 
 
 @pytest.mark.parametrize("z", [-1e-12, -1e-6, -0.3, -0.999, -1.0, -1.001, -3.0, -73.5, -1e4])
