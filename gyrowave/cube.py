@@ -163,7 +163,9 @@ class CubeWriter:
     def commit(self, chunk: int, cells: np.ndarray, results: dict[str, np.ndarray],
                series: dict[str, np.ndarray] | None = None) -> None:
         """Write the results of ``cells`` (flat indices), flush, then flag ``chunk`` done."""
-        for name in (*METRICS, *INT_OUTPUTS):
+        # status last: a cell whose status is set has all its metrics, even if a kill lands
+        # before the chunk's flag
+        for name in (*METRICS, "num_steps", "status"):
             _write_cells(self.file[name], cells, np.asarray(results[name]))
         if series:
             coords = np.stack(np.unravel_index(cells, self.spec.shape), axis=1)

@@ -103,15 +103,22 @@ def test_resume_after_sigkill_equals_an_uninterrupted_run(reference_cube, config
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert 1 <= done < n_chunks, f"kill landed after {done} of {n_chunks} chunks"
-    # the killed file is readable and holds only whole chunks
+    # the killed file is readable; every flagged chunk is whole
     with h5py.File(out, "r") as f:
         flags = f["chunk_done"][()]
         status = f["status"][()]
     assert 1 <= flags.sum() < n_chunks
-    assert np.sum(status != NOT_COMPUTED) == sum(
-        len(plan_sweep(cfg, spec).cells(i)) for i in np.flatnonzero(flags))
+    plan = plan_sweep(cfg, spec)
+    flagged = np.concatenate([plan.cells(i) for i in np.flatnonzero(flags)])
+    assert np.all(status.flat[flagged] != NOT_COMPUTED)
+    # With a thread per core two chunks finish close together, so the kill may land inside
+    # the next commit: that chunk is not flagged, its cells untouched or fully written
+    # (status is written last), and the resume computes it again.
+    for i in np.flatnonzero(flags == 0):
+        s = status.flat[plan.cells(i)]
+        assert np.all(s == NOT_COMPUTED) or np.all(s != NOT_COMPUTED), i
     summary = run_sweep(cfg, spec, out, resume=True, progress=False)
-    assert summary["computed"] == 12 - np.sum(status != NOT_COMPUTED)
+    assert summary["computed"] == 12 - len(flagged)
     with h5py.File(out, "r") as a, h5py.File(ref, "r") as b:
         assert a["chunk_done"][()].all()
         for name in (*METRICS, "status", "num_steps"):
