@@ -1,7 +1,7 @@
 """The sweep grid: the ``[sweep]`` section of a config turned into a typed, validated spec.
 
     [sweep]
-    chunk_size = 1024       # cells per compiled call (default: 1024, capped by memory_mb)
+    chunk_size = 0          # cells per compiled call; 0: 1024 (exprk4) or 128 (adaptive)
     memory_mb = 1024        # memory budget of one chunk [MiB]
     series_every = 0        # also store time histories every N output steps (0: none)
 
@@ -30,7 +30,7 @@ from .config import Config, ConfigError, all_keys, load_config, parse_set, read_
 from .model import CONFIG_FIELDS
 
 SWEEP_KEYS = {"axes", "chunk_size", "memory_mb", "series_every"}
-DEFAULT_CHUNK_SIZE = 1024
+DEFAULT_CHUNK_SIZE = 0  # automatic: see gyrowave.sweep.AUTO_CHUNK_SIZE
 DEFAULT_MEMORY_MB = 1024
 TABLE_KEYS = ("hydro.", "auv.length", "auv.diameter", "auv.vcg_from_top", "auv.lcg_from_bow")
 
@@ -160,7 +160,7 @@ def sweep_spec(section: dict[str, Any], cfg: Config) -> SweepSpec:
     if isinstance(memory, bool) or not isinstance(memory, int | float) or not memory > 0 \
             or not math.isfinite(memory):
         raise ConfigError(f"sweep.memory_mb = {memory!r}: expected a number > 0 (MiB)")
-    return SweepSpec(axes=tuple(axes), chunk_size=integer("chunk_size", DEFAULT_CHUNK_SIZE, 1),
+    return SweepSpec(axes=tuple(axes), chunk_size=integer("chunk_size", DEFAULT_CHUNK_SIZE, 0),
                      memory_mb=float(memory), series_every=integer("series_every", 0, 0))
 
 

@@ -35,6 +35,10 @@ from .model import CONFIG_FIELDS, SystemParams, oscillation_frequencies, system_
 from .progress import Progress
 from .solve import METRICS, STATUS_OK, STATUS_TEXT, SolverSettings
 
+# sweep.chunk_size = 0: exprk4's per-step cost falls with the lanes of a call (258 ns at 128,
+# 170 at 1 024, one call); an adaptive solver's lanes wait for the slowest one of their
+# chunk, and its 800-cell test grid ran in 27.7 s at 128 lanes against 36.0 s at 400.
+AUTO_CHUNK_SIZE = {"exprk4": 1024, "adaptive": 128}
 BYTES_PER_SAMPLE = 9 * 8 * 4  # 9 float64 states, x4 for the solver's working copies
 
 _COMPILE_SECONDS = [0.0]  # tracing, lowering and XLA compilation in this process [s]
@@ -120,7 +124,9 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
     if cap < 1:
         raise ConfigError(f"sweep.memory_mb = {spec.memory_mb:g} MiB is too small for one "
                           f"trajectory ({samples * BYTES_PER_SAMPLE / 2**20:.2f} MiB)")
-    chunk = max(1, min(spec.chunk_size, cap, spec.n_cells))
+    size = spec.chunk_size or AUTO_CHUNK_SIZE["exprk4" if settings.solver == "exprk4"
+                                              else "adaptive"]
+    chunk = max(1, min(size, cap, spec.n_cells))
     # a fixed step costs every cell the same: keep the grid's order, so chunks are runs of
     # neighbouring cells and commit as a few hyperslabs
     order = flat if settings.solver == "exprk4" else _cost_order(cells, freqs)
