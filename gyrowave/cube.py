@@ -40,7 +40,9 @@ NOT_COMPUTED = -1
 STATUS_CODES = {NOT_COMPUTED: "not computed", **STATUS_TEXT}
 STATUS_CODES_JSON = json.dumps({str(k): v for k, v in STATUS_CODES.items()})
 SERIES_UNITS = {"precession": "rad", "power": "W"}
-INT_OUTPUTS = {"status": np.int8, "num_steps": np.int64}
+# status last: commit writes in this order, so a cell whose status is set has all its
+# metrics, even if a kill lands before the chunk's flag
+INT_OUTPUTS = {"num_steps": np.int64, "status": np.int8}
 
 
 def create(path: str | Path, cfg: Config, spec: SweepSpec, settings: SolverSettings,
@@ -163,9 +165,7 @@ class CubeWriter:
     def commit(self, chunk: int, cells: np.ndarray, results: dict[str, np.ndarray],
                series: dict[str, np.ndarray] | None = None) -> None:
         """Write the results of ``cells`` (flat indices), flush, then flag ``chunk`` done."""
-        # status last: a cell whose status is set has all its metrics, even if a kill lands
-        # before the chunk's flag
-        for name in (*METRICS, "num_steps", "status"):
+        for name in (*METRICS, *INT_OUTPUTS):
             _write_cells(self.file[name], cells, np.asarray(results[name]))
         if series:
             coords = np.stack(np.unravel_index(cells, self.spec.shape), axis=1)

@@ -34,7 +34,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from .config import ConfigError
-from .model import BETA_DOT, N_STATE, ModelParams, damping_rate, initial_state, vector_field
+from .model import (
+    BETA_DOT,
+    N_STATE,
+    WINDOW_EXTREMA,
+    ModelParams,
+    damping_rate,
+    initial_state,
+    oscillation_frequencies,
+    vector_field,
+)
 
 # phi_k(z) = sum_j z^j / (j + k)!; Taylor terms used below |z| = 1 (truncation < 1e-25).
 _TAYLOR_TERMS = 25
@@ -142,6 +151,16 @@ def check_resolution(frequencies: dict, dt: float, substeps: int,
             f">= {need}, or simulation.solver = 'tsit5' (adaptive)")
 
 
+def check_cells(cells, table, settings, coupling: str) -> dict:
+    """The configuration edge for one run or every cell of a sweep (raises ConfigError):
+    M = I55 + A55 > 0, and for exprk4 a step inside the validated range. Returns the
+    cells' :func:`gyrowave.model.oscillation_frequencies`."""
+    freqs = oscillation_frequencies(cells, table)
+    if settings.fixed_step:
+        check_resolution(freqs, settings.dt, settings.substeps, coupling)
+    return freqs
+
+
 def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_start: int,
               keep_series: bool = False):
     """One trajectory on the output grid t_i = i dt, i < n_out, reduced over its window.
@@ -154,14 +173,15 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     """
     h = dt / substeps
     ea, eb = _explicit_tableau()
-    z = -h * damping_rate(mp)
+    lam = damping_rate(mp)
+    z = -h * lam
     sa, sb = tableau(z)  # coefficients of the stiff component, one set per trajectory
     e_node = {c: jnp.exp(c * z) for c in set(NODES) | {1.0}}
 
     def rhs(t, y):
         f = vector_field(t, jnp.stack(y), mp)
         out = [f[i] for i in range(N_STATE)]
-        out[BETA_DOT] = out[BETA_DOT] - z / h * y[BETA_DOT]  # N = f - L y
+        out[BETA_DOT] = out[BETA_DOT] + lam * y[BETA_DOT]  # N = f - L y, L = -lam
         return out
 
     def combine(y, ci, coeff_e, coeff_s, ns):
@@ -190,29 +210,18 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
         y = jax.lax.fori_loop(0, substeps, lambda k, y: step(y, (i * substeps + k) * h), y)
         sample = jnp.stack(y)
         inside = i + 1 >= window_start
-        acc = jax.tree.map(lambda new, old: jnp.where(inside, new, old),
-                           _accumulate(acc, sample, mp), acc)
+        acc = {k: jnp.where(inside, combine(acc[k], quantity(sample, mp)), acc[k])
+               for k, (quantity, combine) in WINDOW_EXTREMA.items()}
         y_start = jnp.where(i + 1 == window_start, sample, y_start)
         return (y, y_start, acc), (sample if keep_series else None)
 
     y0 = tuple(initial_state()[m] for m in range(N_STATE))
     s0 = jnp.stack(y0)
-    acc0 = _accumulate(None, s0, mp)
+    acc0 = {k: quantity(s0, mp) for k, (quantity, _) in WINDOW_EXTREMA.items()}
     if window_start > 0:  # nothing seen yet: the identity of each reduction
-        acc0 = {k: jnp.full_like(v, -jnp.inf if k != "precession_min" else jnp.inf)
+        acc0 = {k: jnp.full_like(v, jnp.inf if WINDOW_EXTREMA[k][1] is jnp.minimum else -jnp.inf)
                 for k, v in acc0.items()}
     (y, y_start, acc), ys = jax.lax.scan(advance, (y0, s0, acc0), jnp.arange(n_out - 1))
     window = dict(y_start=y_start, y_end=jnp.stack(y), **acc)
     return window, (jnp.concatenate([s0[None], ys]) if keep_series else None)
 
-
-def _accumulate(acc, y, mp: ModelParams):
-    # running extrema of one output sample, as in gyrowave.solve.summarize_window
-    new = dict(peak_power=mp.pto_damping * y[3] ** 2, precession_min=y[2],
-               precession_max=y[2], pitch_amplitude=jnp.abs(y[0]))
-    if acc is None:
-        return new
-    return dict(peak_power=jnp.maximum(acc["peak_power"], new["peak_power"]),
-                precession_min=jnp.minimum(acc["precession_min"], new["precession_min"]),
-                precession_max=jnp.maximum(acc["precession_max"], new["precession_max"]),
-                pitch_amplitude=jnp.maximum(acc["pitch_amplitude"], new["pitch_amplitude"]))

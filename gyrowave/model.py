@@ -262,6 +262,17 @@ def mechanical_energy(y, p: ModelParams):
             + restoring_potential(beta, p.restoring_coefficient, p.restoring_law))
 
 
+# The extrema the statistics take over the output samples of the window: the quantity of
+# one sample (state y on the last axis) and how samples combine.
+WINDOW_EXTREMA = {
+    "peak_power": (lambda y, mp: mp.pto_damping * y[..., 3] ** 2, jnp.maximum),
+    "precession_min": (lambda y, mp: y[..., 2], jnp.minimum),
+    "precession_max": (lambda y, mp: y[..., 2], jnp.maximum),
+    "pitch_amplitude": (lambda y, mp: jnp.abs(y[..., 0]), jnp.maximum),
+}
+
+
+
 def power_bound(p: ModelParams):
     """Single-mode absorption limit |F5|^2 / (8 B55) [W] (infinite where B55 = 0)."""
     return p.excitation**2 / (8.0 * p.damping)

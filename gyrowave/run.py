@@ -23,9 +23,9 @@ import numpy as np
 from . import __version__
 from .batch import broadcast_params, solve_batch
 from .config import Config, config_from_toml, load_config, parse_set
-from .expint import check_resolution
+from .expint import check_cells
 from .hydro.table import HydroTable, load_table
-from .model import oscillation_frequencies, system_params
+from .model import system_params
 from .solve import METRIC_UNITS, METRICS, STATUS_OK, STATUS_TEXT, SolverSettings
 
 SERIES = {"t": "s", "pitch": "rad", "pitch_rate": "rad/s", "precession": "rad",
@@ -36,10 +36,8 @@ def prepare(cfg: Config, table: HydroTable | None = None) -> HydroTable:
     """The hydrodynamic table of ``cfg``, checked against it (raises ConfigError)."""
     table = load_table(cfg) if table is None else table
     table.check_omega(cfg.wave.omega)
-    freqs = oscillation_frequencies(system_params(cfg), table)  # checks M > 0
-    if cfg.simulation.solver == "exprk4":
-        settings = SolverSettings.from_config(cfg)
-        check_resolution(freqs, settings.dt, settings.substeps, cfg.simulation.coupling)
+    check_cells(system_params(cfg), table, SolverSettings.from_config(cfg),
+                cfg.simulation.coupling)
     return table
 
 

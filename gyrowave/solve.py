@@ -11,10 +11,10 @@ set by the waves and the coupled oscillation (~41 rad/s at 40 000 rpm), not by t
 stiffness. On the paper grid it is within 4.3e-4 of the tight adaptive solve in mean
 power, at 12 000 steps per cell.
 
-The diffrax solvers (``tsit5`` by default among them; ``dopri8``; ``kvaerno5``) are
-adaptive, with PID step control at ``rtol``/``atol``: the tight reference. Tsit5 rides the
-explicit stability limit at the stiff corner (~2 ms steps, 110 000 per 200 s cell); Kvaerno5
-(implicit ESDIRK) took more steps than that and ran ~30x slower there.
+The diffrax solvers (``tsit5``, ``dopri8``, ``kvaerno5``) are adaptive, with PID step
+control at ``rtol``/``atol``: the tight reference. Tsit5 rides the explicit stability limit
+at the stiff corner (~2 ms steps, 110 000 per 200 s cell); Kvaerno5 (implicit ESDIRK) took
+more steps than that and ran ~30x slower there.
 """
 
 from __future__ import annotations
@@ -26,7 +26,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import expint
-from .model import ModelParams, initial_state, mechanical_energy, power_bound, vector_field
+from .model import (
+    WINDOW_EXTREMA,
+    ModelParams,
+    initial_state,
+    mechanical_energy,
+    power_bound,
+    vector_field,
+)
 
 # Status codes stored with every result.
 STATUS_OK = 0
@@ -56,6 +63,11 @@ class SolverSettings:
     atol: float = 1e-9
     max_steps: int = 2_000_000
     substeps: int = 3
+
+    @property
+    def fixed_step(self) -> bool:
+        """True for exprk4 (every cell takes the same steps; no save buffers)."""
+        return self.solver == "exprk4"
 
     @classmethod
     def from_config(cls, cfg) -> SolverSettings:
@@ -101,12 +113,12 @@ def _status(sol, finite):
 
 
 def summarize_window(ys, mp: ModelParams) -> dict:
-    """What the statistics need of the output samples of the window, ``ys`` (n, 9):
-    the end states and the extrema over the samples. The exponential integrator
-    accumulates the same quantities while it runs (:func:`gyrowave.expint.integrate`)."""
-    return dict(y_start=ys[0], y_end=ys[-1], peak_power=jnp.max(mp.pto_damping * ys[:, 3] ** 2),
-                precession_min=jnp.min(ys[:, 2]), precession_max=jnp.max(ys[:, 2]),
-                pitch_amplitude=jnp.max(jnp.abs(ys[:, 0])))
+    """What the statistics need of the output samples of the window, ``ys`` (n, 9): the
+    end states and the :data:`WINDOW_EXTREMA`. The exponential integrator accumulates the
+    same quantities while it runs (:func:`gyrowave.expint.integrate`)."""
+    extrema = {k: combine.reduce(quantity(ys, mp), axis=0)
+               for k, (quantity, combine) in WINDOW_EXTREMA.items()}
+    return dict(y_start=ys[0], y_end=ys[-1], **extrema)
 
 
 def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
@@ -159,14 +171,14 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True) -> 
     """Solve one trajectory: statistics, status, steps and, with ``full_series``, the
     state at every output time ``ys`` (n_out, 9).
 
-    ``s.solver == "exprk4"`` integrates with the fixed-step exponential method of
+    ``s.fixed_step`` (exprk4) integrates with the fixed-step exponential method of
     :mod:`gyrowave.expint` and reduces the window while it runs; the diffrax solvers save
     the window's output samples and reduce them after (the step sequence does not depend
     on the output times). Not jitted itself; wrap with :func:`jax.jit` (``s`` static) or
     vmap it. A failed solve has status != 0 and NaN statistics (never a number).
     """
     i0 = s.window_start
-    if s.solver == "exprk4":
+    if s.fixed_step:
         window, ys = expint.integrate(mp, s.dt, s.substeps, s.n_out, i0, full_series)
         num_steps = jnp.asarray((s.n_out - 1) * s.substeps)
         finite = jnp.all(jnp.isfinite(window["y_end"]))
@@ -179,7 +191,7 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True) -> 
     stats = statistics(window, mp, s)
     finite = finite & jnp.all(
         jnp.stack([jnp.isfinite(v) for k, v in stats.items() if k != "power_bound"]))
-    status = (jnp.where(finite, STATUS_OK, STATUS_NON_FINITE) if s.solver == "exprk4"
+    status = (jnp.where(finite, STATUS_OK, STATUS_NON_FINITE) if s.fixed_step
               else _status(sol, finite))
     status = jnp.where((status == STATUS_OK) & (jnp.abs(stats["integration_error"]) > AUDIT_LIMIT),
                        STATUS_INACCURATE, status)

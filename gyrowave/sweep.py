@@ -28,17 +28,17 @@ import numpy as np
 from . import cube
 from .batch import broadcast_params, precompile, solve_batch
 from .config import Config, ConfigError
-from .expint import check_resolution
+from .expint import check_cells
 from .grid import SweepSpec
 from .hydro.table import HydroTable, load_table
-from .model import CONFIG_FIELDS, SystemParams, oscillation_frequencies, system_params
+from .model import CONFIG_FIELDS, SystemParams, system_params
 from .progress import Progress
 from .solve import METRICS, STATUS_OK, STATUS_TEXT, SolverSettings
 
 # sweep.chunk_size = 0: exprk4's per-step cost falls with the lanes of a call (258 ns at 128,
 # 170 at 1 024, one call); an adaptive solver's lanes wait for the slowest one of their
 # chunk, and its 800-cell test grid ran in 27.7 s at 128 lanes against 36.0 s at 400.
-AUTO_CHUNK_SIZE = {"exprk4": 1024, "adaptive": 128}
+AUTO_CHUNK_SIZE = {"fixed": 1024, "adaptive": 128}
 BYTES_PER_SAMPLE = 9 * 8 * 4  # 9 float64 states, x4 for the solver's working copies
 
 _COMPILE_SECONDS = [0.0]  # tracing, lowering and XLA compilation in this process [s]
@@ -111,12 +111,10 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
     flat = np.arange(spec.n_cells)
     cells = broadcast_params(base, {CONFIG_FIELDS[k]: v
                                     for k, v in spec.cell_values(flat).items()}, n=len(flat))
-    freqs = oscillation_frequencies(cells, table)  # checks M = I55 + A55 > 0 on every cell
-    if settings.solver == "exprk4":
-        check_resolution(freqs, settings.dt, settings.substeps, cfg.simulation.coupling)
+    freqs = check_cells(cells, table, settings, cfg.simulation.coupling)
     if spec.series_every:
         samples = settings.n_out
-    elif settings.solver == "exprk4":
+    elif settings.fixed_step:
         samples = 4  # reduced while integrating: stage values and coefficients only
     else:
         samples = settings.n_out - settings.window_start
@@ -124,12 +122,11 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
     if cap < 1:
         raise ConfigError(f"sweep.memory_mb = {spec.memory_mb:g} MiB is too small for one "
                           f"trajectory ({samples * BYTES_PER_SAMPLE / 2**20:.2f} MiB)")
-    size = spec.chunk_size or AUTO_CHUNK_SIZE["exprk4" if settings.solver == "exprk4"
-                                              else "adaptive"]
+    size = spec.chunk_size or AUTO_CHUNK_SIZE["fixed" if settings.fixed_step else "adaptive"]
     chunk = max(1, min(size, cap, spec.n_cells))
     # a fixed step costs every cell the same: keep the grid's order, so chunks are runs of
     # neighbouring cells and commit as a few hyperslabs
-    order = flat if settings.solver == "exprk4" else _cost_order(cells, freqs)
+    order = flat if settings.fixed_step else _cost_order(cells, freqs)
     return Plan(spec, table, settings, base, order, chunk)
 
 

@@ -14,14 +14,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import random_cells
 from hypothesis import HealthCheck, assume, given, settings
-from hypothesis import strategies as st
 
 import gyrowave
 from gyrowave import fastmath
 from gyrowave.batch import broadcast_params, solve_batch
 from gyrowave.config import ConfigError, load_config
-from gyrowave.expint import MAX_PHASE_PER_STEP, check_resolution, phi_functions
+from gyrowave.expint import MAX_PHASE_PER_STEP, check_cells, check_resolution, phi_functions
 from gyrowave.model import (
     BETA_DOT,
     N_STATE,
@@ -142,19 +142,13 @@ def test_stable_far_beyond_the_explicit_limit(cells):
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow],
           derandomize=True)
-@given(omega=st.floats(0.88, 5.7), log_bg=st.floats(-1.0, 1.0), rpm=st.floats(5000, 40000),
-       amplitude=st.floats(0.02, 0.2), c=st.floats(0.0, 10.0),
-       law=st.sampled_from(["sine", "linear", "none"]), pto_inertia=st.floats(0.003, 0.01))
-def test_energy_balance_closes_at_the_default_step(
-        table, omega, log_bg, rpm, amplitude, c, law, pto_inertia):
+@given(cell=random_cells(pto_inertia_min=0.003))
+def test_energy_balance_closes_at_the_default_step(table, cell):
     """For the conservative coupling the residual is pure integration error: at most 3.9e-5
     on the paper grid; here below 1e-4 wherever the resolution guard accepts the step."""
-    cfg = load_config(None, [f"wave.omega={omega}", f"pto.damping={10**log_bg}",
-                             f"flywheel.spin_rpm={rpm}", f"wave.amplitude={amplitude}",
-                             f"pto.restoring_coefficient={c}", f"pto.restoring_law='{law}'",
-                             f"pto.inertia={pto_inertia}"])
+    cfg = load_config(None).replace(**cell)
     try:
-        check_resolution(oscillation_frequencies(system_params(cfg), table), 0.05, 3)
+        check_cells(system_params(cfg), table, SolverSettings(), "conservative")
     except ConfigError:
         assume(False)
     out = solve_batch(broadcast_params(system_params(cfg), {}, n=1), table, SolverSettings())

@@ -11,8 +11,8 @@
 
 import numpy as np
 import pytest
+from conftest import random_cells
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from gyrowave.analytic import r_squared, ramped_response, steady_state
 from gyrowave.batch import broadcast_params, solve_batch
@@ -98,17 +98,11 @@ def test_no_gyroscope_steady_state_where_the_transient_has_decayed(table, no_gyr
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow],
           derandomize=True)
-@given(omega=st.floats(0.88, 5.7), log_bg=st.floats(-1.0, 1.0), rpm=st.floats(5000, 40000),
-       amplitude=st.floats(0.02, 0.2), c=st.floats(0.0, 10.0),
-       law=st.sampled_from(["sine", "linear", "none"]), pto_inertia=st.floats(0.001, 0.01))
-def test_energy_balance_closes_for_the_conservative_coupling(
-        table, omega, log_bg, rpm, amplitude, c, law, pto_inertia):
+@given(cell=random_cells())
+def test_energy_balance_closes_for_the_conservative_coupling(table, cell):
     """dE = W - D - E_pto over the window (in-solve quadratures, not sampled), and the mean
     power never exceeds the absorption limit."""
-    out = _run(table, **{"wave.omega": omega, "pto.damping": 10**log_bg,
-                         "flywheel.spin_rpm": rpm, "wave.amplitude": amplitude,
-                         "pto.restoring_coefficient": c, "pto.restoring_law": law,
-                         "pto.inertia": pto_inertia})
+    out = _run(table, **cell)
     assert out["status"] == STATUS_OK
     assert abs(out["energy_residual"]) < 1e-6
     assert out["mean_power"] <= out["power_bound"]
