@@ -67,15 +67,18 @@ def broadcast_params(base: SystemParams, values: Mapping[str, np.ndarray],
     return SystemParams(**fields, **static)
 
 
-def _lane(sp: SystemParams, table: HydroTable, settings: SolverSettings,
-          with_series: bool) -> dict:
-    return trajectory(resolve(sp, table), settings, full_series=with_series)
+def _compiled(settings: SolverSettings) -> tuple[SolverSettings, np.ndarray]:
+    # The static part of the settings and the exprk4 substeps, passed traced: every step
+    # size shares one compiled program (the default conservative and published steps, a
+    # convergence study's steps).
+    return dataclasses.replace(settings, substeps=0), np.asarray(settings.substeps, np.int32)
 
 
 @eqx.filter_jit
 def _solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings,
-                 with_series: bool) -> dict:
-    return jax.vmap(lambda sp: _lane(sp, table, settings, with_series))(sps)
+                 substeps, with_series: bool) -> dict:
+    return jax.vmap(lambda sp: trajectory(resolve(sp, table), settings, full_series=with_series,
+                                          substeps=substeps))(sps)
 
 
 _PRECOMPILED: set = set()  # (lanes, settings, series) compiled in this process
@@ -90,26 +93,37 @@ def precompile(sps: SystemParams, table: HydroTable, settings: SolverSettings, *
     already compiled that shape and settings): the one compilation a sweep waits for.
     """
     sps, _ = _pad(sps)
-    key = (len(np.atleast_1d(sps.omega)), sps.restoring_law, repr(settings), bool(with_series),
-           len(np.atleast_1d(table.omega)))
+    static, substeps = _compiled(settings)
+    key = (len(np.atleast_1d(sps.omega)), sps.restoring_law, sps.first_order, sps.roll,
+           repr(static), bool(with_series), len(np.atleast_1d(table.omega)))
     if key in _PRECOMPILED:
         return 0.0
     t0 = time.perf_counter()
     with jax.enable_x64(True):
-        _solve_batch.lower(sps, table, settings, bool(with_series)).compile()
+        _solve_batch.lower(sps, table, static, substeps, bool(with_series)).compile()
     _PRECOMPILED.add(key)
     return time.perf_counter() - t0
 
 
 def solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings, *,
-                with_series: bool = False) -> dict[str, np.ndarray]:
+                with_series: bool = False, lanes_per_call: int | None = None
+                ) -> dict[str, np.ndarray]:
     """Solve every lane of ``sps``; returns numpy arrays of :data:`OUTPUTS` over the lanes.
 
     Float64 is enabled for the call. ``with_series`` also returns ``ys`` (n, n_out, 9).
     A failed lane has ``status != 0`` and NaN metrics; the others are unaffected. The call
     is padded to :func:`padded_lanes` lanes; only the n asked for are returned.
+    ``lanes_per_call`` (a multiple of LANE_MULTIPLE): solve in calls of that many lanes
+    instead, so that batches of any size share one compiled program (the figures' runs
+    share ``simulate``'s 8 lanes).
     """
+    n = len(np.atleast_1d(sps.omega))
+    if lanes_per_call is not None and n > lanes_per_call:
+        cut = [jax.tree_util.tree_map(lambda v, a=a: np.asarray(v)[a:a + lanes_per_call], sps)
+               for a in range(0, n, lanes_per_call)]
+        parts = [solve_batch(c, table, settings, with_series=with_series) for c in cut]
+        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     sps, n = _pad(sps)
     with jax.enable_x64(True):
-        out = _solve_batch(sps, table, settings, bool(with_series))
+        out = _solve_batch(sps, table, *_compiled(settings), bool(with_series))
         return {k: np.asarray(v)[:n] for k, v in out.items()}

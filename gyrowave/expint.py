@@ -32,7 +32,6 @@ import math
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from .model import (
     BETA_DOT,
@@ -49,6 +48,7 @@ from .model import (
 _TAYLOR_TERMS = 25
 
 
+@jax.jit
 def phi_functions(z):
     """(phi_1, phi_2, phi_3)(z) for real z <= 0, stable for every z (arrays allowed).
 
@@ -81,8 +81,12 @@ def tableau(z):
     Each is a function of z; the stage i value is e^{c_i z} y + h sum_j a[i][j] N_j and
     the step is e^z y + h sum_j b[j] N_j, with c = :data:`NODES`.
     """
-    p1, p2, p3 = phi_functions(z)
-    q1, q2, q3 = phi_functions(0.5 * z)
+    return _coefficients(phi_functions(z), phi_functions(0.5 * z))
+
+
+def _coefficients(p, q):
+    # the tableau from (phi_1, phi_2, phi_3) at z and at z / 2
+    (p1, p2, p3), (q1, q2, q3) = p, q
     a52 = 0.5 * q2 - p3 + 0.25 * p2 - 0.5 * q3
     a54 = 0.25 * q2 - a52
     a = ((),
@@ -95,11 +99,10 @@ def tableau(z):
 
 
 def _explicit_tableau():
-    # The tableau at z = 0 (a classical RK4), as Python floats so XLA folds them.
-    with jax.ensure_compile_time_eval():
-        a, b = tableau(np.float64(0.0))
-        return (tuple(tuple(float(v) for v in row) for row in a),
-                tuple(float(v) for v in b))
+    # The tableau at z = 0 (a classical RK4), phi_k(0) = 1/k!, as Python floats so XLA
+    # folds them.
+    phi0 = tuple(1.0 / math.factorial(k) for k in (1, 2, 3))
+    return _coefficients(phi0, phi0)
 
 
 # Largest omega h [rad] of the fastest non-stiff oscillation at which the method is
@@ -141,8 +144,8 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     the output samples i >= ``window_start``, accumulated while integrating (no history is
     kept), and ``ys`` the observed states (:func:`gyrowave.model.observed`) at every output
     time (n_out, 9 or 11) if ``keep_series``, else None. ``dt`` [s] is the output step,
-    ``substeps`` the integration steps per output
-    step. Not jitted itself; vmap over ``mp``.
+    ``substeps`` the integration steps per output step (an int, or a traced integer:
+    one compiled program then serves every step). Not jitted itself; vmap over ``mp``.
 
     ``passive``: None, or the state slots (quadratures, 4 to 8) whose derivatives nobody
     asks for: those, and the window's running extrema and sums, then carry no tangent
@@ -164,26 +167,31 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
         return [jax.lax.stop_gradient(o) if m in (passive or ()) else o
                 for m, o in enumerate(out)]
 
+    def times_h(row):  # h a_j, once per trajectory; None for a zero explicit weight
+        return tuple(None if isinstance(w, float) and w == 0.0 else h * w for w in row)
+
+    hea, hsa = [times_h(r) for r in ea], [times_h(r) for r in sa]
+    heb, hsb = times_h(eb), times_h(sb)
+
     def combine(y, ci, coeff_e, coeff_s, ns):
-        # e^{c z} y + h sum_j a_j N_j, componentwise (only BETA_DOT is exponential)
+        # e^{c z} y + sum_j (h a_j) N_j, componentwise (only BETA_DOT is exponential)
         out = []
         for m in range(n_state):
             stiff = m == BETA_DOT
             acc = e_node[ci] * y[m] if stiff else y[m]
             for j, n_j in enumerate(ns):
                 w = coeff_s[j] if stiff else coeff_e[j]
-                if isinstance(w, float) and w == 0.0:
-                    continue
-                acc = acc + h * w * n_j[m]
+                if w is not None:
+                    acc = acc + w * n_j[m]
             out.append(acc)
         return tuple(out)
 
     def step(y, t):
         ns = []
         for i, ci in enumerate(NODES):
-            u = y if i == 0 else combine(y, ci, ea[i], sa[i], ns)
+            u = y if i == 0 else combine(y, ci, hea[i], hsa[i], ns)
             ns.append(rhs(t + ci * h, u))
-        return combine(y, 1.0, eb, sb, ns)
+        return combine(y, 1.0, heb, hsb, ns)
 
     def advance(carry, i):  # from output time i to i + 1; one loop, so one compiled step
         y, y_start, acc = carry

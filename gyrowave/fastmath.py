@@ -58,6 +58,11 @@ def sincos(x):
     Its derivative is the exact one, (cos x, -sin x) dx, from the same values: the
     tuner's forward-mode gradients would otherwise differentiate the polynomial and the
     quadrant selects (2x the cost of the primal per tangent)."""
+    return _sincos(x)
+
+
+@jax.jit
+def _sincos(x):
     x = jnp.where(jnp.abs(x) <= MAX_ARG, x, jnp.nan)
     j = jnp.round(x * (2.0 / math.pi))
     r = ((x - j * _C1) - j * _C2) - j * _C3  # x - j pi/2, |r| <= pi/4 (to rounding)

@@ -350,6 +350,7 @@ def observed(y, p: ModelParams):
     return y.at[..., BETA_DOT].set(precession_rate(y, p))
 
 
+@jax.jit
 def vector_field(t, y, p: ModelParams):
     """dy/dt for the state of this module's docstring: a pure function of (t, y, args)."""
     phi, phi_dot, beta = y[0], y[1], y[2]

@@ -231,7 +231,8 @@ QUADRATURE_SLOT = {"mean_power": 6, "rms_power": 7}
 
 
 def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
-               adjoint=None, differentiated: tuple[str, ...] | None = None) -> dict:
+               adjoint=None, differentiated: tuple[str, ...] | None = None,
+               substeps=None) -> dict:
     """Solve one trajectory: statistics, status, steps and, with ``full_series``, the
     observed state (:func:`gyrowave.model.observed`) at every output time ``ys``
     (n_out, 9, or 11 with free roll).
@@ -246,15 +247,16 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
     ``differentiated``: with exprk4, the metrics of :data:`QUADRATURE_SLOT` (and the
     series) whose derivatives are wanted; the other quadratures and the window's running
     reductions then carry no tangent (their values are unchanged; their derivatives are
-    zero). None: every output differentiable.
+    zero). None: every output differentiable. ``substeps``: exprk4's steps per output
+    step, in place of ``s.substeps`` (may be traced: one compiled program for every step).
     """
     i0 = s.window_start
     if s.fixed_step:
         passive = None if differentiated is None else tuple(
             sorted(set(range(4, N_STATE)) - {QUADRATURE_SLOT[k] for k in differentiated}))
-        window, ys = expint.integrate(mp, s.dt, s.substeps, s.n_out, i0, full_series,
-                                      passive)
-        num_steps = jnp.asarray((s.n_out - 1) * s.substeps)
+        substeps = s.substeps if substeps is None else substeps
+        window, ys = expint.integrate(mp, s.dt, substeps, s.n_out, i0, full_series, passive)
+        num_steps = jnp.asarray((s.n_out - 1) * substeps)
         finite = jnp.all(jnp.isfinite(window["y_end"]))
     else:
         first = 0 if full_series else i0

@@ -27,7 +27,7 @@ def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
     """
     import jax
 
-    from ..batch import broadcast_params, solve_batch
+    from ..batch import LANE_MULTIPLE, broadcast_params, solve_batch
     try:  # the configuration edge (gyrowave.edge once merged; gyrowave.expint before)
         from ..edge import check_cells
     except ImportError:
@@ -50,7 +50,9 @@ def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
         lanes = broadcast_params(system_params(cfg),
                                  {CONFIG_FIELDS[k]: v for k, v in values.items()}, n=n)
         check_cells(lanes, table, settings, cfg.simulation.coupling)
-        out = solve_batch(lanes, table, settings, with_series=True)
+        # in calls of simulate's size: every figure shares its compiled program
+        out = solve_batch(lanes, table, settings, with_series=True,
+                          lanes_per_call=LANE_MULTIPLE)
     ys = np.asarray(out["ys"])
     damping = np.asarray(lanes.pto_damping)[:, None]
     res = dict(t=np.asarray(settings.ts), pitch=ys[..., 0], pitch_rate=ys[..., 1],
