@@ -371,12 +371,16 @@ def evaluate(problem: Problem, u, args):
     per = padded_lanes(-(-n // calls))
     calls = -(-n // per)
 
+    u = np.asarray(u)
+
     def part(j):  # on a pool thread too: enable_x64 is per thread
+        # the lanes are cut on the host (numpy): no small XLA program per cut
         idx = np.minimum(np.arange(j * per, (j + 1) * per), n - 1)
         with jax.enable_x64(True):
-            sub = tuple(a if ax is None or a is None else jax.tree.map(lambda v: v[idx], a)
+            sub = tuple(a if ax is None or a is None
+                        else jax.tree.map(lambda v: np.asarray(v)[idx], a)
                         for a, ax in zip(args, _ARG_AXES))
-            return jax.block_until_ready(_evaluate_batch(problem, u[idx], sub))
+            return jax.tree.map(np.asarray, _evaluate_batch(problem, u[idx], sub))
 
     key = (problem, per)
     first = [] if key in _COMPILED or calls == 1 else [part(0)]
@@ -384,10 +388,7 @@ def evaluate(problem: Problem, u, args):
     rest = range(len(first), calls)
     outs = first + (list(_pool(threads).map(part, rest)) if len(rest) > 1
                     else [part(j) for j in rest])
-    with jax.enable_x64(True):
-        if len(outs) == 1:
-            return jax.tree.map(lambda v: v[:n], outs[0])
-        return jax.tree.map(lambda *v: jnp.concatenate(v)[:n], *outs)
+    return jax.tree.map(lambda *v: np.concatenate(v)[:n], *outs)
 
 
 _POOLS: dict = {}
@@ -541,12 +542,12 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
                 # 1 / scale, and the multipliers are still 0)
                 p0 = np.asarray(aux["objective"])
                 new = np.where(np.isfinite(p0) & (p0 > 0), p0, np.asarray(a[2]))
-                fac = jnp.asarray(1.0 / np.asarray(a[2]) - 1.0 / new)
+                fac = 1.0 / np.asarray(a[2]) - 1.0 / new
                 loss = loss + aux["objective"] * fac
-                dobj = jnp.where(jnp.isfinite(aux["grad_objective_u"]),
-                                 aux["grad_objective_u"], 0.0)
+                dobj = np.where(np.isfinite(aux["grad_objective_u"]),
+                                aux["grad_objective_u"], 0.0)
                 aux = dict(aux, grad_u=aux["grad_u"] + dobj * fac[:, None])
-                loss = jnp.where(aux["status"] == 0, loss, FAILED_LOSS)
+                loss = np.where(aux["status"] == 0, loss, FAILED_LOSS)
                 args = (args[0], args[1], jnp.asarray(new), None, None)
                 a = (args[0], args[1], args[2], jnp.asarray(lam), jnp.asarray(mu))
                 # a start on a bound (START_MARGIN inside) whose objective rises inward:
@@ -785,8 +786,13 @@ def _split_overrides(overrides) -> tuple[list[str], dict[str, Any]]:
 
 def _power_scale(sp: SystemParams, table) -> np.ndarray:
     with jax.enable_x64(True):
-        mp = jax.vmap(lambda p: resolve(p, table))(sp)
-        return np.asarray(mp.excitation**2 / (8.0 * mp.damping))
+        return np.asarray(_power_scale_batch(sp, table))
+
+
+@eqx.filter_jit
+def _power_scale_batch(sp: SystemParams, table):
+    mp = jax.vmap(lambda p: resolve(p, table))(sp)
+    return mp.excitation**2 / (8.0 * mp.damping)
 
 
 def tune(config: Config | str | Path | None = None,
