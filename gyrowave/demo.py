@@ -21,6 +21,8 @@
 
 from __future__ import annotations
 
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +30,10 @@ import numpy as np
 from .config import ConfigError, load_config
 from .grid import sweep_spec
 
+# cells per compiled call of every demo sweep: the grid and the published plane (250 cells)
+# then share one compiled program
+CHUNK = 256
+READINGS = ("conservative", "literal", "published")
 HEADLINE = ["wave.omega=4.76", "pto.damping=0.3", "flywheel.spin_rpm=30000"]
 PAPER_GRID = {"axes": {
     "wave.omega": {"start": 0.88, "stop": 5.7, "num": 50},
@@ -49,19 +55,89 @@ def _sweep(cfg, spec, path: Path, progress):
         return run_sweep(cfg, spec, path, overwrite=True, progress=progress)
 
 
+class _Stopped(Exception):
+    """The demo's main thread stopped (Ctrl-C or an error): the helpers stop too."""
+
+
+def _warm_up(cfg) -> None:
+    """Compile the sweep program of ``cfg`` (the literal reading: its first-order form is
+    a program of its own) while the main thread compiles the grid's."""
+    from .batch import broadcast_params, precompile
+    from .edge import prepare
+
+    plan = prepare(cfg)
+    precompile(broadcast_params(plan.params, {}, n=CHUNK), plan.table, plan.settings)
+
+
+def _schedule(cube_path: Path, out: Path, stop: threading.Event):
+    from .tuner import tune
+
+    def check(*_):  # called every iteration
+        if stop.is_set():
+            raise _Stopped
+
+    sched = tune(None, tune=SCHEDULE_TUNE, source=cube_path, per="wave.omega", progress=check)
+    sched.to_hdf5(out / "schedule.h5")
+    return sched
+
+
+def _draw(make, path: Path, *args, **kw):
+    from . import plots
+
+    fig = make(*args, **kw)
+    data = getattr(fig, "gyrowave_data", None)
+    return plots.save(fig, path), data
+
+
 def run_demo(out: Path, progress: bool | None = None) -> int:
+    """The whole study (module docstring) into ``out``; returns the exit status (1 if a
+    cell or run failed, or the schedule fell below a grid cell).
+
+    Once the grid is swept, two helper threads work beside this one, so that a CPU
+    compiles, tunes or draws while the other computes: ``tuner`` tunes the schedule from
+    the cube, ``draw`` renders the figures (the only thread that uses matplotlib). Ctrl-C
+    or an error stops them at their next step.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    stop = threading.Event()
+    with ThreadPoolExecutor(1, "gyrowave-demo-tuner") as tuner, \
+            ThreadPoolExecutor(1, "gyrowave-demo-draw") as draw:
+        try:
+            return _study(out, progress, tuner, draw, stop)
+        except BaseException:
+            stop.set()
+            for pool in (tuner, draw):
+                pool.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
+def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
     from . import plots
     from .api import open_cube
     from .run import simulate
     from .sweeper import summary_line
 
-    out.mkdir(parents=True, exist_ok=True)
     cfg = load_config()
-    spec = sweep_spec(PAPER_GRID, cfg)
+    readings = {c: cfg.replace(**{"simulation.coupling": c}) for c in READINGS}
+    tuner.submit(_warm_up, readings["literal"])
+    spec = sweep_spec({**PAPER_GRID, "chunk_size": CHUNK}, cfg)
     cube_path = out / "paper_grid.h5"
     summary = _sweep(cfg, spec, cube_path, progress)
     print(summary_line(summary, cube_path))
-    figures = [plots.save(plots.power_map(cube_path), out / "power_map.png")]
+    figures = [draw.submit(_draw, plots.power_map, out / "power_map.png", cube_path)]
+    scheduled = tuner.submit(_schedule, cube_path, out, stop)
+
+    results = {}
+    for coupling in READINGS:
+        r = simulate(load_config(None, [*HEADLINE, f"simulation.coupling={coupling}"]))
+        path = out / f"run_{coupling}.h5"
+        r.to_hdf5(path)
+        results[coupling] = r
+        print(f"{r.summary_line()} -> {path}")
+    labels = {f"{plots.style.COUPLING_NAMES[c]}": r for c, r in results.items()}
+    low = draw.submit(_draw, plots.low_frequency, out / "low_frequency.png",
+                      overrides=LOW_FREQUENCY, dampings=(LOW_FREQUENCY_DAMPING, 1.0))
+    figures += [draw.submit(_draw, plots.response, out / "response.png", labels), low]
 
     # every other omega and B_g of the 40 000 rpm plane, again in the published and the
     # literal readings (the published automatic step is 4x finer, so the full plane would
@@ -72,41 +148,25 @@ def run_demo(out: Path, progress: bool | None = None) -> int:
              "flywheel.spin_rpm": [COUPLING_RPM]}
     planes, summaries = {}, [summary]
     for reading in ("published", "literal"):
-        r_cfg = cfg.replace(**{"simulation.coupling": reading})
+        r_cfg = readings[reading]
         r_path = out / f"{reading}_{COUPLING_RPM:.0f}rpm.h5"
-        r_summary = _sweep(r_cfg, sweep_spec({"axes": plane}, r_cfg), r_path, progress)
+        r_spec = sweep_spec({"axes": plane, "chunk_size": CHUNK}, r_cfg)
+        r_summary = _sweep(r_cfg, r_spec, r_path, progress)
         print(summary_line(r_summary, r_path))
         planes[reading], summaries = r_path, [*summaries, r_summary]
     if COUPLING_RPM in cons["flywheel.spin_rpm"].values:
         cons_plane = cons.sel({"wave.omega": plane["wave.omega"],
                                "pto.damping": plane["pto.damping"],
                                "flywheel.spin_rpm": [COUPLING_RPM]})
-        figures.append(plots.save(plots.coupling({"conservative": cons_plane,
-                                                  **{k: open_cube(v)
-                                                     for k, v in planes.items()}}),
-                                  out / "coupling.png"))
+        cubes = {"conservative": cons_plane, **{k: open_cube(v) for k, v in planes.items()}}
+        figures.append(draw.submit(_draw, plots.coupling, out / "coupling.png", cubes))
 
-    results = {}
-    for coupling in ("conservative", "literal", "published"):
-        r = simulate(load_config(None, [*HEADLINE, f"simulation.coupling={coupling}"]))
-        path = out / f"run_{coupling}.h5"
-        r.to_hdf5(path)
-        results[coupling] = r
-        print(f"{r.summary_line()} -> {path}")
-    labels = {f"{plots.style.COUPLING_NAMES[c]}": r for c, r in results.items()}
-    figures.append(plots.save(plots.response(labels), out / "response.png"))
-
-    low = plots.low_frequency(overrides=LOW_FREQUENCY, dampings=(LOW_FREQUENCY_DAMPING, 1.0))
-    low_data = low.gyrowave_data
-    figures.append(plots.save(low, out / "low_frequency.png"))
-
-    from .tuner import tune
-
-    sched = tune(None, tune=SCHEDULE_TUNE, source=cube_path, per="wave.omega")
-    sched_path = out / "schedule.h5"
-    sched.to_hdf5(sched_path)
-    print(f"{sched.summary_line()} -> {sched_path}")
-    figures.append(plots.save(plots.schedule(sched_path), out / "schedule.png"))
+    sched = scheduled.result()
+    print(f"{sched.summary_line()} -> {out / 'schedule.h5'}")
+    figures.append(draw.submit(_draw, plots.schedule, out / "schedule.png",
+                               out / "schedule.h5"))
+    low_data = low.result()[1]
+    paths = [f.result()[0] for f in figures]
 
     best = summary.get("best")
     if best:
@@ -129,7 +189,7 @@ def run_demo(out: Path, progress: bool | None = None) -> int:
     print(f"schedule: tuned at each of {len(gain)} frequencies, {np.nanmin(gain):.4f} to "
           f"{np.nanmax(gain):.4f} x the grid's best cell there (most at wave.omega = "
           f"{sched.per[1][k]:g} rad/s: {sched.mean_power[k]:.3g} W)")
-    print("figures: " + ", ".join(str(f) for f in figures))
+    print("figures: " + ", ".join(str(f) for f in paths))
     failed = sum(sum(s["failed"].values()) for s in summaries)
     ok = all(r.ok for r in results.values()) and bool(np.all(gain >= 1.0))
     return 0 if failed == 0 and ok else 1
