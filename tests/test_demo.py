@@ -69,3 +69,36 @@ def test_demo_writes_cube_runs_figures_and_the_headline(small_grid, tmp_path, ca
     assert "computed in" not in again  # none recomputed
     with h5py.File(out / "paper_grid.h5", "r") as f:
         assert f.attrs["cells_computed"] == 8 and f.attrs["runs"] == 2  # a no-op resume adds 0
+
+
+def test_an_interrupted_demo_stops_its_helpers(small_grid, tmp_path, monkeypatch):
+    """Ctrl-C in the main thread (here at the headline run, once the schedule's tuning has
+    begun on its helper thread) stops the demo: the tuner stops at its next iteration
+    instead of finishing and writing the schedule, and the interruption reaches the
+    caller."""
+    import threading
+
+    from gyrowave import run, tuner
+
+    tuning = threading.Event()
+    real_tune, real_simulate = tuner.tune, run.simulate
+
+    def tune(*args, progress=None, **kw):
+        def iteration(*a):
+            tuning.set()
+            return progress(*a)
+        return real_tune(*args, progress=iteration, **kw)
+
+    def simulate(*args, **kw):
+        if threading.current_thread() is threading.main_thread():
+            assert tuning.wait(timeout=300)
+            raise KeyboardInterrupt
+        return real_simulate(*args, **kw)
+
+    monkeypatch.setattr(tuner, "tune", tune)
+    monkeypatch.setattr(run, "simulate", simulate)
+    out = tmp_path / "demo"
+    with pytest.raises(KeyboardInterrupt):
+        demo.run_demo(out, progress=False)
+    assert (out / "paper_grid.h5").exists()  # the grid was swept and kept (resumable)
+    assert not (out / "schedule.h5").exists()  # the tuner stopped, nothing written
