@@ -3,7 +3,8 @@
 There is no second copy of the physics here: a batch is a :class:`SystemParams` whose leaves
 carry a leading axis, each lane is resolved against the table and solved by
 :func:`gyrowave.solve.trajectory`, and the batch is reduced to its metrics inside the same
-compiled call. One compiled function serves every batch of the same size and settings.
+compiled call. One compiled function serves every batch of the same size and settings, the
+exprk4 step (``substeps``, passed traced) excepted: every step shares it.
 """
 
 from __future__ import annotations

@@ -59,14 +59,17 @@ class _Stopped(Exception):
     """The demo's main thread stopped (Ctrl-C or an error): the helpers stop too."""
 
 
-def _warm_up(cfg) -> None:
-    """Compile the sweep program of ``cfg`` (the literal reading: its first-order form is
-    a program of its own) while the main thread compiles the grid's."""
+def _warm_up(readings: dict, per_values: int) -> None:
+    """While the main thread compiles and sweeps the grid, compile what follows it: the
+    literal reading's sweep program (its first-order form is a program of its own) and the
+    schedule's forward-mode evaluation (``per_values`` lanes, one start each)."""
     from .batch import broadcast_params, precompile
     from .edge import prepare
+    from .tuner import warm_up
 
-    plan = prepare(cfg)
+    plan = prepare(readings["literal"])
     precompile(broadcast_params(plan.params, {}, n=CHUNK), plan.table, plan.settings)
+    warm_up(readings["conservative"], SCHEDULE_TUNE, lanes=per_values)
 
 
 def _schedule(cube_path: Path, out: Path, stop: threading.Event):
@@ -93,10 +96,10 @@ def run_demo(out: Path, progress: bool | None = None) -> int:
     """The whole study (module docstring) into ``out``; returns the exit status (1 if a
     cell or run failed, or the schedule fell below a grid cell).
 
-    Once the grid is swept, two helper threads work beside this one, so that a CPU
-    compiles, tunes or draws while the other computes: ``tuner`` tunes the schedule from
-    the cube, ``draw`` renders the figures (the only thread that uses matplotlib). Ctrl-C
-    or an error stops them at their next step.
+    Two helper threads work beside this one, so that a CPU compiles, tunes or draws while
+    the other computes: ``tuner`` compiles the later phases' programs while the grid is
+    swept, then tunes the schedule from the cube; ``draw`` renders the figures (the only
+    thread that uses matplotlib). Ctrl-C or an error stops them at their next step.
     """
     out.mkdir(parents=True, exist_ok=True)
     stop = threading.Event()
@@ -119,8 +122,8 @@ def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
 
     cfg = load_config()
     readings = {c: cfg.replace(**{"simulation.coupling": c}) for c in READINGS}
-    tuner.submit(_warm_up, readings["literal"])
     spec = sweep_spec({**PAPER_GRID, "chunk_size": CHUNK}, cfg)
+    warmed = tuner.submit(_warm_up, readings, len(dict(spec.axes)["wave.omega"]))
     cube_path = out / "paper_grid.h5"
     summary = _sweep(cfg, spec, cube_path, progress)
     print(summary_line(summary, cube_path))
@@ -162,6 +165,7 @@ def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
         figures.append(draw.submit(_draw, plots.coupling, out / "coupling.png", cubes))
 
     sched = scheduled.result()
+    warmed.result()  # done before the schedule began; raises what it raised, if anything
     print(f"{sched.summary_line()} -> {out / 'schedule.h5'}")
     figures.append(draw.submit(_draw, plots.schedule, out / "schedule.png",
                                out / "schedule.h5"))

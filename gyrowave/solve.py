@@ -2,7 +2,8 @@
 
 Everything here is written for one trajectory; batches come from ``jax.vmap`` over the
 parameter pytree. :class:`SolverSettings` is static (hashable): it fixes the output grid
-and the solver, so one compiled function serves every parameter value.
+and the solver, so one compiled function serves every parameter value (and, the exprk4 step
+being passed traced by :mod:`gyrowave.batch`, every step size).
 
 The default solver is ``exprk4`` (:mod:`gyrowave.expint`): a fixed-step exponential
 Runge-Kutta method that integrates the PTO damping term, linear in beta_dot with the rate

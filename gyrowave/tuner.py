@@ -920,6 +920,28 @@ def tune(config: Config | str | Path | None = None,
     return result
 
 
+def warm_up(config: Config | None, tune: Mapping[str, tuple[float, float]] | Sequence[str], *,
+            lanes: int, objective: str = "mean_power") -> None:
+    """Compile, ahead of :func:`tune`, the forward-mode evaluation that a tune of ``config``
+    (no limits, default settings) over ``lanes`` lanes (per values x starts) calls: e.g.
+    while the cube it will start from is being swept. One evaluation at the middle of the
+    box; :func:`tune` then finds the program compiled (where its lanes give the same
+    calls, :func:`evaluate`)."""
+    from .batch import broadcast_params
+    from .hydro.table import load_table
+    from .solve import SolverSettings
+
+    cfg = config if isinstance(config, Config) else load_config(config)
+    tuned = parse_tune(tune, cfg)
+    problem = Problem(tuned=tuned, settings=SolverSettings.from_config(cfg), objective=objective,
+                      limits=(), smoothing=TuneSettings().smoothing)
+    sps = broadcast_params(system_params(cfg), {}, n=lanes)
+    with jax.enable_x64(True):  # as _optimise's first round passes them
+        args = (jax.tree.map(jnp.asarray, sps), load_table(cfg), jnp.ones(lanes),
+                jnp.asarray(np.zeros((lanes, 1))), jnp.asarray(10.0))
+        evaluate(problem, np.zeros((lanes, len(tuned))), args)
+
+
 def _keep_best_cell(result: TuneResult, cube_best, best_cell) -> None:
     """Where the cube's best cell beats what the optimisation reached (a start on a bound
     sits START_MARGIN inside it, never on it), the cell is the answer: it lies inside the

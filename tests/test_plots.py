@@ -36,7 +36,10 @@ def test_power_map_draws_the_cube(cube3):
         np.testing.assert_array_equal(np.asarray(mesh.get_array()).reshape(expected.shape),
                                       expected)
         assert axes[k].get_yscale() == "log"  # log-spaced damping
-        assert axes[k].get_xlabel() == "wave frequency ω [rad/s]"
+    cols = 3  # two panels and the summary: x labelled below each column, y at the left
+    for k in range(2):
+        assert axes[k].get_xlabel() == ("wave frequency ω [rad/s]" if k + cols >= 2 else "")
+        assert axes[k].get_ylabel() == ("PTO damping B_g [N m s]" if k % cols == 0 else "")
     # the best cell is starred where the cube's maximum is
     i = np.unravel_index(int(np.nanargmax(ds["mean_power"].values)), ds["mean_power"].shape)
     stars = [ln for ax in axes for ln in ax.lines if ln.get_marker() == "*"]

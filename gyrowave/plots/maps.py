@@ -111,6 +111,9 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     mesh = None
     flat = list(axes.flat)
     for k, ax in enumerate(flat[:n]):
+        if k:  # one x and y axis for every panel, labelled at the outer edges only
+            ax.sharex(flat[0])
+            ax.sharey(flat[0])
         mesh = ax.pcolormesh(xs, ys, np.ma.masked_invalid(values[k]), norm=norm, cmap=cmap,
                              shading="nearest")
         ax.grid(False)
@@ -131,8 +134,14 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
             name, _, unit = style.label(panels).partition(" [")
             title = f"{name} = {pvals[k]:g} {unit.rstrip(']')}".rstrip()
         ax.set_title(title, loc="left")
-        ax.set_xlabel(style.label(x))
-        ax.set_ylabel(style.label(y))
+        if k + cols >= n:  # no panel below
+            ax.set_xlabel(style.label(x))
+        else:
+            ax.tick_params(labelbottom=False)
+        if k % cols == 0:
+            ax.set_ylabel(style.label(y))
+        else:
+            ax.tick_params(labelleft=False)
     fig.colorbar(mesh, ax=flat[:n], label=style.label(metric), shrink=0.9, extend="min")
     ax = flat[n]
     best_x = np.nanmax(np.where(finite, values, np.nan), axis=(0, 1))
