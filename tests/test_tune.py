@@ -88,6 +88,23 @@ def test_linear_theory_one_case(linear_free):
     assert result.iterations[0] > 3  # it had to travel
 
 
+def test_warm_up_compiles_what_the_tune_calls(table):
+    """tuner.warm_up compiles the forward-mode evaluation ahead (one new program), and the
+    tune of the same problem then compiles none: it finds it. (Short runs of their own,
+    so that nothing else in the suite has compiled this program.)"""
+    from gyrowave import tuner
+
+    cfg = load_config(overrides=[*LINEAR, "simulation.duration=24", "simulation.average_from=12",
+                                 "wave.omega=4.76"])
+    cached = tuner._evaluate_batch._cached._cache_size
+    before = cached()
+    tuner.warm_up(cfg, LINEAR_BOUNDS, lanes=1)
+    assert cached() == before + 1
+    result = tune(cfg, tune=LINEAR_BOUNDS, settings={"iterations": 2})
+    assert cached() == before + 1
+    assert np.isfinite(result.mean_power[0])
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("omega", [4.4, 4.76, 5.5])
 @pytest.mark.parametrize("k", [0.1, 0.6])
