@@ -148,16 +148,19 @@ def test_pinned_published_case_exceeds_the_absorption_limit(table):
 
 
 # (omega [rad/s], B_g [N m s], spin [rpm], coupling, reference method)
+LONG = (pytest.mark.slow, pytest.mark.long)
 REFERENCE_CELLS = [
     (0.88, 0.1, 5000.0, "conservative", "DOP853"),
     (1.5, 0.1, 40000.0, "conservative", "DOP853"),
     (2.5, 1.0, 20000.0, "conservative", "DOP853"),
     (4.76, 0.3, 30000.0, "conservative", "DOP853"),
     (4.76, 0.3, 30000.0, "published", "DOP853"),
-    pytest.param(5.7, 1.0, 40000.0, "published", "DOP853", marks=pytest.mark.slow),
-    pytest.param(5.7, 10.0, 40000.0, "conservative", "DOP853", marks=pytest.mark.slow),
-    pytest.param(4.76, 10.0, 40000.0, "conservative", "DOP853", marks=pytest.mark.slow),
-    pytest.param(0.88, 10.0, 40000.0, "published", "Radau", marks=pytest.mark.slow),
+    # the stiff corner and the published reading's fast excursions: 20 to 50 s each of
+    # SciPy stepping in Python, so left out of the default run (pytest -m long runs them)
+    pytest.param(5.7, 1.0, 40000.0, "published", "DOP853", marks=LONG),
+    pytest.param(5.7, 10.0, 40000.0, "conservative", "DOP853", marks=LONG),
+    pytest.param(4.76, 10.0, 40000.0, "conservative", "DOP853", marks=LONG),
+    pytest.param(0.88, 10.0, 40000.0, "published", "Radau", marks=LONG),
 ]
 
 
