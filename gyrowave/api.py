@@ -186,7 +186,7 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
     ``attrs["summary_line"]``. Raises :class:`ConfigError` on bad input.
     """
     from . import sweeper as engine
-    from .grid import sweep_spec
+    from .grid import refuse_axis_overrides, sweep_spec
 
     unknown = set(settings) - set(SPEC_KEYS) - set(RUN_KEYS)
     if unknown:
@@ -202,6 +202,8 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
         if k in settings:
             section[k] = settings.pop(k)
     spec = sweep_spec(section, cfg)
+    refuse_axis_overrides([k for k, _ in override_pairs(overrides) if not k.startswith("sweep.")],
+                          spec, python=True)
     if out is not None:
         summary = engine.run_sweep(cfg, spec, out, **settings)
         ds = open_cube(out)

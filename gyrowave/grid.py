@@ -280,16 +280,24 @@ def load_sweep(path: str | Path | None, overrides: list[str] | None = None
             dotted, value = parse_set(item)
             _set_nested(section, dotted, value)
     spec = sweep_spec(section, cfg)
-    set_keys = [parse_set(o)[0] for o in plain]
-    clash = [k for k in set_keys if k in spec.keys]
-    if clash:
-        raise ConfigError(f"--set {clash[0]}=...: '{clash[0]}' is also a sweep axis, which "
-                          "would override it in every cell; drop the --set, or change the axis "
-                          f"with --set 'sweep.axes.{clash[0]}=[...]'")
-    clash = [k for k in set_keys if partner(k) in spec.keys]
-    if clash:
-        axis = partner(clash[0])
-        raise ConfigError(f"--set {clash[0]}=...: the sweep axis '{axis}' replaces it in "
-                          f"every cell ({clash[0]} and {axis} state one quantity); drop the "
-                          f"--set, or change the axis with --set 'sweep.axes.{axis}=[...]'")
+    refuse_axis_overrides([parse_set(o)[0] for o in plain], spec)
     return cfg, spec
+
+
+def refuse_axis_overrides(keys, spec: SweepSpec, python: bool = False) -> None:
+    """Refuse an override of a config key that a sweep axis sets in every cell (itself, or
+    the other statement of the same quantity: wave.period for wave.omega, ...): the
+    override would be silently lost. ``python``: name the override as
+    :func:`gyrowave.sweep`'s ``overrides`` and ``axes`` instead of ``--set``."""
+    for k in keys:
+        axis = k if k in spec.keys else partner(k) if partner(k) in spec.keys else None
+        if axis is None:
+            continue
+        given = f"overrides[{k!r}]" if python else f"--set {k}=..."
+        fix = (f"drop the override, or change axes[{axis!r}]" if python
+               else f"drop the --set, or change the axis with --set 'sweep.axes.{axis}=[...]'")
+        if axis == k:
+            raise ConfigError(f"{given}: '{k}' is also a sweep axis, which would override it "
+                              f"in every cell; {fix}")
+        raise ConfigError(f"{given}: the sweep axis '{axis}' replaces it in every cell ({k} "
+                          f"and {axis} state one quantity); {fix}")

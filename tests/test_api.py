@@ -72,6 +72,13 @@ def test_sweep_refuses_bad_input_with_one_line():
         gyrowave.sweep(axes={"wave.omgea": [1.0]})
     with pytest.raises(gyrowave.ConfigError, match="unknown setting.*chunksize"):
         gyrowave.sweep(axes={"wave.omega": [1.0]}, chunksize=4)
+    # an override of a key an axis sets in every cell would be lost: refused, as --set is
+    with pytest.raises(gyrowave.ConfigError, match=r"overrides\['wave.omega'\]: 'wave.omega' "
+                                                   r"is also a sweep axis.*axes\['wave.omega'\]"):
+        gyrowave.sweep(axes={"wave.omega": [4.2, 4.76]}, overrides={"wave.omega": 3.0})
+    with pytest.raises(gyrowave.ConfigError, match=r"overrides\['wave.omega'\]: the sweep axis "
+                                                   r"'wave.period' replaces it in every cell"):
+        gyrowave.sweep(axes={"wave.period": [1.2, 1.4]}, overrides=["wave.omega=3.0"])
 
 
 def test_open_run_has_t_as_its_dimension(tmp_path):
