@@ -83,13 +83,20 @@ def derived(cells: SystemParams, table: HydroTable) -> dict[str, np.ndarray]:
 
 def describe_cell(cells: SystemParams, index: int, keys: tuple[str, ...] = ()) -> str:
     """``key = value`` pairs of the cell at flat ``index``: the fields that vary over
-    ``cells`` and the config ``keys`` named; '' for one cell with nothing to add."""
+    ``cells`` and the config ``keys`` named; '' for one cell with nothing to add. The wave
+    is also given as it may have been stated (a ``wave.period`` or ``wave.height`` axis
+    sweeps ``wave.omega`` or ``wave.amplitude``): ``wave.omega = 5.236 (wave.period =
+    1.2)``."""
     shown = []
     for field, key in FIELD_KEYS.items():
         v = np.asarray(getattr(cells, field))
         varies = v.size > 1 and not np.all(v == v.flat[0])
         if varies or key in keys:
-            shown.append(f"{key} = {np.broadcast_to(v, _shape(cells)).flat[index]:g}")
+            x = float(np.broadcast_to(v, _shape(cells)).flat[index])
+            stated = {"wave.omega": ("wave.period", 2 * np.pi / x if x else np.inf),
+                      "wave.amplitude": ("wave.height", 2 * x)}.get(key)
+            shown.append(f"{key} = {x:g}" + (f" ({stated[0]} = {stated[1]:g})" if stated
+                                             else ""))
     return ", ".join(shown)
 
 

@@ -192,6 +192,12 @@ def test_stated_axis_refusals(stated_cube, tmp_path):
     with pytest.raises(ConfigError, match="--set wave.omega=...: the sweep axis 'wave.period' "
                                           "replaces it in every cell"):
         load_sweep(p, ["wave.omega=4.0"])
+    # a cell refused by the edge is named as its wave was stated too (the period it swept)
+    with pytest.raises(ConfigError, match=r"at cell \(pto.damping = 0.1, wave.omega = 5.23599 "
+                                          r"\(wave.period = 1.2\)\)"):
+        gyrowave.sweep(axes={"wave.period": [1.2, 1.4], "pto.damping": [0.1, 1.0]},
+                       overrides={"flywheel.spin_rpm": 90000.0, "simulation.substeps": 3},
+                       progress=False)
     with pytest.raises(ConfigError, match=r"wave.height = 0.4 m: the wave trough"):
         gyrowave.sweep(axes={"wave.height": [0.1, 0.4]}, progress=False)
     # a schedule is over the key the model reads; the tuner's keys are those keys
