@@ -857,6 +857,11 @@ def tune(config: Config | str | Path | None = None,
     if objective not in OBJECTIVES:
         raise ConfigError(f"--objective {objective!r}: accepted: {', '.join(OBJECTIVES)}")
     lims = tuple(lim if isinstance(lim, Limit) else parse_limit(lim) for lim in limits)
+    metrics = [lim.metric for lim in lims]
+    twice = sorted({m for m in metrics if metrics.count(m) > 1})
+    if twice:  # its measured and smooth values are recorded once per metric
+        raise ConfigError(f"--limit {twice[0]}: given {metrics.count(twice[0])} times; give "
+                          "one limit per metric")
 
     if source is not None:
         from .tuner_source import plan_from_cube

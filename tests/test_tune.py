@@ -152,6 +152,8 @@ def test_limits_and_settings_refused():
     assert TuneSettings.from_mapping({"iterations": 7}).iterations == 7
     with pytest.raises(ConfigError, match="outside --tune"):
         tune(None, tune=["pto.damping=1:10"])  # the default 0.3 N m s lies outside
+    with pytest.raises(ConfigError, match="--limit peak_power: given 2 times"):
+        tune(None, tune=["pto.damping=0.1:10"], limits=["peak_power<=200", "peak_power>=1"])
 
 
 def _tune_linear_cli(tmp_path, table, *options):
