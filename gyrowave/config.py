@@ -58,6 +58,18 @@ def omega_of_period(period):
 STATED = {"wave.height": ("wave.amplitude", amplitude_of_height, "a = H / 2"),
           "wave.period": ("wave.omega", omega_of_period, "omega = 2 pi / T")}
 RESOLVED = {resolved: stated for stated, (resolved, _, _) in STATED.items()}
+# the inverse of each: the stated value of a resolved one (T = 2 pi / omega, H = 2 a)
+_STATED_OF = {"wave.height": lambda a: 2 * a,
+              "wave.period": lambda w: omega_of_period(w) if w else math.inf}
+
+
+def stated_value(resolved: str, value: float) -> tuple[str, float] | None:
+    """(stated key, value) that states the resolved ``value`` of ``resolved`` the other way
+    (wave.omega 5.236 rad/s -> wave.period 1.2 s), or None for a key with no other form."""
+    stated = RESOLVED.get(resolved)
+    if stated is None:
+        return None
+    return stated, _STATED_OF[stated](value)
 
 
 @dataclass(frozen=True)

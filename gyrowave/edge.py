@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from .config import Config, ConfigError
+from .config import Config, ConfigError, stated_value
 from .expint import MAX_FIRST_ORDER_RATE_STEP, MAX_PHASE_PER_STEP, MAX_STEP_PUBLISHED
 from .hydro.table import HydroTable, load_table
 from .model import (
@@ -93,8 +93,7 @@ def describe_cell(cells: SystemParams, index: int, keys: tuple[str, ...] = ()) -
         varies = v.size > 1 and not np.all(v == v.flat[0])
         if varies or key in keys:
             x = float(np.broadcast_to(v, _shape(cells)).flat[index])
-            stated = {"wave.omega": ("wave.period", 2 * np.pi / x if x else np.inf),
-                      "wave.amplitude": ("wave.height", 2 * x)}.get(key)
+            stated = stated_value(key, x)
             shown.append(f"{key} = {x:g}" + (f" ({stated[0]} = {stated[1]:g})" if stated
                                              else ""))
     return ", ".join(shown)

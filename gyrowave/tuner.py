@@ -63,6 +63,9 @@ START_MARGIN = 1e-6
 INWARD_START = 4.0
 # Within this of a bound (same coordinate) a converged parameter is reported at the bound.
 BOUND_MARGIN = 2e-3
+# The augmented Lagrangian's first penalty weight (raised 3x a round while infeasibility does
+# not shrink fast enough)
+MU_START = 10.0
 # Loss of a lane whose trajectory failed (status != 0): far above any normalised loss, so
 # the line search rejects the step; its gradient is zero.
 FAILED_LOSS = 1e3
@@ -521,7 +524,7 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
     history: dict[str, list] = {}
     y = jnp.asarray(y0)
     lam = np.zeros((n, max(m, 1)))
-    mu = 10.0
+    mu = MU_START
     trustworthy = np.ones(n, bool)
     reasons = [""] * n
     iterations = np.zeros(n, int)
@@ -943,7 +946,7 @@ def warm_up(config: Config | None, tune: Mapping[str, tuple[float, float]] | Seq
     sps = broadcast_params(system_params(cfg), {}, n=lanes)
     with jax.enable_x64(True):  # as _optimise's first round passes them
         args = (jax.tree.map(jnp.asarray, sps), load_table(cfg), jnp.ones(lanes),
-                jnp.asarray(np.zeros((lanes, 1))), jnp.asarray(10.0))
+                jnp.asarray(np.zeros((lanes, 1))), jnp.asarray(MU_START))
         evaluate(problem, np.zeros((lanes, len(tuned))), args)
 
 
