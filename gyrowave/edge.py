@@ -66,9 +66,7 @@ def derived(cells: SystemParams, table: HydroTable) -> dict[str, np.ndarray]:
     """
     f = {name: np.asarray(getattr(cells, name), dtype=float) for name in FIELD_KEYS}
     w = f["omega"]
-    inside = (w >= table.omega_range[0]) & (w <= table.omega_range[1])
-    a55 = np.where(inside, np.interp(w, np.asarray(table.omega),
-                                     np.asarray(table.added_mass)), np.nan)
+    a55 = table.interp("added_mass", w, np)  # NaN outside the table, as in resolve
     m = f["pitch_inertia"] + a55
     j = np.asarray(precession_inertia(cells), dtype=float)
     h = f["spin_inertia"] * f["spin_rpm"] * float(RPM_TO_RAD_S)

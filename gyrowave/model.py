@@ -220,7 +220,7 @@ def first_order_rate(p: SystemParams, table: HydroTable) -> np.ndarray:
     (:func:`gyrowave.edge.check_first_order`); zero where the structure is not first order."""
     if not p.first_order:
         return np.zeros(np.shape(p.omega))
-    m = np.interp(p.omega, np.asarray(table.omega), np.asarray(table.added_mass))
+    m = table.interp("added_mass", np.asarray(p.omega, dtype=float), np)
     m = m + np.asarray(p.pitch_inertia, dtype=float)
     h = np.asarray(p.spin_inertia) * np.asarray(p.spin_rpm) * float(RPM_TO_RAD_S)
     c = np.abs(p.restoring_coefficient) if p.restoring_law != "none" else 0.0
@@ -240,10 +240,10 @@ def roll_frequencies(p: SystemParams, table: HydroTable | None = None) -> dict[s
     m = np.asarray(p.pitch_inertia, dtype=float)
     r = np.asarray(p.roll_inertia, dtype=float)
     if table is not None:
-        m = m + np.interp(p.omega, np.asarray(table.omega), np.asarray(table.added_mass))
+        w = np.asarray(p.omega, dtype=float)
+        m = m + table.interp("added_mass", w, np)
         if table.roll_added_mass is not None:
-            r = r + np.interp(p.omega, np.asarray(table.omega),
-                              np.asarray(table.roll_added_mass))
+            r = r + table.interp("roll_added_mass", w, np)
     j = np.asarray(precession_inertia(p), dtype=float)
     h = np.asarray(p.spin_inertia) * np.asarray(p.spin_rpm) * float(RPM_TO_RAD_S)
     c = np.abs(p.restoring_coefficient) if p.restoring_law != "none" else 0.0

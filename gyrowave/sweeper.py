@@ -89,8 +89,12 @@ def available_cpus() -> int:
 
 
 def table_digest(table: HydroTable) -> str:
-    """SHA-256 of the table's content (its five float64 columns), not of its path."""
+    """SHA-256 of the table's content (its five float64 columns) and of how it is
+    interpolated (:data:`gyrowave.hydro.table.INTERPOLATION`), not of its path."""
+    from .hydro.table import INTERPOLATION
+
     h = hashlib.sha256()
+    h.update(INTERPOLATION.encode())
     for c in COLUMNS:
         h.update(c.encode())
         h.update(np.ascontiguousarray(np.asarray(getattr(table, c), dtype="<f8")).tobytes())

@@ -231,13 +231,20 @@ CFG = load_config()
 
 @pytest.fixture(scope="module")
 def cols(table):
-    return {k: np.asarray(getattr(table, k)) for k in
-            ("omega", "added_mass", "radiation_damping", "excitation_amplitude",
-             "excitation_phase")}
+    c = {k: np.asarray(getattr(table, k)) for k in
+         ("omega", "added_mass", "radiation_damping", "excitation_amplitude",
+          "excitation_phase")}
+    c["table"] = table
+    return c
+
+
+_AT = {"added_mass": 0, "radiation_damping": 1, "excitation_amplitude": 2,
+       "excitation_phase": 3}
 
 
 def _at(cols, name, omega):
-    return float(np.interp(omega, cols["omega"], cols[name]))
+    """The table at ``omega`` through its own interpolant (what the solver sees)."""
+    return float(cols["table"].at(np.asarray(float(omega)), np)[_AT[name]])
 
 
 def _momentum(rpm):

@@ -12,6 +12,7 @@ import math
 import h5py
 import numpy as np
 import pytest
+from scipy.interpolate import CubicSpline
 
 import gyrowave
 from gyrowave import edge
@@ -43,8 +44,9 @@ def test_derived_quantities_match_numpy_from_the_table(table):
     cfg = load_config()
     cells = broadcast_params(system_params(cfg), {"omega": omegas, "spin_rpm": rpm})
     d = edge.derived(cells, table)
-    m = cfg.auv.pitch_inertia + np.interp(omegas, np.asarray(table.omega),
-                                          np.asarray(table.added_mass))
+    # the table's interpolant: the not-a-knot cubic spline (scipy's, independent)
+    m = cfg.auv.pitch_inertia + CubicSpline(np.asarray(table.omega),
+                                            np.asarray(table.added_mass))(omegas)
     j = cfg.flywheel.transverse_inertia + cfg.pto.inertia
     h = cfg.flywheel.spin_inertia * rpm * 2 * np.pi / 60
     np.testing.assert_allclose(d["inertia"], m, rtol=1e-14)
@@ -171,8 +173,8 @@ def _resolution_limit_rpm(table, omega: float) -> float:
     MAX_PHASE_PER_STEP / h_step for the default step, in closed form."""
     cfg = load_config()
     step = cfg.simulation.dt / math.ceil(cfg.simulation.dt / DEFAULT_STEP["conservative"] - 1e-9)
-    m = cfg.auv.pitch_inertia + float(np.interp(omega, np.asarray(table.omega),
-                                                np.asarray(table.added_mass)))
+    m = cfg.auv.pitch_inertia + float(CubicSpline(np.asarray(table.omega),
+                                                  np.asarray(table.added_mass))(omega))
     j = cfg.flywheel.transverse_inertia + cfg.pto.inertia
     f = MAX_PHASE_PER_STEP / step
     h = math.sqrt((f**2 * j - cfg.pto.restoring_coefficient) * m)

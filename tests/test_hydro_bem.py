@@ -614,12 +614,12 @@ def test_shipped_table_is_the_richardson_extrapolation_of_two_meshes():
     cols = {"A55": "added_mass", "B55": "radiation_damping", "A44": "roll_added_mass",
             "B44": "roll_radiation_damping"}
     for col, key in cols.items():
-        p = conv["columns"][col]["observed_order_median"]
+        p = conv["columns"][col]["order_used"]
         ext = richardson(runs[0][key], runs[1][key], hs[0], hs[1], p)
         np.testing.assert_allclose(ext, t[key][idx], rtol=1e-6)
         assert np.all((runs[1][key] - ext) * (runs[0][key] - runs[1][key]) > 0), col
     x = [r["excitation_amplitude"] * np.exp(1j * r["excitation_phase"]) for r in runs]
-    ext = richardson(x[0], x[1], hs[0], hs[1], conv["columns"]["X5"]["observed_order_median"])
+    ext = richardson(x[0], x[1], hs[0], hs[1], conv["columns"]["X5"]["order_used"])
     x_ship = t["excitation_amplitude"][idx] * np.exp(1j * t["excitation_phase"][idx])
     np.testing.assert_allclose(np.abs(ext - x_ship), 0, atol=1e-6 * np.abs(x_ship).max())
     ind = bem.table_from_dataset(bem.compute_dataset(
@@ -627,6 +627,59 @@ def test_shipped_table_is_the_richardson_extrapolation_of_two_meshes():
     for key in ("added_mass", "radiation_damping"):
         rel = ind[key] / t[key][idx] - 1
         assert np.all((rel > 0.01) & (rel < 0.06)), (key, rel)
+
+
+@pytest.mark.slow
+@pytest.mark.long
+def test_interpolation_between_nodes_against_capytaine():
+    """Capytaine (1080 panels, direct) at five midpoints between shipped nodes (1.04,
+    2.03, 3.01 rad/s, where B55 ~ omega^8 and linear interpolation was 13 %, 3 % and 1.1 %
+    off; 5.48, its peak; 6.57, near the notch of |X5|) and at the nodes either side: the
+    midpoint values are those the provenance's reference was built from (to 1e-6), and with
+    the table's mesh correction (shipped / 1080-panel at the two nodes, linearly between
+    them: independent of the tool's spline of it) every coefficient is within 0.5 % of the
+    table's interpolant (A55, B55, A44, B44, the complex X5), where the linear one is 13 %
+    off in B55 at 1.04 rad/s. About 40 s on 2 loaded cores (15 solves)."""
+    import jax.numpy as jnp
+
+    from gyrowave.hydro.table import default_provenance, default_table
+
+    table = default_table()
+    ref = default_provenance()["interpolation"]["reference"]
+    w = bem.DEFAULT_OMEGAS
+    ks = [8, 18, 28, 53, 64]
+    mid = 0.5 * (w[ks] + w[np.add(ks, 1)])
+    omegas = np.concatenate([mid, w[ks], w[np.add(ks, 1)]])
+    run = bem.table_from_dataset(bem.compute_dataset(omegas, panel_size=0.04, roll=True))
+    n = len(ks)
+
+    def cols(t, sl=slice(None)):
+        x5 = t["excitation_amplitude"][sl] * np.exp(1j * t["excitation_phase"][sl])
+        return {"A55": t["added_mass"][sl], "B55": t["radiation_damping"][sl],
+                "A44": t["roll_added_mass"][sl], "B44": t["roll_radiation_damping"][sl],
+                "X5": x5}
+
+    got = cols(run, slice(0, n))
+    lo, hi = cols(run, slice(n, 2 * n)), cols(run, slice(2 * n, 3 * n))
+    ship = table.to_columns()
+    s_lo, s_hi = cols(ship, np.asarray(ks)), cols(ship, np.add(ks, 1))
+    a55, b55, amp, ph = table.at(jnp.asarray(mid))
+    a44, b44 = table.roll_at(jnp.asarray(mid))
+    interp = {"A55": a55, "B55": b55, "A44": a44, "B44": b44,
+              "X5": np.asarray(amp) * np.exp(1j * np.asarray(ph))}
+    for col, g in got.items():
+        stored = np.asarray(ref["coarse_mesh"][col])[ks]
+        stored = stored[:, 0] + 1j * stored[:, 1] if col == "X5" else stored
+        np.testing.assert_allclose(np.abs(g - stored), 0, atol=1e-6 * np.abs(stored).max())
+        if col == "X5":
+            corrected = g + 0.5 * ((s_lo[col] - lo[col]) + (s_hi[col] - hi[col]))
+        else:
+            corrected = g * 0.5 * (s_lo[col] / lo[col] + s_hi[col] / hi[col])
+        rel = np.abs(np.asarray(interp[col]) - corrected) / np.abs(corrected)
+        assert np.all(rel <= 0.005), (col, rel)
+    b_lin = 0.5 * (s_lo["B55"][0] + s_hi["B55"][0])
+    b_ref = got["B55"][0] * 0.5 * (s_lo["B55"][0] / lo["B55"][0] + s_hi["B55"][0] / hi["B55"][0])
+    assert b_lin / b_ref - 1 > 0.1  # the former linear interpolation at 1.04 rad/s
 
 
 def test_complex_interpolation_across_the_zero_of_x5_against_capytaine():

@@ -63,14 +63,108 @@ def test_export_cli_writes_exact_columns_and_round_trips(tmp_path, table, capsys
 
 
 def test_interpolation_is_inside_only(table):
+    """Inside the range the table is the not-a-knot cubic spline (scipy's CubicSpline, an
+    independent implementation, on the same nodes; B55 as log B against log omega); outside NaN in
+    jitted code and ConfigError at the edge."""
+    from scipy.interpolate import CubicSpline
+
+    from gyrowave.hydro.table import LOG_FLOOR
+
     a55, b55, amp, ph = table.at(jnp.asarray(4.0))
     cols = table.to_columns()
-    assert np.isclose(float(a55), np.interp(4.0, cols["omega"], cols["added_mass"]))
+    w = cols["omega"]
+    assert float(a55) == pytest.approx(float(CubicSpline(w, cols["added_mass"])(4.0)),
+                                       rel=1e-12)
+    b = cols["radiation_damping"]
+    floor = LOG_FLOOR * b.max()
+    spl = CubicSpline(np.log(w), np.log(b + floor))
+    assert float(b55) == pytest.approx(float(np.exp(spl(np.log(4.0))) - floor), rel=1e-12)
     with jax.enable_x64(True):
         outside = eqx.filter_jit(lambda t, w: t.at(w))(table, jnp.asarray(8.5))
     assert all(np.isnan(float(v)) for v in outside)
+    # the ends are inside (clipped evaluation, no NaN) and give the nodes
+    ends = [float(v) for v in table.at(jnp.asarray(8.0))]
+    assert ends[0] == pytest.approx(cols["added_mass"][-1], rel=1e-12)
     with pytest.raises(ConfigError, match=r"wave.omega = 0.1 rad/s is outside .* 0.2 to 8"):
         table.check_omega(0.1)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5, 17])
+def test_spline_is_scipys_not_a_knot_spline_in_numpy_and_jax(n):
+    """``spline`` (Hermite form, dense slope solve, numpy or jax.numpy) equals scipy's
+    CubicSpline (not-a-knot; a parabola through 3 nodes, a line through 2) on uneven
+    nodes; its jax derivative in omega equals scipy's; it passes through the nodes."""
+    from scipy.interpolate import CubicSpline
+
+    from gyrowave.hydro.table import spline
+
+    rng = np.random.default_rng(n)
+    x = np.sort(rng.uniform(0.2, 8.0, n))
+    y = rng.normal(size=n)
+    xe = np.linspace(x[0], x[-1], 41)
+    ref = CubicSpline(x, y) if n > 2 else (lambda v, nu=0: np.interp(v, x, y) if nu == 0
+                                           else np.full_like(v, (y[1] - y[0]) / (x[1] - x[0])))
+    np.testing.assert_allclose(spline(x, y, xe, np), ref(xe), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(spline(x, y, x, np), y, rtol=0, atol=1e-12)
+    got = spline(jnp.asarray(x), jnp.asarray(y), jnp.asarray(xe))
+    np.testing.assert_allclose(np.asarray(got), ref(xe), rtol=0, atol=1e-12)
+    inner = xe[1:-1]
+    d = jax.vmap(jax.grad(lambda v: spline(jnp.asarray(x), jnp.asarray(y), v)))(
+        jnp.asarray(inner))
+    np.testing.assert_allclose(np.asarray(d), ref(inner, 1), rtol=1e-9, atol=1e-9)
+
+
+def test_numpy_and_jax_interpolation_agree(table):
+    """The configuration edge's numpy image (``xp=np``) gives the integrator's numbers."""
+    w = np.linspace(0.2, 8.0, 157)
+    for a, b in zip(table.at(w, np), table.at(jnp.asarray(w)), strict=True):
+        np.testing.assert_allclose(a, np.asarray(b), rtol=1e-13, atol=1e-300)
+    for a, b in zip(table.roll_at(w, np), table.roll_at(jnp.asarray(w)), strict=True):
+        np.testing.assert_allclose(a, np.asarray(b), rtol=1e-13, atol=1e-300)
+
+
+def test_interpolation_between_nodes_is_within_half_a_percent(table):
+    """Every coefficient (A55, B55, |X5| and arg X5 through the complex X5, A44, B44) at
+    the 79 midpoints between the shipped nodes, against the Capytaine reference the
+    provenance records there (the 1080-panel mesh at the midpoint times the table's mesh
+    correction; make_hydro_table.py, recomputed in part by tests/test_hydro_bem.py):
+    within 0.5 % wherever the coefficient exceeds the recorded floor (B55, B44: 1e-8 of
+    their peaks, from about 0.8 rad/s; |X5|: 1e-3, leaving out its zero near 0.31 rad/s,
+    where the error is below 1e-5 of the peak instead), and as recorded. Linear
+    interpolation on the same nodes fails it (B55 13 % off at 1.04 rad/s)."""
+    interp = default_provenance()["interpolation"]
+    ref = interp["reference"]
+    mid = np.asarray(ref["omegas"])
+    c = table.to_columns()
+    assert np.allclose(mid, 0.5 * (c["omega"][1:] + c["omega"][:-1]), rtol=0, atol=1e-12)
+    a55, b55, amp, ph = table.at(jnp.asarray(mid))
+    a44, b44 = table.roll_at(jnp.asarray(mid))
+    got = {"A55": a55, "B55": b55, "A44": a44, "B44": b44,
+           "X5": np.asarray(amp) * np.exp(1j * np.asarray(ph))}
+    x5 = c["excitation_amplitude"] * np.exp(1j * c["excitation_phase"])
+    nodes = {"A55": c["added_mass"], "B55": c["radiation_damping"], "A44":
+             c["roll_added_mass"], "B44": c["roll_radiation_damping"], "X5": x5}
+    worst_linear = 0.0
+    for col, g in got.items():
+        r = np.asarray(ref[col])
+        r = r[:, 0] + 1j * r[:, 1] if col == "X5" else r
+        g = np.asarray(g)
+        row = interp["columns"][col]
+        big = np.abs(r) >= row["quoted_above_fraction_of_max"] * np.abs(r).max()
+        rel = np.abs(g[big] - r[big]) / np.abs(r[big])
+        assert rel.max() <= 0.005, (col, rel.max(), mid[big][np.argmax(rel)])
+        assert rel.max() == pytest.approx(row["max_rel_error"], abs=2e-6), col
+        below = np.abs(g[~big] - r[~big]).max(initial=0.0) / np.abs(r).max()
+        assert below <= 1e-5, (col, below)
+        if col == "X5":  # the amplitude and the phase, each
+            assert np.abs(np.abs(g[big]) / np.abs(r[big]) - 1).max() <= 0.005
+            assert np.abs(np.angle(g[big] / r[big])).max() <= 0.005
+        n = nodes[col]
+        lin = np.interp(mid, c["omega"], n.real) + (1j * np.interp(mid, c["omega"], n.imag)
+                                                    if col == "X5" else 0)
+        worst_linear = max(worst_linear, float(np.max(np.abs(lin[big] - r[big])
+                                                      / np.abs(r[big]))))
+    assert worst_linear > 0.1  # the test can fail: the former linear interpolation does
 
 
 @pytest.mark.parametrize(
@@ -121,58 +215,43 @@ def test_write_csv_wraps_the_phase(tmp_path, table):
 
 
 def _old_at(table, w):
-    """The former interpolation: amplitude and phase (unwrapped) separately."""
+    """The former interpolation: amplitude and phase (unwrapped) separately, linearly."""
     c = table.to_columns()
     return (np.interp(w, c["omega"], c["excitation_amplitude"]),
             np.interp(w, c["omega"], np.unwrap(c["excitation_phase"])))
 
 
 def test_excitation_is_interpolated_as_a_complex_value(table):
-    """At every midpoint between two nodes, |X5| and arg X5 from ``at`` equal those of the
-    mean of the two nodes' complex values (exact for linear interpolation), and differ from
-    the former amplitude-and-phase interpolation by no more than the analytic bounds of
-    two complex numbers a e^{-i d/2}, b e^{i d/2}: amplitude deficit
-    ab(1 - cos d)/(a + b + |X1 + X2|) <= (a + b) d^2/8, phase offset
-    atan(|a - b| tan(d/2)/(a + b)). So the two agree to interpolation accuracy wherever
-    the phase turns slowly, and only the zero of |X5| (a phase jump of pi) separates them."""
+    """At every midpoint between two nodes, |X5| and arg X5 from ``at`` are those of the
+    splines of the real and imaginary parts of X5 (scipy's CubicSpline, independent), not
+    splines of the amplitude and the phase."""
+    from scipy.interpolate import CubicSpline
+
     c = table.to_columns()
     w, a, ph = c["omega"], c["excitation_amplitude"], c["excitation_phase"]
     x = a * np.exp(1j * ph)
     mid = 0.5 * (w[1:] + w[:-1])
     amp, phase = (np.asarray(v) for v in table.at(jnp.asarray(mid))[2:])
-    xm = 0.5 * (x[1:] + x[:-1])
+    xm = CubicSpline(w, x.real)(mid) + 1j * CubicSpline(w, x.imag)(mid)
     np.testing.assert_allclose(amp, np.abs(xm), rtol=1e-12, atol=1e-14 * a.max())
     np.testing.assert_allclose(np.exp(1j * phase), np.exp(1j * np.angle(xm)), atol=1e-9)
-    old_amp, old_phase = _old_at(table, mid)
-    d = np.abs(np.angle(np.exp(1j * np.diff(ph))))
-    a1, a2 = a[:-1], a[1:]
-    smooth = d < 0.5 * np.pi  # every interval but the sign change of X5
-    assert (~smooth).sum() == 1 and 0.29 < w[:-1][~smooth][0] < 0.31
-    deficit = old_amp - amp
-    assert np.all(deficit[smooth] >= -1e-12 * a.max())
-    assert np.all(deficit[smooth] <= (a1 + a2)[smooth] * d[smooth] ** 2 / 8 + 1e-12 * a.max())
-    offset = np.abs(np.angle(np.exp(1j * (phase - old_phase))))
-    bound = np.arctan(np.abs(a1 - a2) * np.tan(d / 2) / (a1 + a2))
-    assert np.all(offset[smooth] <= bound[smooth] + 1e-9)
-    # Measured on the 1080-panel table: where the phase turns < 0.15 rad an interval the
-    # two readings differ by < 0.21 % and 0.011 rad; in the notch of |X5| near 6.77 rad/s
-    # (0.8 rad an interval) the former one overstated |X5| by 8.8 %.
 
 
 def test_phase_across_the_zero_of_the_excitation(table):
     """Near 0.31 rad/s X5 is almost imaginary and changes sign (phase -pi/2 below, +pi/2
     above): at 0.348 rad/s the complex interpolation gives +pi/2, the amplitude that of the
-    imaginary part's straight line, where the former reading gave a phase near 0 (the
-    Capytaine check at 0.348 rad/s is in test_hydro_bem.py)."""
+    imaginary part's spline, where the former amplitude-and-phase reading gave a phase near
+    0 (the Capytaine check at 0.348 rad/s is in test_hydro_bem.py)."""
+    from scipy.interpolate import CubicSpline
+
     c = table.to_columns()
     i = int(np.searchsorted(c["omega"], 0.348)) - 1
     assert c["excitation_phase"][i] == pytest.approx(-np.pi / 2, abs=1e-3)
     assert c["excitation_phase"][i + 1] == pytest.approx(np.pi / 2, abs=1e-3)
     amp, phase = (float(v) for v in table.at(jnp.asarray(0.348))[2:])
     assert phase == pytest.approx(np.pi / 2, abs=0.01)
-    t = (0.348 - c["omega"][i]) / (c["omega"][i + 1] - c["omega"][i])
-    im = (1 - t) * -c["excitation_amplitude"][i] + t * c["excitation_amplitude"][i + 1]
-    assert amp == pytest.approx(im, rel=1e-3)
+    im = c["excitation_amplitude"] * np.sin(c["excitation_phase"])
+    assert amp == pytest.approx(float(CubicSpline(c["omega"], im)(0.348)), rel=1e-3)
     assert abs(_old_at(table, 0.348)[1]) < 0.5  # the former reading: wrong by about pi/2
 
 
@@ -189,8 +268,13 @@ def test_roll_coefficients_are_optional(tmp_path, table):
     assert table.has_roll and table.columns == COLUMNS + ROLL_COLUMNS
     np.testing.assert_array_equal(np.asarray(table.roll_added_mass), c["roll_added_mass"])
     a44, b44 = (float(v) for v in table.roll_at(jnp.asarray(4.0)))
-    assert a44 == pytest.approx(np.interp(4.0, c["omega"], c["roll_added_mass"]))
-    assert b44 == pytest.approx(np.interp(4.0, c["omega"], c["roll_radiation_damping"]))
+    # both are smooth here: the spline agrees with a straight line to 1e-4
+    assert a44 == pytest.approx(np.interp(4.0, c["omega"], c["roll_added_mass"]), rel=1e-4)
+    assert b44 == pytest.approx(np.interp(4.0, c["omega"], c["roll_radiation_damping"]),
+                                rel=1e-3)
+    # B44 = 1e-3 w^2 is a straight line in (log w, log B44), which the spline keeps
+    # (the floor, 1e-12 of the peak, shifts it by 1e-12 at most)
+    assert b44 == pytest.approx(1e-3 * 4.0**2, rel=1e-10)
     assert all(np.isnan(float(v)) for v in table.roll_at(jnp.asarray(9.0)))
     p = tmp_path / "five.csv"
     five = HydroTable(**{k: getattr(table, k) for k in COLUMNS}, source="five")
@@ -270,12 +354,16 @@ def test_observed_order_and_richardson_on_a_known_expansion():
 
 
 def test_shipped_table_convergence_provenance_is_self_consistent(table):
-    """The provenance records three meshes refined in turn, the observed order of each
-    column, the estimated remaining error (<= 0.5 % for A55, B55 and the excitation, the
-    issue's target) and the per-mesh values at the check frequencies: from those, the
-    observed order and the Richardson extrapolation are recomputed here and must give the
-    shipped table's values at those frequencies (to 1e-9), and the check mesh must agree
-    with the extrapolation within the recorded error."""
+    """The provenance records three meshes refined in turn and a fourth (the check mesh),
+    the order used for each column (the median of the orders observed on the finer triple:
+    the asymptotic range), the estimated remaining error (<= 0.5 % for A55, B55 and the
+    excitation, the issue's target) and the per-mesh values at the check frequencies:
+    from those, the finer triple's orders and the Richardson extrapolation are recomputed
+    here and must give the recorded orders and the shipped table's values at those
+    frequencies (to 1e-9); the three-mesh extrapolation moved, from the coarse to the
+    finer triple, by the recorded amounts, within the recorded error (a recorded bias: one
+    sign). The coarse triple's order (about 1.6, what the former table used) is below the
+    asymptotic one for B55 and X5."""
     from gyrowave.hydro import bem
     from gyrowave.hydro.convergence import effective_size, observed_order, richardson
 
@@ -304,9 +392,8 @@ def test_shipped_table_convergence_provenance_is_self_consistent(table):
                "X5": c["excitation_amplitude"] * np.exp(1j * c["excitation_phase"])}
     for col, ship in shipped.items():
         summary = conv["columns"][col]
-        p = summary["observed_order_median"]
-        lo, hi = summary["observed_order_quartiles"]
-        assert 0.5 < lo <= p <= hi < 4
+        p = summary["order_used"]
+        assert 0.5 < p < 4
         vals = [np.asarray(v) for v in samples[col]["meshes"]]
         chk = np.asarray(samples[col]["check_mesh"])
         if col == "X5":
@@ -314,16 +401,46 @@ def test_shipped_table_convergence_provenance_is_self_consistent(table):
             chk = chk[:, 0] + 1j * chk[:, 1]
         ext = richardson(vals[1], vals[2], hs[1], hs[2], p)
         np.testing.assert_allclose(np.abs(ext - ship[idx]), 0, atol=1e-9 * np.abs(ship).max())
-        parts = [np.real, np.imag] if col == "X5" else [np.real]
-        for part in parts:
-            f = [part(v) for v in vals]
-            q = observed_order(f, hs[:3])
-            measurable = np.abs(f[0] - f[2]) >= summary[
-                "order_measured_where_meshes_differ_by_at_least"] * np.abs(f[2])
-            q = q[np.isfinite(q) & measurable]
-            assert q.size == 0 or np.all((q > lo - 0.5) & (q < hi + 0.5)), (col, q)
-        # the check mesh: the same extrapolation one mesh finer agrees within the estimate
-        ext4 = richardson(vals[2], chk, hs[2], hs[3], p)
-        big = np.abs(ext) >= summary["significant_above_fraction_of_max"] * np.abs(ship).max()
-        rel = np.abs(ext4[big] - ext[big]) / np.abs(ext[big])
-        assert np.all(rel <= summary["est_remaining_rel_error"] + 1e-12), (col, rel)
+        # the finer triple's orders, recomputed from the samples
+        sig = summary["significant_above_fraction_of_max"] * np.abs(ship).max()
+        q = []
+        for part in ([np.real, np.imag] if col == "X5" else [np.real]):
+            f = [part(v) for v in (vals[1], vals[2], chk)]
+            o = observed_order(f, hs[1:])
+            keep = (np.abs(f[-1]) >= sig) & np.isfinite(o) & (np.abs(f[0] - f[2]) >= summary[
+                "order_measured_where_meshes_differ_by_at_least"] * np.abs(f[2]))
+            q.extend(o[keep])
+        np.testing.assert_allclose(sorted(q), sorted(summary["observed_order_check_mesh"]),
+                                   atol=1e-4)
+        assert p == pytest.approx(float(np.median(q)), abs=1e-12)
+        # the three-mesh extrapolation (each frequency its own order; the finest mesh
+        # where the order is not measurable) of the coarse and of the finer triple: its
+        # move is the recorded bound on the model error, a bias where one-signed
+        def three_mesh(f3, hs3, summary=summary):
+            out = []
+            for part in ([np.real, np.imag] if col == "X5" else [np.real]):
+                f = [part(v) for v in f3]
+                o = observed_order(f, hs3)
+                ok = np.isfinite(o) & (np.abs(f[0] - f[2]) >= summary[
+                    "order_measured_where_meshes_differ_by_at_least"] * np.abs(f[2]))
+                out.append(np.array([richardson(f[1][k], f[2][k], hs3[1], hs3[2], o[k])
+                                     if ok[k] else f[2][k] for k in range(len(ok))]))
+            return out[0] + 1j * out[1] if col == "X5" else out[0]
+
+        e_c = three_mesh(vals, hs[:3])
+        e_f = three_mesh([vals[1], vals[2], chk], hs[1:])
+        big = np.abs(e_f) >= sig
+        move = ((np.abs(e_f) - np.abs(e_c)) if col == "X5" else (e_f - e_c))[big] / np.abs(
+            e_f[big])
+        np.testing.assert_allclose(move, summary["move_of_three_mesh_extrapolation_rel"],
+                                   atol=2e-6)
+        est = summary["est_remaining_rel_error"]
+        assert np.abs(move).max() <= est + 1e-12
+        rel = np.abs(ext[big] - e_f[big]) / np.abs(e_f[big])
+        assert np.all(rel <= est + 1e-12), (col, rel)
+        bias = summary["bias_at_most_rel"]
+        if bias is not None:  # one sign: the table is off against the move, at most so far
+            assert np.all(np.sign(move) == -np.sign(bias))
+            assert abs(bias) == pytest.approx(np.abs(move).max(), abs=1e-5)
+        if col in ("B55", "X5"):
+            assert summary["observed_order_coarse_triple_median"] < p - 0.2

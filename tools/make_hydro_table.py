@@ -57,13 +57,13 @@ from gyrowave.hydro.convergence import (  # noqa: E402
     observed_order,
     richardson,
 )
-from gyrowave.hydro.table import from_columns, write_csv  # noqa: E402
+from gyrowave.hydro.table import INTERPOLATION, from_columns, spline, write_csv  # noqa: E402,E501
 
 #: Panel sizes [m] of the Richardson sequence, coarse to fine (1080, 2184, 4320 panels).
 MESHES = (0.04, 0.028, 0.02)
 #: A finer mesh (8624 panels) at a few frequencies, to check the extrapolation.
 CHECK_MESH = 0.014
-CHECK_IDX = (20, 38, 48, 60)
+CHECK_IDX = (20, 38, 48, 60, 30, 70)
 #: Hull of the shipped table (Table I, default submergence) [m].
 HULL = dict(length=2.0, diameter=0.243, submergence=0.3, vcg_from_top=0.133,
             lcg_from_bow=1.0)
@@ -111,22 +111,36 @@ def compute_point(h, omega, cache: Path) -> dict:
     return out
 
 
+def midpoints() -> np.ndarray:
+    """The midpoints between consecutive table frequencies [rad/s] (79 of them), where the
+    interpolant is checked against Capytaine (:func:`stage_build`)."""
+    w = np.asarray(bem.DEFAULT_OMEGAS, dtype=float)
+    return 0.5 * (w[:-1] + w[1:])
+
+
 def tasks():
-    """(panel size, frequency index) in the order computed: every frequency on the coarsest
-    mesh, then every other frequency on the finer two, the check mesh, and the finer
-    meshes' remaining frequencies (so a partial cache is useful early: see
+    """(panel size, frequency [rad/s]) in the order computed: every table frequency and
+    midpoint on the coarsest mesh; the finer two meshes at every fourth table frequency
+    and the last, then at every other one; the check mesh; the remaining table frequencies
+    and the midpoints on the finer two (so a partial cache is useful early: see
     :func:`stage_build`)."""
-    n = len(bem.DEFAULT_OMEGAS)
-    out = [(MESHES[0], i) for i in range(n)]
-    out += [(h, i) for h in MESHES[1:] for i in range(0, n, 2)]
-    out += [(CHECK_MESH, i) for i in CHECK_IDX]
-    out += [(h, i) for h in MESHES[1:] for i in range(1, n, 2)]
+    w = [float(x) for x in bem.DEFAULT_OMEGAS]
+    n = len(w)
+    mid = [float(x) for x in midpoints()]
+    first = sorted(set(range(0, n, 4)) | {n - 1})
+    second = [i for i in range(0, n, 2) if i not in first]
+    rest = [i for i in range(n) if i not in first and i not in second]
+    out = [(MESHES[0], x) for x in w + mid]
+    for idx in (first, second):
+        out += [(h, w[i]) for h in MESHES[1:] for i in idx]
+    out += [(CHECK_MESH, w[i]) for i in CHECK_IDX]
+    out += [(h, w[i]) for h in MESHES[1:] for i in rest]
+    out += [(h, x) for h in MESHES[1:] for x in mid]
     return out
 
 
-def _compute_points(cache: Path, h: float, idx: list[int]) -> None:
-    for i in idx:
-        w = float(bem.DEFAULT_OMEGAS[i])
+def _compute_points(cache: Path, h: float, omegas: list[float]) -> None:
+    for w in omegas:
         r = compute_point(h, w, cache)
         print(f"h={h} m ({r['nb_panels']} panels) omega={w:.4f} rad/s: {r['time_s']} s",
               flush=True)
@@ -140,15 +154,14 @@ def stage_compute(cache: Path) -> None:
     import subprocess
 
     cache.mkdir(parents=True, exist_ok=True)
-    todo = [(h, i) for h, i in tasks()
-            if not (cache / _key(h, float(bem.DEFAULT_OMEGAS[i]))).exists()]
+    todo = [(h, w) for h, w in tasks() if not (cache / _key(h, w)).exists()]
     print(f"{len(todo)} of {len(tasks())} (mesh, frequency) runs to do", flush=True)
     while todo:
         h = todo[0][0]
         per = 1 if h <= 0.015 else 4 if h <= 0.02 else 10
-        batch = [i for hh, i in todo[:per] if hh == h]
+        batch = [w for hh, w in todo[:per] if hh == h]
         subprocess.run([sys.executable, __file__, "--stage", "points", "--cache", str(cache),
-                        "--h", repr(h), "--idx", ",".join(map(str, batch))], check=True)
+                        "--h", repr(h), "--omegas", ",".join(map(repr, batch))], check=True)
         todo = todo[len(batch):]
 
 
@@ -161,6 +174,16 @@ def _load(cache: Path, h, idx):
     meta = rows[0]
     return cols, effective_size(meta["area_m2"], meta["nb_panels"]), meta, sum(
         r["time_s"] for r in rows)
+
+
+def _load_w(cache: Path, h, omegas):
+    """Columns at the frequencies ``omegas`` on mesh ``h`` (X5 complex, in the table's
+    phase convention, as :func:`compute_point` stores it) and the mesh's panel count."""
+    rows = [json.loads((cache / _key(h, float(w))).read_text()) for w in omegas]
+    cols = {c: np.array([r[c] for r in rows]) for c in ("A55", "B55", "A44", "B44")}
+    cols["X5"] = np.array([r["X5_re"] + 1j * r["X5_im"] for r in rows])
+    cols["nb_panels"] = rows[0]["nb_panels"]
+    return cols
 
 
 def _done(cache: Path, h):
@@ -183,6 +206,122 @@ def _sample(col, values):
     if col == "X5":
         return [[float(v.real), float(v.imag)] for v in values]
     return [float(v) for v in values]
+
+
+#: Where the interpolation error between nodes is quoted relative, as a fraction of the
+#: column's largest value: B55 and B44 from 1e-8 of their peaks (B55 > 4.5e-7 N m s,
+#: above about 0.8 rad/s; below, the coarse mesh's B55 is 1e-14 of its peak at 0.2 rad/s,
+#: round-off), |X5| from 1e-3 (its zero near 0.31 rad/s, where a relative error has no
+#: meaning: there the error is quoted relative to the peak); A55, A44 everywhere.
+INTERP_FLOOR = {"A55": 0.0, "B55": 1e-8, "A44": 0.0, "B44": 1e-8, "X5": 1e-3}
+#: Required interpolation error between nodes (relative, above :data:`INTERP_FLOOR`).
+INTERP_TARGET = 5e-3
+
+
+def _interp_errors(col, approx, ref):
+    """(max relative error above :data:`INTERP_FLOOR`, where, the mask)."""
+    big = np.abs(ref) >= INTERP_FLOOR[col] * np.abs(ref).max()
+    rel = np.where(big, np.abs(approx - ref) / np.abs(ref), 0.0)
+    return float(rel.max()), int(np.argmax(rel)), big
+
+
+def interpolation_check(cache: Path, table, orders, hs, errors) -> dict | None:
+    """The table's interpolant against Capytaine at the midpoints between its nodes.
+
+    The reference at each midpoint is the coarsest mesh there times the table's mesh
+    correction (``table / coarsest`` at the nodes, a difference for the complex X5)
+    interpolated by a spline; the correction's own interpolation error is measured by
+    predicting every other node from the rest (a doubled spacing: conservative). Where the
+    finer two meshes were computed at a midpoint, the reference is also compared with
+    their Richardson extrapolation. None if the coarsest mesh lacks a midpoint."""
+    omegas = np.asarray(table.omega)
+    mid = midpoints()
+    h0 = MESHES[0]
+    if not all((cache / _key(h0, float(w))).exists() for w in mid):
+        return None
+    node = _load_w(cache, h0, omegas)
+    at_mid = _load_w(cache, h0, mid)
+    tab = table.to_columns()
+    x5 = tab["excitation_amplitude"] * np.exp(1j * tab["excitation_phase"])
+    tcol = {"A55": tab["added_mass"], "B55": tab["radiation_damping"],
+            "A44": tab["roll_added_mass"], "B44": tab["roll_radiation_damping"], "X5": x5}
+    ref, ref_err = {}, {}
+    odd = np.arange(1, len(omegas) - 1, 2)
+    even = np.setdiff1d(np.arange(len(omegas)), odd)
+    for col, t in tcol.items():
+        if col == "X5":
+            d = t - node[col]
+            ref[col] = at_mid[col] + spline(omegas, d.real, mid, np) + 1j * spline(
+                omegas, d.imag, mid, np)
+            loo = node[col][odd] + spline(omegas[even], d.real[even], omegas[odd], np) + (
+                1j * spline(omegas[even], d.imag[even], omegas[odd], np))
+        else:
+            f = t / node[col]
+            ref[col] = at_mid[col] * spline(omegas, f, mid, np)
+            loo = node[col][odd] * spline(omegas[even], f[even], omegas[odd], np)
+        ref_err[col] = _interp_errors(col, loo, t[odd])[0]
+    # the direct extrapolation at midpoints where the finer meshes were computed
+    direct = {}
+    have = [k for k, w in enumerate(mid)
+            if all((cache / _key(h, float(w))).exists() for h in MESHES[1:])]
+    if have:
+        f2, f3 = (_load_w(cache, h, mid[have]) for h in MESHES[1:])
+        for col in tcol:
+            ext = richardson(f2[col], f3[col], hs[1], hs[2], orders[col])
+            r = ref[col][have]
+            big = np.abs(r) >= max(INTERP_FLOOR[col], SIGNIFICANT[col]) * np.abs(ref[col]).max()
+            direct[col] = float(np.max(np.abs(ext[big] - r[big]) / np.abs(r[big]))) if (
+                big.any()) else None
+    # the table's interpolant, and linear interpolation for comparison
+    a55, b55, amp, ph = table.at(mid, np)
+    a44, b44 = table.roll_at(mid, np)
+    got = {"A55": a55, "B55": b55, "A44": a44, "B44": b44, "X5": amp * np.exp(1j * ph)}
+    lin = {c: np.interp(mid, omegas, t.real) + (1j * np.interp(mid, omegas, t.imag)
+                                                 if c == "X5" else 0) for c, t in tcol.items()}
+    out_cols = {}
+    for col in tcol:
+        e, k, big = _interp_errors(col, got[col], ref[col])
+        el, kl, _ = _interp_errors(col, lin[col], ref[col])
+        row = {"max_rel_error": round(e, 6), "at_omega": round(float(mid[k]), 4),
+               "linear_max_rel_error": round(el, 5),
+               "linear_at_omega": round(float(mid[kl]), 4),
+               "quoted_above_fraction_of_max": INTERP_FLOOR[col],
+               "max_error_below_that_over_max": round(float(np.max(np.where(
+                   big, 0.0, np.abs(got[col] - ref[col]))) / np.abs(ref[col]).max()), 9),
+               "reference_est_rel_error": round(ref_err[col], 6)}
+        if col == "X5":
+            r = ref[col][big]
+            row["amplitude_max_rel_error"] = round(float(np.max(np.abs(
+                np.abs(got[col][big]) / np.abs(r) - 1))), 6)
+            row["phase_max_error_rad"] = round(float(np.max(np.abs(np.angle(
+                got[col][big] / r)))), 6)
+        if col in direct:
+            row["reference_vs_direct_extrapolation_max_rel"] = (
+                None if direct[col] is None else round(direct[col], 6))
+        out_cols[col] = row
+    print("interpolation between nodes (max rel. error, spline / linear): " + ", ".join(
+        f"{c} {r['max_rel_error']:.3%} / {r['linear_max_rel_error']:.2%}"
+        for c, r in out_cols.items()))
+    return {
+        "method": INTERPOLATION,
+        "measured": "against Capytaine at the 79 midpoints between the nodes: the "
+                    f"{node['nb_panels']}-panel mesh there times the table's mesh correction "
+                    "(table / that mesh at the nodes, a difference for X5) interpolated by "
+                    "a spline; reference_est_rel_error: that correction's interpolation "
+                    "error at a doubled spacing (every other node predicted from the "
+                    "rest: conservative); reference_vs_direct_extrapolation_max_rel: the "
+                    "reference against the Richardson extrapolation of the finer two "
+                    "meshes at the midpoints where they were computed",
+        "target_max_rel_error": INTERP_TARGET,
+        "midpoints_with_direct_extrapolation": [round(float(mid[k]), 6) for k in have],
+        "columns": out_cols,
+        "reference": {"note": "Capytaine reference at the midpoints (see measured); X5 as "
+                              "[re, im], in the table's phase convention (arg = "
+                              "excitation_phase)",
+                      "omegas": [float(w) for w in mid],
+                      "coarse_mesh": {c: _sample(c, at_mid[c]) for c in tcol},
+                      **{c: _sample(c, ref[c]) for c in tcol}},
+    }
 
 
 def stage_build(cache: Path, out_dir: Path) -> dict:
@@ -219,67 +358,121 @@ def stage_build(cache: Path, out_dir: Path) -> dict:
     orders, final, errors, summaries = {}, {}, {}, {}
     for col in COLUMNS:
         scale = max(np.abs(d[col]).max() for d in data)
-        ps = []
-        for parts in zip(*(_parts(col, d[col]) for d in data)):
-            p = observed_order(parts, hs)
-            sig = np.abs(data[-1][col]) >= SIGNIFICANT[col] * scale
-            if col == "X5":  # a part that is itself small carries no order information
-                sig &= np.abs(parts[-1]) >= SIGNIFICANT[col] * scale
-            # nor a value the meshes change by less than MEASURABLE (converged already; the
-            # differences are then dominated by cancelling error terms)
-            sig &= np.abs(parts[0] - parts[-1]) >= MEASURABLE * np.abs(parts[-1])
-            ps.append(p[sig & np.isfinite(p)])
-        ps = np.concatenate(ps)
-        p_med, p25, p75 = (float(np.percentile(ps, q)) for q in (50, 25, 75))
-        ext = richardson(data[1][col], data[2][col], hs[1], hs[2], p_med)
+
+        def orders_on(triple, hs3, col=col, scale=scale):
+            """Observed orders of ``col`` on three meshes, where significant and
+            measurable (see :data:`SIGNIFICANT`, :data:`MEASURABLE`)."""
+            ps = []
+            for parts in zip(*(_parts(col, d) for d in triple)):
+                p = observed_order(parts, hs3)
+                sig = np.abs(triple[-1]) >= SIGNIFICANT[col] * scale
+                if col == "X5":  # a part that is itself small carries no order information
+                    sig &= np.abs(parts[-1]) >= SIGNIFICANT[col] * scale
+                # nor a value the meshes change by less than MEASURABLE (converged already;
+                # the differences are then dominated by cancelling error terms)
+                sig &= np.abs(parts[0] - parts[-1]) >= MEASURABLE * np.abs(parts[-1])
+                ps.append(p[sig & np.isfinite(p)])
+            return np.concatenate(ps)
+
+        # the coarse triple (1080, 2184, 4320 panels) at every frequency: the order the
+        # former table used (about 1.6), not yet asymptotic
+        ps = orders_on([d[col] for d in data], hs)
+        p_coarse, p25, p75 = (float(np.percentile(ps, q)) for q in (50, 25, 75))
+        # the finer triple (2184, 4320, 8624 panels) at the check frequencies: the order in
+        # the asymptotic range, used for the extrapolation
+        p_check = orders_on([data[1][col][pos], data[2][col][pos], check[col]],
+                            hs[1:] + [h4])
+        if p_check.size == 0:
+            raise SystemExit(f"{col}: no measurable order on the finer triple")
+        p_fine = float(np.median(p_check))
+        ext = richardson(data[1][col], data[2][col], hs[1], hs[2], p_fine)
+        # (i) the spread of the asymptotic order: the extrapolation with its extremes
         spread = max(_rel_err(col, richardson(data[1][col], data[2][col], hs[1], hs[2], q),
-                              ext) for q in (p25, p75))
-        # check mesh: the same extrapolation one mesh finer, at the check frequencies
-        ext4 = richardson(data[2][col][pos], check[col], hs[2], h4, p_med)
-        p_check = np.concatenate([observed_order(parts, hs[1:] + [h4]) for parts in zip(
-            *(_parts(col, x) for x in (data[1][col][pos], data[2][col][pos], check[col])))])
-        vs_check = _rel_err(col, ext[pos], ext4, scale)
-        # the order on the finer triple (with the check mesh) is higher (about 2): the
-        # extrapolation of the two finest meshes with that order instead
-        p_fine = float(np.nanmedian(p_check)) if np.isfinite(p_check).any() else p_med
-        vs_order = _rel_err(col, richardson(data[1][col][pos], data[2][col][pos], hs[1],
-                                            hs[2], p_fine), ext[pos], scale)
+                              ext) for q in (float(p_check.min()), float(p_check.max())))
+        # (ii) the model error the finer triple cannot see (f = f_inf + C h^p fits three
+        # meshes exactly): how far the three-mesh extrapolation (each frequency with its own
+        # order) moved when the triple moved one mesh finer, at the check frequencies. The
+        # extrapolation of finer meshes moves less, so this bounds the table's remaining
+        # error; where the move has one sign the error is a bias: the converged value lies
+        # beyond, so the table is, if anything, off against the move's direction
+        # (bias_at_most_rel: table minus converged, signed, at most this far)
+        def three_mesh(triple, hs3):
+            parts = list(zip(*(_parts(col, d) for d in triple)))
+            outs = []
+            for f in parts:
+                q = observed_order(f, hs3)
+                # where the order is not measurable (the meshes agree to MEASURABLE, or do
+                # not converge monotonically) the finest mesh stands for the extrapolation
+                ok = np.isfinite(q) & (np.abs(f[0] - f[2]) >= MEASURABLE * np.abs(f[2]))
+                r = (hs3[1] / hs3[2]) ** np.where(ok, q, 1.0)  # richardson, per q
+                outs.append(np.where(ok, f[2] + (f[2] - f[1]) / (r - 1.0), f[2]))
+            return outs[0] + 1j * outs[1] if col == "X5" else outs[0]
+
+        e_c = three_mesh([d[col][pos] for d in data], hs)
+        e_f = three_mesh([data[1][col][pos], data[2][col][pos], check[col]], hs[1:] + [h4])
+        sig4 = np.abs(e_f) >= SIGNIFICANT[col] * scale
+        move = ((np.abs(e_f) - np.abs(e_c)) if col == "X5" else (e_f - e_c))[sig4] / np.abs(
+            e_f[sig4])
+        vs_check = float(np.max(np.abs(move))) if move.size else 0.0
+        bias = (-float(move.max()) if np.all(move > 0) else -float(move.min())) if (
+            move.size and (np.all(move > 0) or np.all(move < 0))) else None
+        # the table against the three-mesh extrapolation of the finer triple there
+        ext4 = e_f
+        signed = ((np.abs(ext[pos]) - np.abs(ext4)) if col == "X5" else (ext[pos] - ext4))[
+            sig4] / np.abs(ext4[sig4])
+        # (iii) the former extrapolation (the coarse triple's order) against this one
+        former = richardson(data[1][col], data[2][col], hs[1], hs[2], p_coarse)
+        sigf = np.abs(ext) >= SIGNIFICANT[col] * scale
+        dfor = ((np.abs(former) - np.abs(ext)) / np.abs(ext) if col == "X5"
+                else (former - ext) / np.abs(ext))[sigf]
         # the whole grid: coarsest mesh + interpolated correction where the others are missing
         # (a factor for the positive real columns, which are smooth in omega; a difference
-        # for the complex X5, which passes through zero near 0.31 rad/s)
+        # for the complex X5, which passes through zero near 0.31 rad/s), by the table's
+        # own interpolant (a spline)
         if col == "X5":
             corr = ext - data[0][col]
-            table_col = coarse[col] + (np.interp(omegas, w_full, corr.real)
-                                       + 1j * np.interp(omegas, w_full, corr.imag))
+            table_col = coarse[col] + (spline(w_full, corr.real, omegas, np)
+                                       + 1j * spline(w_full, corr.imag, omegas, np))
         else:
             corr = ext / data[0][col]
-            table_col = coarse[col] * np.interp(omegas, w_full, corr)
+            table_col = coarse[col] * spline(w_full, corr, omegas, np)
         table_col[full] = ext
         interp_err = 0.0
-        if missing:
-            k = np.arange(2, len(full) - 2)
-            pred = corr[k - 2] + (corr[k + 2] - corr[k - 2]) * (
-                (w_full[k] - w_full[k - 2]) / (w_full[k + 2] - w_full[k - 2]))
-            approx = data[0][col][k] + pred if col == "X5" else data[0][col][k] * pred
+        if missing:  # each computed frequency predicted from every other one (doubled spacing)
+            k = np.arange(1, len(full) - 1, 2)
+            keep = np.setdiff1d(np.arange(len(full)), k)
+            if col == "X5":
+                pred = (spline(w_full[keep], corr.real[keep], w_full[k], np)
+                        + 1j * spline(w_full[keep], corr.imag[keep], w_full[k], np))
+                approx = data[0][col][k] + pred
+            else:
+                approx = data[0][col][k] * spline(w_full[keep], corr[keep], w_full[k], np)
             interp_err = _rel_err(col, approx, ext[k], scale)
         finest = _rel_err(col, data[2][col], ext)
         coarsest = _rel_err(col, data[0][col], ext)
-        orders[col] = p_med
+        orders[col] = p_fine
         final[col] = table_col
-        errors[col] = max(spread, vs_check, vs_order) + interp_err
+        errors[col] = max(spread, vs_check) + interp_err
         summaries[col] = {
-            "observed_order_median": p_med,  # full precision: the tests recompute with it
-            "observed_order_quartiles": [round(p25, 3), round(p75, 3)],
-            "observed_order_n": int(ps.size),
-            "observed_order_check_mesh": [round(float(x), 3) for x in p_check
-                                          if np.isfinite(x)],
+            "order_used": p_fine,  # full precision: the tests recompute with it
+            "order_used_from": "median of the orders observed on the finer triple (2184, "
+                               "4320, 8624 panels) at the check frequencies",
+            "observed_order_check_mesh": [round(float(x), 4) for x in p_check],
+            "observed_order_coarse_triple_median": p_coarse,
+            "observed_order_coarse_triple_quartiles": [round(p25, 3), round(p75, 3)],
+            "observed_order_coarse_triple_n": int(ps.size),
             "significant_above_fraction_of_max": SIGNIFICANT[col],
             "order_measured_where_meshes_differ_by_at_least": MEASURABLE,
             "max_rel_change_finest_mesh_to_extrapolated": round(finest, 5),
             "max_rel_change_coarsest_mesh_to_extrapolated": round(coarsest, 5),
             "est_rel_error_from_order_spread": round(spread, 5),
-            "est_rel_error_vs_check_mesh": round(vs_check, 5),
-            "est_rel_error_with_check_mesh_order": round(vs_order, 5),
+            "move_of_three_mesh_extrapolation_rel": [round(float(x), 6) for x in move],
+            "est_rel_error_from_that_move": round(vs_check, 5),
+            "bias_at_most_rel": None if bias is None else round(bias, 5),
+            "table_minus_finer_three_mesh_extrapolation_rel": [round(float(x), 6)
+                                                               for x in signed],
+            "former_extrapolation_minus_this_rel": [round(float(dfor.min()), 5),
+                                                    round(float(dfor.max()), 5)],
             "est_rel_error_of_correction_interpolation": round(interp_err, 5),
             "est_remaining_rel_error": round(errors[col], 5),
         }
@@ -329,11 +522,19 @@ def stage_build(cache: Path, out_dir: Path) -> dict:
             "method": bem.DEFAULT_METHOD,
         },
         "convergence": {
-            "model": "f(h) = f_inf + C h^p, h = sqrt(mesh area / panels); p observed from "
-                     "the three meshes at every frequency where the column is significant "
-                     "(X5: real and imaginary parts), its median used; f_inf = Richardson "
-                     "extrapolation of the two finest meshes; the excitation is "
-                     "extrapolated as a complex number (real and imaginary parts)",
+            "model": "f(h) = f_inf + C h^p, h = sqrt(mesh area / panels); p observed on "
+                     "the finer triple (2184, 4320 and the check mesh's 8624 panels) at the "
+                     "check frequencies where the column is significant and measurable "
+                     "(X5: real and imaginary parts), its median used (the asymptotic "
+                     "range: the coarse triple's order, about 1.6, is recorded, not used); "
+                     "f_inf = Richardson extrapolation of the two finest meshes of the "
+                     "sequence (2184, 4320 panels) at every frequency; the excitation is "
+                     "extrapolated as a complex number (real and imaginary parts). The "
+                     "remaining error: the larger of the extrapolation's change over the "
+                     "finer triple's orders and its difference from the same extrapolation "
+                     "one mesh finer (4320, 8624 panels), stated as a bias (bias_rel: the "
+                     "table minus the finer extrapolation, relative) where that difference "
+                     "has one sign at every check frequency",
             "meshes": [{"panel_size_m": m["panel_size_m"], "nb_panels": m["nb_panels"],
                         "area_m2": m["area_m2"], "h_eff_m": round(he, 6),
                         "frequencies": n if k == 0 else len(full)}
@@ -371,7 +572,11 @@ def stage_build(cache: Path, out_dir: Path) -> dict:
         "python": platform.python_version(),
         "numpy": np.__version__,
     }
-    write_csv(from_columns(table, "capytaine"), csv_path)
+    shipped = from_columns(table, "capytaine")
+    check = interpolation_check(cache, shipped, orders, hs, errors)
+    if check is not None:
+        provenance["interpolation"] = check
+    write_csv(shipped, csv_path)
     with open(json_path, "w", encoding="utf-8") as fh:
         json.dump(provenance, fh, indent=2)
         fh.write("\n")
@@ -389,10 +594,10 @@ def main(argv=None):
     parser.add_argument("--stage", choices=("compute", "build", "all", "points"),
                         default="all")
     parser.add_argument("--h", type=float, help=argparse.SUPPRESS)  # --stage points
-    parser.add_argument("--idx", help=argparse.SUPPRESS)
+    parser.add_argument("--omegas", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.stage == "points":
-        _compute_points(args.cache, args.h, [int(i) for i in args.idx.split(",")])
+        _compute_points(args.cache, args.h, [float(w) for w in args.omegas.split(",")])
         return 0
     if args.stage in ("compute", "all"):
         stage_compute(args.cache)

@@ -15,16 +15,25 @@ and, optionally (both or neither; a 5-column table has no roll data)::
 
 Lines starting with '#' are comments (the export writes units and provenance there).
 
-The table is interpolated linearly, inside its range only: a frequency outside it is an
-error at the configuration edge and NaN (a failed cell) inside jitted code, never an
-extrapolation. A55 and B55 are interpolated as they are; the excitation is interpolated as
-the complex value X5 = excitation_amplitude * exp(i excitation_phase) (real and imaginary
-parts, as BEM users do), and the amplitude and phase at ``omega`` are those of the
-interpolated X5. Interpolating amplitude and phase separately is wrong where |X5| passes
-through zero (near 0.31 rad/s for the default hull, where X5 is almost imaginary and
-changes sign): the phase jumps by pi between two nodes and a linear blend of the phases
-gives 0 at 0.348 rad/s instead of +pi/2. Elsewhere the two agree to interpolation
-accuracy.
+The table is interpolated by a not-a-knot cubic spline (:data:`INTERPOLATION`), inside its
+range only: a frequency outside it is an error at the configuration edge and NaN (a failed
+cell) inside jitted code, never an extrapolation. A55 and A44 are interpolated as they are;
+the radiation dampings B55 and B44 as ``log(B + LOG_FLOOR * max B)`` against
+``log(omega)`` (they fall like powers of omega, about omega^8 for B55 below 2 rad/s, which
+no polynomial in omega follows between nodes and which are straight lines there; the
+floor keeps a zero row finite); the excitation as the complex value
+X5 = excitation_amplitude * exp(i excitation_phase) (real and imaginary parts, as BEM users
+do), the amplitude and phase at ``omega`` being those of the interpolated X5.
+Interpolating amplitude and phase separately is wrong where |X5| passes through zero (near
+0.31 rad/s for the default hull, where X5 is almost imaginary and changes sign): the phase
+jumps by pi between two nodes and a blend of the phases gives 0 at 0.348 rad/s instead of
++pi/2.
+
+Why a spline: against Capytaine at the 79 midpoints between the shipped table's nodes (the
+provenance's ``interpolation`` records the measurement), linear interpolation was off by
+up to 13 % in B55 (at 1.04 rad/s, where B55 ~ omega^8), 2.2 % where B55 exceeds 1e-3 of its
+peak, 26 % in B44 and 0.95 % in X5; PCHIP and Akima, and a spline of B55 itself, leave
+0.06 to 2 %; the spline with log damping leaves at most 0.02 % (A55 0.003 %).
 """
 
 from __future__ import annotations
@@ -46,6 +55,58 @@ ROLL_COLUMNS = ("roll_added_mass", "roll_radiation_damping")
 UNITS = {"omega": "rad/s", "added_mass": "kg m^2", "radiation_damping": "N m s",
          "excitation_amplitude": "N m/m", "excitation_phase": "rad",
          "roll_added_mass": "kg m^2", "roll_radiation_damping": "N m s"}
+#: How the table is interpolated between nodes (module docstring); part of
+#: :func:`gyrowave.sweeper.table_digest`, so a cube computed with another interpolant is
+#: not resumed with this one.
+INTERPOLATION = ("not-a-knot cubic spline; B55, B44 as log(B + 1e-12 max B) against "
+                 "log(omega); X5 complex")
+#: Floor of the damping columns' log transform, relative to the column's largest value: a
+#: row at 0 (read from round-off, :data:`DAMPING_ROUNDOFF`) stays finite. The shipped
+#: table's smallest B55 is 1.1e-14 of its peak, so the floor (1e-12) is felt below about
+#: 0.45 rad/s only, where B55 < 1e-12 of its peak is round-off (measured: with 1e-9
+#: instead, B44's midpoint error at 0.45 rad/s is 0.44 % against 0.08 %).
+LOG_FLOOR = 1e-12
+_LOG_COLUMNS = ("radiation_damping", "roll_radiation_damping")
+
+
+def _spline_slopes(x, y, xp):
+    """Node slopes [unit of y per rad/s] of the not-a-knot cubic spline through (x, y)
+    (scipy's ``CubicSpline`` default: the third derivative continuous at the second and
+    last-but-one nodes); a parabola through 3 nodes, a straight line through 2. ``xp`` is
+    numpy or jax.numpy (the same arithmetic: the system is solved densely, n <= a few
+    hundred)."""
+    n = x.shape[0]
+    h = xp.diff(x)
+    s = xp.diff(y) / h
+    if n == 2:
+        return xp.stack([s[0], s[0]])
+    if n == 3:
+        c = (s[1] - s[0]) / (x[2] - x[0])
+        return xp.stack([s[0] - c * h[0], s[0] + c * h[0], s[1] + c * h[1]])
+    main = xp.concatenate([h[1:2], 2 * (h[:-1] + h[1:]), h[-2:-1]])
+    upper = xp.concatenate([h[0:1] + h[1:2], h[:-1]])
+    lower = xp.concatenate([h[1:], h[-1:] + h[-2:-1]])
+    b0 = ((h[0] + 2 * (h[0] + h[1])) * h[1] * s[0] + h[0] ** 2 * s[1]) / (h[0] + h[1])
+    bn = (h[-1] ** 2 * s[-2] + (2 * (h[-2] + h[-1]) + h[-1]) * h[-2] * s[-1]) / (h[-2] + h[-1])
+    rhs = xp.concatenate([xp.stack([b0]), 3 * (h[1:] * s[:-1] + h[:-1] * s[1:]),
+                          xp.stack([bn])])
+    a = xp.diag(main) + xp.diag(upper, 1) + xp.diag(lower, -1)
+    return xp.linalg.solve(a, rhs)
+
+
+def spline(x, y, xe, xp=jnp):
+    """The not-a-knot cubic spline through nodes (x, y) at ``xe`` (inside [x[0], x[-1]]:
+    callers clip), in the cubic Hermite form; ``xp`` numpy or jax.numpy (traceable and
+    differentiable in ``xe`` and ``y``)."""
+    d = _spline_slopes(x, y, xp)
+    i = xp.clip(xp.searchsorted(x, xe, side="right") - 1, 0, x.shape[0] - 2)
+    hh = x[i + 1] - x[i]
+    t = (xe - x[i]) / hh
+    t2, t3 = t * t, t * t * t
+    return ((2 * t3 - 3 * t2 + 1) * y[i] + (t3 - 2 * t2 + t) * hh * d[i]
+            + (3 * t2 - 2 * t3) * y[i + 1] + (t3 - t2) * hh * d[i + 1])
+
+
 # Hull keys a table was computed for; a config that differs from a table's provenance is refused.
 GEOMETRY_KEYS = {"length": "auv.length", "diameter": "auv.diameter",
                  "submergence": "hydro.submergence", "vcg_from_top": "auv.vcg_from_top",
@@ -70,44 +131,59 @@ class HydroTable(eqx.Module):
         w = np.asarray(self.omega)
         return float(w[0]), float(w[-1])
 
-    def at(self, omega):
+    def interp(self, column: str, omega, xp=jnp):
+        """Column ``column`` (a name of :attr:`columns`, not the excitation's) at ``omega``
+        [rad/s], by :data:`INTERPOLATION`; NaN outside the table's range (never
+        extrapolated). ``xp``: jax.numpy (traceable, differentiable in ``omega``) or numpy
+        (the configuration edge's image of the same numbers)."""
+        x = xp.asarray(self.omega)
+        omega = xp.asarray(omega, dtype=x.dtype)
+        inside = (omega >= x[0]) & (omega <= x[-1])
+        w = xp.clip(omega, x[0], x[-1])
+        y = xp.asarray(getattr(self, column))
+        if column in _LOG_COLUMNS:
+            floor = LOG_FLOOR * xp.max(y)
+            v = xp.exp(spline(xp.log(x), xp.log(y + floor), xp.log(w), xp)) - floor
+            v = xp.maximum(v, 0.0)
+        else:
+            v = spline(x, y, w, xp)
+        return xp.where(inside, v, xp.nan)
+
+    def at(self, omega, xp=jnp):
         """(A55 [kg m^2], B55 [N m s], amplitude [N m/m], phase [rad]) at ``omega`` [rad/s].
 
-        A55 and B55 are interpolated linearly; amplitude and phase (in (-pi, pi]) are those
-        of the linearly interpolated complex excitation X5 (module docstring). Traceable:
-        NaN outside the table range, so a jitted sweep marks the cell failed.
+        Interpolated by :data:`INTERPOLATION` (module docstring): amplitude and phase (in
+        (-pi, pi]) are those of the interpolated complex excitation X5. Traceable and
+        differentiable in ``omega`` (``xp`` = jax.numpy, the default; numpy gives the same
+        numbers): NaN outside the table range, so a jitted sweep marks the cell failed.
         """
-        inside = (omega >= self.omega[0]) & (omega <= self.omega[-1])
-
-        def interp(col):
-            return jnp.where(inside, jnp.interp(omega, self.omega, col), jnp.nan)
-
-        re = interp(self.excitation_amplitude * jnp.cos(self.excitation_phase))
-        im = interp(self.excitation_amplitude * jnp.sin(self.excitation_phase))
-        return (interp(self.added_mass), interp(self.radiation_damping),
-                jnp.hypot(re, im), jnp.arctan2(im, re))
+        x = xp.asarray(self.omega)
+        omega = xp.asarray(omega, dtype=x.dtype)
+        inside = (omega >= x[0]) & (omega <= x[-1])
+        w = xp.clip(omega, x[0], x[-1])
+        amp, ph = xp.asarray(self.excitation_amplitude), xp.asarray(self.excitation_phase)
+        re = xp.where(inside, spline(x, amp * xp.cos(ph), w, xp), xp.nan)
+        im = xp.where(inside, spline(x, amp * xp.sin(ph), w, xp), xp.nan)
+        return (self.interp("added_mass", omega, xp), self.interp("radiation_damping", omega, xp),
+                xp.hypot(re, im), xp.arctan2(im, re))
 
     @property
     def has_roll(self) -> bool:
         """Whether the table carries the roll coefficients A44 and B44."""
         return self.roll_added_mass is not None and self.roll_radiation_damping is not None
 
-    def roll_at(self, omega):
+    def roll_at(self, omega, xp=jnp):
         """(A44 [kg m^2], B44 [N m s]) at ``omega`` [rad/s], about the centre of gravity.
 
-        Traceable: NaN outside the table range, like :meth:`at`. Raises
+        Interpolated and traceable like :meth:`at`: NaN outside the table range. Raises
         :class:`ConfigError` if the table carries no roll coefficients.
         """
         if not self.has_roll:
             raise ConfigError(f"the hydrodynamic table ({self.source}) has no roll "
                               f"coefficients (columns {','.join(ROLL_COLUMNS)}), which "
                               "auv.roll = true needs")
-        inside = (omega >= self.omega[0]) & (omega <= self.omega[-1])
-
-        def interp(col):
-            return jnp.where(inside, jnp.interp(omega, self.omega, col), jnp.nan)
-
-        return interp(self.roll_added_mass), interp(self.roll_radiation_damping)
+        return (self.interp("roll_added_mass", omega, xp),
+                self.interp("roll_radiation_damping", omega, xp))
 
     def check_omega(self, omega: float, key: str = "wave.omega") -> None:
         """Raise :class:`ConfigError` if ``omega`` is outside the table."""
