@@ -639,7 +639,7 @@ def test_interpolation_between_nodes_against_capytaine():
     the table's mesh correction (shipped / 1080-panel at the two nodes, linearly between
     them: independent of the tool's spline of it) every coefficient is within 0.5 % of the
     table's interpolant (A55, B55, A44, B44, the complex X5), where the linear one is 13 %
-    off in B55 at 1.04 rad/s. About 40 s on 2 loaded cores (15 solves)."""
+    off in B55 at 1.04 rad/s. About 60 s on 2 loaded cores (15 solves)."""
     import jax.numpy as jnp
 
     from gyrowave.hydro.table import default_provenance, default_table
@@ -649,9 +649,9 @@ def test_interpolation_between_nodes_against_capytaine():
     w = bem.DEFAULT_OMEGAS
     ks = [8, 18, 28, 53, 64]
     mid = 0.5 * (w[ks] + w[np.add(ks, 1)])
-    omegas = np.concatenate([mid, w[ks], w[np.add(ks, 1)]])
+    omegas = np.sort(np.concatenate([mid, w[ks], w[np.add(ks, 1)]]))
     run = bem.table_from_dataset(bem.compute_dataset(omegas, panel_size=0.04, roll=True))
-    n = len(ks)
+    assert np.allclose(run["omega"], omegas, rtol=1e-12)
 
     def cols(t, sl=slice(None)):
         x5 = t["excitation_amplitude"][sl] * np.exp(1j * t["excitation_phase"][sl])
@@ -659,8 +659,11 @@ def test_interpolation_between_nodes_against_capytaine():
                 "A44": t["roll_added_mass"][sl], "B44": t["roll_radiation_damping"][sl],
                 "X5": x5}
 
-    got = cols(run, slice(0, n))
-    lo, hi = cols(run, slice(n, 2 * n)), cols(run, slice(2 * n, 3 * n))
+    def where(x):
+        return np.array([int(np.argmin(np.abs(omegas - v))) for v in x])
+
+    got = cols(run, where(mid))
+    lo, hi = cols(run, where(w[ks])), cols(run, where(w[np.add(ks, 1)]))
     ship = table.to_columns()
     s_lo, s_hi = cols(ship, np.asarray(ks)), cols(ship, np.add(ks, 1))
     a55, b55, amp, ph = table.at(jnp.asarray(mid))

@@ -7,32 +7,38 @@ below the top, axis 0.3 m deep, head waves, infinite depth, rho = 1025 kg/m^3,
 g = 9.81 m/s^2) on :data:`gyrowave.hydro.bem.DEFAULT_OMEGAS`:
 
 1. *compute*: Capytaine (direct method, dofs Pitch and Roll about the CoG) on the meshes
-   :data:`MESHES` (panel sizes [m]) at every frequency, plus the check mesh
-   :data:`CHECK_MESH` at :data:`CHECK_IDX`; each (mesh, frequency) result is one JSON
-   file in the cache folder, so an interrupted run resumes where it stopped;
+   :data:`MESHES` (panel sizes [m]) at every frequency, the coarsest also at the 79
+   midpoints between them, plus the check mesh :data:`CHECK_MESH` at :data:`CHECK_IDX`;
+   each (mesh, frequency) result is one JSON file in the cache folder, so an interrupted
+   run resumes where it stopped (:func:`tasks` gives the order);
 2. *build*: per column (A55, B55, A44, B44 and the complex pitch excitation X5, real and
-   imaginary parts), the observed order ``p`` on the three meshes at every frequency
-   where the column is significant, its median, and the Richardson extrapolation of the
-   two finest meshes with that order; the remaining error is estimated (i) from the
-   spread of ``p`` (extrapolations with its quartiles), (ii) by the check mesh
-   (extrapolation of the two finest meshes vs that of the finest and the check mesh) and
-   (iii) by the order observed on the finer triple with the check mesh (about 2 against
-   1.6: the extrapolation with it instead); writes
+   imaginary parts), the order ``p`` observed in the asymptotic range (the finer triple:
+   the two finest meshes and the check mesh, at the check frequencies; the coarse
+   triple's order, about 1.6 against 2, is recorded, not used), its median, and the
+   Richardson extrapolation of the two finest meshes with it at every frequency; the
+   remaining error is estimated (i) from the spread of ``p`` and (ii) by how far the
+   three-mesh extrapolation moved when its triple moved one mesh finer (a bias where it
+   has one sign); then the table's interpolant is measured against Capytaine at the
+   midpoints (:func:`interpolation_check`); writes
 
 * ``gyrowave/data/hydro_default.csv``: columns ``omega`` [rad/s], ``added_mass`` A55
   [kg m^2], ``radiation_damping`` B55 [N m s], ``excitation_amplitude`` [N m per m of
   wave amplitude], ``excitation_phase`` [rad] (``M(t) = a * amp * cos(omega t + phase)``),
   ``roll_added_mass`` A44 [kg m^2], ``roll_radiation_damping`` B44 [N m s];
 * ``gyrowave/data/hydro_default.json``: provenance (inputs, meshes, observed orders,
-  estimated remaining errors, the measured roll excitation, Capytaine version, date).
+  estimated remaining errors and biases, the interpolation error between nodes with the
+  midpoint reference values, the measured roll excitation, Capytaine version, date).
 
 Usage::
 
     OMP_NUM_THREADS=1 nice -n 10 python tools/make_hydro_table.py [--cache DIR]
         [--out-dir DIR] [--stage compute|build|all]
 
-About 17 min on one core of a 2-core machine (0.04: 1.2 s, 0.028: 3.2 s, 0.02: 6.6 s,
-0.014: 26 s a frequency, measured with Capytaine 3.0.0).
+About 19 min on one idle core of a 2-core machine (0.04: 1.2 s, 0.028: 3.2 s, 0.02:
+6.6 s, 0.014: 26 s a frequency, measured with Capytaine 3.0.0); the finer meshes at the
+midpoints (last in :func:`tasks`, a further 13 min) are optional: the build uses them
+where present. On the shared machine, loaded by other work, 1 to 4 times slower
+(2026-12-17: 0.028 m 10-33 s, 0.02 m 24-65 s a frequency).
 """
 
 from __future__ import annotations
@@ -63,7 +69,7 @@ from gyrowave.hydro.table import INTERPOLATION, from_columns, spline, write_csv 
 MESHES = (0.04, 0.028, 0.02)
 #: A finer mesh (8624 panels) at a few frequencies, to check the extrapolation.
 CHECK_MESH = 0.014
-CHECK_IDX = (20, 38, 48, 60, 30, 70)
+CHECK_IDX = (20, 38, 48, 60)
 #: Hull of the shipped table (Table I, default submergence) [m].
 HULL = dict(length=2.0, diameter=0.243, submergence=0.3, vcg_from_top=0.133,
             lcg_from_bow=1.0)
@@ -225,7 +231,7 @@ def _interp_errors(col, approx, ref):
     return float(rel.max()), int(np.argmax(rel)), big
 
 
-def interpolation_check(cache: Path, table, orders, hs, errors) -> dict | None:
+def interpolation_check(cache: Path, table, orders, hs, full) -> dict | None:
     """The table's interpolant against Capytaine at the midpoints between its nodes.
 
     The reference at each midpoint is the coarsest mesh there times the table's mesh
@@ -246,8 +252,10 @@ def interpolation_check(cache: Path, table, orders, hs, errors) -> dict | None:
     tcol = {"A55": tab["added_mass"], "B55": tab["radiation_damping"],
             "A44": tab["roll_added_mass"], "B44": tab["roll_radiation_damping"], "X5": x5}
     ref, ref_err = {}, {}
-    odd = np.arange(1, len(omegas) - 1, 2)
-    even = np.setdiff1d(np.arange(len(omegas)), odd)
+    # the correction's interpolation error: every other frequency where the finer meshes
+    # were computed predicted from the rest (a doubled spacing); elsewhere the table's own
+    # nodes carry the same interpolated correction (stage_build)
+    odd, even = full[1:-1:2], np.setdiff1d(full, full[1:-1:2])
     for col, t in tcol.items():
         if col == "X5":
             d = t - node[col]
@@ -269,7 +277,7 @@ def interpolation_check(cache: Path, table, orders, hs, errors) -> dict | None:
         for col in tcol:
             ext = richardson(f2[col], f3[col], hs[1], hs[2], orders[col])
             r = ref[col][have]
-            big = np.abs(r) >= max(INTERP_FLOOR[col], SIGNIFICANT[col]) * np.abs(ref[col]).max()
+            big = np.abs(r) >= INTERP_FLOOR[col] * np.abs(ref[col]).max()
             direct[col] = float(np.max(np.abs(ext[big] - r[big]) / np.abs(r[big]))) if (
                 big.any()) else None
     # the table's interpolant, and linear interpolation for comparison
@@ -307,9 +315,12 @@ def interpolation_check(cache: Path, table, orders, hs, errors) -> dict | None:
         "measured": "against Capytaine at the 79 midpoints between the nodes: the "
                     f"{node['nb_panels']}-panel mesh there times the table's mesh correction "
                     "(table / that mesh at the nodes, a difference for X5) interpolated by "
-                    "a spline; reference_est_rel_error: that correction's interpolation "
-                    "error at a doubled spacing (every other node predicted from the "
-                    "rest: conservative); reference_vs_direct_extrapolation_max_rel: the "
+                    "a spline (the table's own nodes between those where the finer meshes "
+                    "were computed carry the same correction); reference_est_rel_error: "
+                    "that correction's interpolation error at a doubled spacing (every "
+                    "other computed node predicted from the rest: conservative), common "
+                    "to the table and the reference; reference_vs_direct_extrapolation_"
+                    "max_rel: the "
                     "reference against the Richardson extrapolation of the finer two "
                     "meshes at the midpoints where they were computed",
         "target_max_rel_error": INTERP_TARGET,
@@ -573,7 +584,7 @@ def stage_build(cache: Path, out_dir: Path) -> dict:
         "numpy": np.__version__,
     }
     shipped = from_columns(table, "capytaine")
-    check = interpolation_check(cache, shipped, orders, hs, errors)
+    check = interpolation_check(cache, shipped, orders, hs, np.asarray(full))
     if check is not None:
         provenance["interpolation"] = check
     write_csv(shipped, csv_path)

@@ -29,11 +29,13 @@ Interpolating amplitude and phase separately is wrong where |X5| passes through 
 jumps by pi between two nodes and a blend of the phases gives 0 at 0.348 rad/s instead of
 +pi/2.
 
-Why a spline: against Capytaine at the 79 midpoints between the shipped table's nodes (the
-provenance's ``interpolation`` records the measurement), linear interpolation was off by
-up to 13 % in B55 (at 1.04 rad/s, where B55 ~ omega^8), 2.2 % where B55 exceeds 1e-3 of its
-peak, 26 % in B44 and 0.95 % in X5; PCHIP and Akima, and a spline of B55 itself, leave
-0.06 to 2 %; the spline with log damping leaves at most 0.02 % (A55 0.003 %).
+Why a spline: against Capytaine at the 79 midpoints between the shipped table's nodes
+(the provenance's ``interpolation`` records the measurement), linear interpolation was off
+by up to 22 % in B55 (at 0.84 rad/s; 13 % at 1.04, where B55 ~ omega^8), 43 % in B44 and
+3.1 % in X5; the spline leaves A55 0.003 %, B55 0.017 % (both dampings quoted where they
+exceed 1e-8 of their peaks), X5 0.010 %, A44 0.013 %, B44 0.063 %. On the 1080-panel
+mesh's own nodes and midpoints, B55 above 1e-7 of its peak: PCHIP 0.74 %, Akima 2.2 %, a
+spline of B55 itself 0.17 %; of log B55, PCHIP 0.065 %, the spline 0.018 %.
 """
 
 from __future__ import annotations
@@ -63,8 +65,9 @@ INTERPOLATION = ("not-a-knot cubic spline; B55, B44 as log(B + 1e-12 max B) agai
 #: Floor of the damping columns' log transform, relative to the column's largest value: a
 #: row at 0 (read from round-off, :data:`DAMPING_ROUNDOFF`) stays finite. The shipped
 #: table's smallest B55 is 1.1e-14 of its peak, so the floor (1e-12) is felt below about
-#: 0.45 rad/s only, where B55 < 1e-12 of its peak is round-off (measured: with 1e-9
-#: instead, B44's midpoint error at 0.45 rad/s is 0.44 % against 0.08 %).
+#: 0.45 rad/s only, where B55 < 1e-12 of its peak is round-off (measured on the
+#: 1080-panel mesh: with 1e-9 instead, B44's worst midpoint error is 0.11 %, at 0.45 rad/s,
+#: against 0.063 %).
 LOG_FLOOR = 1e-12
 _LOG_COLUMNS = ("radiation_damping", "roll_radiation_damping")
 
