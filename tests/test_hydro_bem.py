@@ -333,10 +333,11 @@ def test_coarse_run_reproduces_shipped_table(coarse_table):
     Measured differences on these nodes: A55 -1.2 ... -2.0 % (+0.5 % at 6.9 rad/s), B55
     -5.8 ... -8.5 %, |F5| -2.2 ... -5.1 % except -12.4 % in the notch of |F5| at
     7.01 rad/s, phase <= 0.031 rad; the direct method converges from below (1080 panels:
-    A55 -0.7 %, B55 -2.7 %, |F5| -1.6 %). Required: A55 within 2.5 %, B55 between -10 %
-    and 0 (where it exceeds 1e-8 of its peak), |dF5| <= 6 % |F5| + 1.5 % max|F5|,
-    |d phase| <= 0.04 rad. This catches a shipped table made for another hull, CoG, wave
-    heading (following waves flip the phase) or convention.
+    A55 up to -0.7 %, B55 -1.5 to -2.4 %, |F5| -1.3 % at 4.74 rad/s). Required: A55
+    within 2.5 %, B55 between -10 % and 0 (where it exceeds 1e-8 of its peak),
+    |dF5| <= 6 % |F5| + 1.5 % max|F5|, |d phase| <= 0.04 rad. This catches a shipped
+    table made for another hull, CoG, wave heading (following waves flip the phase) or
+    convention.
     """
     from gyrowave.hydro.table import default_table
 

@@ -338,10 +338,10 @@ def interpolation_check(cache: Path, table, orders, hs, full) -> dict | None:
 def stage_build(cache: Path, out_dir: Path) -> dict:
     """Extrapolate and write the table. Where the two finer meshes were not computed (a
     partial cache), the table is the coarsest mesh plus the extrapolation's correction
-    ``f_inf - f_coarsest`` interpolated linearly in omega from the frequencies that have
-    all three meshes; the error of that interpolation is measured by predicting each such
-    frequency from its neighbours two computed frequencies away (a doubled spacing, so
-    conservative) and added to the estimate."""
+    ``f_inf - f_coarsest`` interpolated by a spline in omega from the frequencies that have
+    all three meshes; the error of that interpolation is measured by predicting every
+    other such frequency from the rest (a doubled spacing, so conservative) and added to
+    the estimate."""
     omegas = np.asarray(bem.DEFAULT_OMEGAS, dtype=float)
     n = len(omegas)
     full = sorted(set.intersection(*(set(_done(cache, h)) for h in MESHES)))
