@@ -444,3 +444,14 @@ def test_shipped_table_convergence_provenance_is_self_consistent(table):
             assert abs(bias) == pytest.approx(np.abs(move).max(), abs=1e-5)
         if col in ("B55", "X5"):
             assert summary["observed_order_coarse_triple_median"] < p - 0.2
+
+
+def test_table_digest_names_the_interpolation(table, monkeypatch):
+    """A cube's ``hydro_sha256`` covers how the table is interpolated, not only its
+    columns: a cube computed with another interpolant is not taken for this one's."""
+    from gyrowave import sweeper
+    from gyrowave.hydro import table as tb
+
+    before = sweeper.table_digest(table)
+    monkeypatch.setattr(tb, "INTERPOLATION", "linear")
+    assert sweeper.table_digest(table) != before
