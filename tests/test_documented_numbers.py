@@ -189,7 +189,8 @@ GRID_WORST_PEAK_POWER_ERROR = "5.3e-4"
 GRID_NOT_SETTLED = 4598  # of 8 000 paper-grid cells (exact count; was 4 645 with the old table)
 
 # ---- docs/theory.md section 3.5 and README: free roll --------------------------------------
-ROLL_HEADLINE_MEAN_W = "1.786"  # simulate, auto substeps (README: 1.30 W -> 1.79 W)
+# simulate, auto substeps (README: 1.30 W -> 1.79 W); 1.786 before the spline
+ROLL_HEADLINE_MEAN_W = "1.784"
 ROLL_HEADLINE_DRIVE_POWER_RMS = "135"  # W
 ROLL_GRID_SUBSTEPS = 26
 ROLL_BEST_CELL_W = "3.531"  # roll free at the 1-DOF best cell (README 3.53)
@@ -723,7 +724,7 @@ def test_transient_share_longer_windows():
 @pytest.mark.slow
 def test_roll_free_headline_case():
     """README and theory.md section 3.5/4: free roll at the headline case (simulate,
-    automatic substeps) harvests 1.786 W against 1.302 W, the drive exchanging 135 W rms."""
+    automatic substeps) harvests 1.784 W against 1.300 W, the drive exchanging 135 W rms."""
     free, one = run(HEADLINE, **{"auv.roll": True}), run(HEADLINE)
     assert free.mean_power == printed(ROLL_HEADLINE_MEAN_W)
     assert (free.mean_power / one.mean_power - 1) * 100 == printed(ROLL_CHANGE_PERCENT["headline"])
