@@ -9,7 +9,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = ["README.md", "docs/user-guide.md", "docs/cli.md", "docs/file-formats.md",
-         "docs/config-reference.md", "docs/theory.md"]
+         "docs/config-reference.md", "docs/theory.md", "docs/development.md"]
 
 
 def _make_docs():
