@@ -7,6 +7,7 @@ implementation)::
     gyrowave.sweep(config=None, axes={...}, out=None, ...) -> Dataset  a grid of cells
     gyrowave.load_config(path=None, overrides=None) -> Config
     gyrowave.tune(config=None, overrides=None, tune={...}, source=None, per=None) -> TuneResult
+    gyrowave.mission(config=None, overrides=None, source=None) -> Mission   energy budget
     gyrowave.load_sweep(path, overrides) -> (Config, SweepSpec)
     gyrowave.open_cube(path) -> Dataset, gyrowave.open_run(path) -> Dataset (dim t)
     gyrowave.HydroTable, gyrowave.load_table(cfg)
@@ -36,6 +37,7 @@ _LAZY = {
     "STATUS_MAX_STEPS": "solve", "STATUS_INACCURATE": "solve", "STATUS_TEXT": "solve",
     "NOT_COMPUTED": "cube",
     "tune": "tuner", "TuneResult": "tuner",
+    "mission": "budget", "Mission": "budget",
 }
 
 __all__ = ["Config", "ConfigError", "load_config", "__version__", *_LAZY]

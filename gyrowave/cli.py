@@ -9,6 +9,7 @@
                   --out TUNE.h5 [--overwrite]
     gyrowave hydro compute [CONFIG] [--set ...] --out HYDRO.nc [--omegas LO:HI:N] [--overwrite]
     gyrowave hydro export [CONFIG] [--set ...] --out TABLE.csv [--overwrite]
+    gyrowave mission [CONFIG] [--set ...] [--from FILE.h5] [--out MISSION.json] [--overwrite]
     gyrowave plot FIGURE [INPUT.h5 ...] [--set ...] --out FIG.png|.svg|.pdf
                   (tune: TUNE.h5 [CUBE.h5]; schedule: TUNE.h5 of tune --per)
 
@@ -135,6 +136,20 @@ def _cmd_tune(args) -> int:
     result.to_hdf5(args.out)
     print(f"{result.summary_line()} -> {args.out}")
     return 0 if all(result.limits_met) and all(s != "failed" for s in result.stop_reason) else 1
+
+
+def _cmd_mission(args) -> int:
+    from .budget import mission
+
+    out = _check_output(args.out, args.overwrite) if args.out else None
+    if args.source is None:
+        enable_compile_cache()  # a simulated case, unless mission.harvested_power is given
+    result = mission(args.config, args.overrides, source=args.source)
+    print(result.table())
+    if out is not None:
+        result.to_json(out)
+        print(f"-> {out}")
+    return 0
 
 
 def _cmd_demo(args) -> int:
@@ -327,6 +342,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="tune record to write (HDF5)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.set_defaults(func=_cmd_tune)
+
+    p = sub.add_parser("mission", help="the energy budget of a harvested power: recharge "
+                       "time, specific power, flywheel energy, mission extension "
+                       "([mission] in CONFIG)")
+    _config_args(p)
+    p.add_argument("--from", dest="source", metavar="FILE.h5",
+                   help="the power of a run file, a cube's best cell (status OK) or a tune "
+                        "or schedule record (default: mission.harvested_power, else the "
+                        "config simulated)")
+    p.add_argument("--out", default=None, metavar="MISSION.json",
+                   help="also write the budget as JSON (values, units, source)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.set_defaults(func=_cmd_mission)
 
     hydro = sub.add_parser("hydro", help="hydrodynamic coefficients (Capytaine)")
     hsub = hydro.add_subparsers(dest="hydro_command", required=True)

@@ -455,8 +455,8 @@ def parse_overrides(overrides: Overrides) -> dict[str, Any]:
 def _flatten(doc: dict[str, Any], origin: str) -> dict[str, Any]:
     flat: dict[str, Any] = {}
     for section, body in doc.items():
-        if section in ("sweep", "tune"):  # read by the sweep engine / the tuner
-            continue
+        if section in ("sweep", "tune", "mission"):  # read by the sweep engine, the tuner,
+            continue  # the mission budget (MissionConfig below)
         if not isinstance(body, dict):
             raise ConfigError(f"{origin}: '{section}' must be a [section] table; sections: "
                               f"{', '.join(SECTIONS)}")
@@ -468,6 +468,97 @@ def _flatten(doc: dict[str, Any], origin: str) -> dict[str, Any]:
         for name, value in body.items():
             flat[f"{section}.{name}"] = value
     return flat
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """The vehicle's energy budget (``gyrowave mission``); defaults: the paper's Delphin2
+    example (section V: 30 Ah, 21.6 V, 10 kg battery, 8 h of use, a 3 kg harvester).
+
+    Read by :mod:`gyrowave.budget` only (not a section of :class:`Config`: no simulation
+    reads it). The battery is stated as ``battery_capacity`` [Wh] or as ``battery_ah`` [Ah]
+    with ``battery_voltage`` [V], one way per layer (a file, a set of overrides).
+    """
+
+    hotel_load: float = _key(0.0, "W", "the vehicle's draw while it harvests (surfaced, "
+                             "sensors and computer on); 0: the paper's Delphin2 example, "
+                             "all harvested power recharges the battery (comparable AUVs "
+                             "draw 10-30 W, paper ref. [27])", lo=0.0)
+    battery_capacity: float | None = _key(None, "Wh", "battery energy, in place of "
+                                          "mission.battery_ah x mission.battery_voltage",
+                                          lo=0.0, lo_open=True)
+    battery_ah: float | None = _key(30.0, "Ah", "battery charge (Delphin2: 30 Ah); with "
+                                    "mission.battery_voltage", lo=0.0, lo_open=True)
+    battery_voltage: float | None = _key(21.6, "V", "battery nominal voltage (Delphin2: "
+                                         "21.6 V); with mission.battery_ah", lo=0.0,
+                                         lo_open=True)
+    battery_mass: float = _key(10.0, "kg", "battery mass (Delphin2: 10 kg)", lo=0.0,
+                               lo_open=True)
+    usable_fraction: float = _key(1.0, "", "share of the battery energy that is used "
+                                  "(1: the paper's complete discharge and recharge)",
+                                  lo=0.0, lo_open=True, hi=1.0)
+    operation_time: float = _key(8.0, "h", "time the usable energy lasts in submerged "
+                                 "work (Delphin2: about 8 h); sets the operating power",
+                                 lo=0.0, lo_open=True)
+    harvester_mass: float = _key(3.0, "kg", "mass of the whole gyroscopic harvester "
+                                 "(the paper assumes about 3 kg)", lo=0.0, lo_open=True)
+    harvested_power: float | None = _key(None, "W", "a given harvested power, in place of "
+                                         "a simulated one (or --from FILE.h5)", lo=0.0)
+    duty_cycle: float = _key(0.5, "", "share of the time spent harvesting in a cycle of "
+                             "harvesting and submerged work (an illustration: the paper "
+                             "gives none)", lo=0.0, hi=1.0, hi_open=True)
+
+
+MISSION_BATTERY = ("mission.battery_capacity", "mission.battery_ah", "mission.battery_voltage")
+
+
+def mission_keys() -> list[str]:
+    """Every ``mission.key`` name the ``[mission]`` section accepts."""
+    return [f"mission.{f.name}" for f in dataclasses.fields(MissionConfig)]
+
+
+def load_mission(section: dict[str, Any] | None = None,
+                 overrides: dict[str, Any] | None = None) -> MissionConfig:
+    """The ``[mission]`` section (``{key: value}``, as in the file) and then the overrides
+    (``{"mission.key": value}``) as a validated :class:`MissionConfig`.
+
+    Each value is checked like any config key (type, range: the message names the key and
+    what it accepts). The battery, per layer: ``battery_capacity`` replaces an earlier
+    layer's ``battery_ah`` and ``battery_voltage`` (and either of those replaces an earlier
+    ``battery_capacity``); both ways in one layer are refused, naming the keys.
+    """
+    fields = {f.name: f for f in dataclasses.fields(MissionConfig)}
+    data = {n: f.default for n, f in fields.items()}
+    if section is not None and not isinstance(section, dict):
+        raise ConfigError("'mission' must be a [mission] table; keys: "
+                          + ", ".join(mission_keys()))
+    layers = [{f"mission.{k}": v for k, v in (section or {}).items()}, dict(overrides or {})]
+    for layer in layers:
+        for dotted, value in layer.items():
+            name = str(dotted).removeprefix("mission.")
+            if not str(dotted).startswith("mission.") or name not in fields:
+                near = difflib.get_close_matches(str(dotted), mission_keys(), n=1, cutoff=0.5)
+                hint = (f"; did you mean '{near[0]}'?" if near else
+                        f"; known keys: {', '.join(mission_keys())}")
+                raise ConfigError(f"unknown mission key '{dotted}'{hint}")
+            data[name] = _coerce(f"mission.{name}", fields[name], value)
+        ways = [k for k in MISSION_BATTERY if k in layer]
+        if MISSION_BATTERY[0] in ways and len(ways) > 1:
+            raise ConfigError(f"{' and '.join(ways)} are both given; state the battery one "
+                              "way: mission.battery_capacity [Wh], or mission.battery_ah "
+                              "[Ah] with mission.battery_voltage [V]")
+        if MISSION_BATTERY[0] in ways:
+            data["battery_ah"] = data["battery_voltage"] = None
+        elif ways:
+            data["battery_capacity"] = None
+    if data["battery_capacity"] is None and (data["battery_ah"] is None
+                                             or data["battery_voltage"] is None):
+        missing = "mission.battery_voltage" if data["battery_voltage"] is None else \
+            "mission.battery_ah"
+        raise ConfigError(f"{missing} is not given: mission.battery_ah [Ah] needs "
+                          "mission.battery_voltage [V] (or state mission.battery_capacity "
+                          "[Wh] alone)")
+    return MissionConfig(**data)
 
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"

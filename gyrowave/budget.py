@@ -1,0 +1,323 @@
+"""The mission budget: what a harvested power is worth to the vehicle's battery.
+
+    gyrowave.mission(config=None, overrides=None, source=None) -> Mission
+    gyrowave mission [CONFIG] [--set ...] [--from FILE.h5] [--out MISSION.json]
+
+(The module is ``gyrowave.budget``; ``gyrowave.mission`` is the function, never shadowed by a
+submodule of the same name.) Pure arithmetic on the ``[mission]`` keys
+(:class:`gyrowave.config.MissionConfig`, defaults: the paper's Delphin2 example) and one
+harvested power P [W]; JAX is imported only to simulate, when no power is given.
+
+Formulas (docs/theory.md, "The mission budget"), with E_b the battery energy [Wh] (the
+capacity, or Ah x V), E = usable_fraction E_b the usable energy [Wh], t_op the operation
+time [h], h the hotel load [W], d the duty cycle [-]:
+
+    operating_power        P_op = E / t_op                           [W]
+    vehicle_specific_power P_op / battery_mass                        [W/kg]
+    specific_power         P / harvester_mass                         [W/kg]
+    charging_power         P - h                                      [W]
+    recharge_time          E / (P - h)        (none when P <= h)       [h]
+    recharge_ratio         recharge_time / t_op = P_op / (P - h)      [-]
+    flywheel_energy        1/2 I_yy (2 pi spin_rpm / 60)^2            [J]
+    harvest_share_needed   P_op / (P_op + P - h): the duty cycle at which the battery
+                           never runs down (none when P <= h)         [-]
+    mission_extension      (1 - d) P_op / ((1 - d) P_op - d (P - h)): the submerged work
+                           the battery gives in a cycle of harvesting (share d of the
+                           time) and work, over t_op (none: unlimited) [-]
+    continuous_extension   P_op / (P_op - P): harvesting during the work itself (none:
+                           unlimited)                                 [-]
+
+The power used is the gross mean PTO power (``power_kind``): gyrowave models no losses yet.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from .config import Config, ConfigError, MissionConfig, load_mission
+
+POWER_KIND = "gross PTO mean power (no losses modelled)"
+RPM = 2 * math.pi / 60  # rad/s per rpm
+
+# every reported value and its unit ("1": a ratio)
+UNITS = {
+    "harvested_power": "W", "hotel_load": "W", "battery_energy": "Wh", "usable_energy": "Wh",
+    "battery_specific_energy": "Wh/kg", "operating_power": "W", "operation_time": "h",
+    "vehicle_specific_power": "W/kg", "specific_power": "W/kg", "charging_power": "W",
+    "recharge_time": "h", "recharge_ratio": "1", "flywheel_energy": "J",
+    "flywheel_share": "1", "spin_rpm": "rpm", "spin_inertia": "kg m^2",
+    "harvest_share_needed": "1", "duty_cycle": "1", "endurance": "h", "work_time": "h",
+    "mission_extension": "1", "continuous_extension": "1", "battery_mass": "kg",
+    "harvester_mass": "kg", "usable_fraction": "1",
+}
+# what the human table shows, in order, with a label
+TABLE = (
+    ("harvested_power", "harvested power"), ("operating_power", "operating power"),
+    ("usable_energy", "usable battery energy"), ("recharge_time", "time to recharge"),
+    ("recharge_ratio", "recharge / operation time"),
+    ("specific_power", "specific power (harvester)"),
+    ("vehicle_specific_power", "specific power (vehicle, battery)"),
+    ("flywheel_energy", "flywheel energy"), ("flywheel_share", "flywheel / usable energy"),
+    ("harvest_share_needed", "harvest share for no run-down"),
+    ("mission_extension", "mission extension at duty cycle"),
+    ("continuous_extension", "extension harvesting while working"),
+)
+
+
+# how an infinite value reads (others: "unlimited")
+NEVER = {"recharge_time": "never", "recharge_ratio": "never",
+         "harvest_share_needed": "none suffices"}
+
+
+def _ratio(num: float, den: float) -> float:
+    """num / den, infinite where den <= 0 (a battery that never runs down / recharges)."""
+    return num / den if den > 0 else math.inf
+
+
+def budget(m: MissionConfig, power: float, spin_rpm: float, spin_inertia: float
+           ) -> dict[str, float]:
+    """The budget of one harvested ``power`` [W] with the flywheel at ``spin_rpm`` [rpm] and
+    ``spin_inertia`` [kg m^2]: every quantity of :data:`UNITS` (the module docstring gives
+    the formulas); ``inf`` where a time or an extension is unlimited."""
+    e_b = m.battery_capacity if m.battery_capacity is not None else (
+        m.battery_ah * m.battery_voltage)
+    e = m.usable_fraction * e_b
+    p_op = e / m.operation_time
+    charge = power - m.hotel_load
+    d = m.duty_cycle
+    drain = (1 - d) * p_op - d * charge  # the mean draw over a cycle [W]
+    endurance = _ratio(e, drain)
+    recharge = _ratio(e, charge)
+    flywheel = 0.5 * spin_inertia * (spin_rpm * RPM) ** 2
+    return dict(
+        harvested_power=power, hotel_load=m.hotel_load, battery_energy=e_b, usable_energy=e,
+        battery_specific_energy=e_b / m.battery_mass, operating_power=p_op,
+        operation_time=m.operation_time, vehicle_specific_power=p_op / m.battery_mass,
+        specific_power=power / m.harvester_mass, charging_power=charge,
+        recharge_time=recharge, recharge_ratio=recharge / m.operation_time,
+        flywheel_energy=flywheel, flywheel_share=flywheel / (e * 3600.0),
+        spin_rpm=spin_rpm, spin_inertia=spin_inertia,
+        harvest_share_needed=p_op / (p_op + charge) if charge > 0 else math.inf,
+        duty_cycle=d, endurance=endurance, work_time=(1 - d) * endurance,
+        mission_extension=(1 - d) * endurance / m.operation_time,
+        continuous_extension=_ratio(p_op, p_op - power),
+        battery_mass=m.battery_mass, harvester_mass=m.harvester_mass,
+        usable_fraction=m.usable_fraction)
+
+
+@dataclasses.dataclass
+class Mission:
+    """A mission budget: the values (:data:`UNITS`), where the power came from, and for a
+    schedule record one budget per value of its axis."""
+
+    values: dict[str, float]
+    source: dict[str, Any]
+    mission: MissionConfig
+    schedule: list[dict[str, float]] | None = None
+    power_kind: str = POWER_KIND
+
+    def __getattr__(self, name):
+        values = self.__dict__.get("values", {})
+        if name in values:
+            return values[name]
+        raise AttributeError(name)
+
+    def to_dict(self) -> dict[str, Any]:
+        """What MISSION.json holds: infinite values (unlimited) as null."""
+        def clean(d):
+            return {k: (None if isinstance(v, float) and math.isinf(v) else v)
+                    for k, v in d.items()}
+        out = {"power_kind": self.power_kind, **clean(self.values),
+               "units": {k: UNITS[k] for k in self.values},
+               "source": self.source,
+               "mission": dataclasses.asdict(self.mission),
+               "mission_units": {f.name: f.metadata["unit"] or "1"
+                                 for f in dataclasses.fields(self.mission)},
+               "null_means": "unlimited (the battery never runs down, or never recharges "
+                             "when charging_power <= 0)"}
+        if self.schedule is not None:
+            out["schedule"] = [clean(r) for r in self.schedule]
+        return out
+
+    def to_json(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+
+    def table(self) -> str:
+        """A short human table: label, value, unit."""
+        v = self.values
+        lines = [f"power: {self.source['description']}", f"  ({self.power_kind})"]
+        for key, label in TABLE:
+            x = v[key]
+            unit = {"1": "-", "h": "h"}.get(UNITS[key], UNITS[key])
+            if key == "mission_extension":
+                label = f"{label} {v['duty_cycle']:g}"
+            if key == "recharge_ratio":
+                unit = "x"
+            if math.isinf(x):
+                shown, unit = NEVER.get(key, "unlimited"), ""
+            else:
+                shown = f"{x:.0f}" if key == "flywheel_energy" else f"{x:.4g}"
+            lines.append(f"  {label:<38} {shown:>12} {unit}".rstrip())
+        if self.schedule:
+            r = [row["recharge_ratio"] for row in self.schedule]
+            lines.append(f"  schedule: {len(r)} values of {self.source['per']}, recharge / "
+                         f"operation time {min(r):.4g} to {max(r):.4g} x")
+        return "\n".join(lines)
+
+
+def _split_overrides(overrides) -> tuple[list | dict, dict[str, Any]]:
+    """(the config's overrides, the ``mission.*`` ones as ``{key: value}``)."""
+    from .api import override_pairs
+
+    pairs = override_pairs(overrides)
+    mission = {k: v for k, v in pairs if k.startswith("mission.")}
+    rest = {k: v for k, v in pairs if not k.startswith("mission.")}
+    return rest, mission
+
+
+def _cell_power(path: Path) -> tuple[float, Config, dict[str, Any]]:
+    """The best cell of status OK of a cube: (mean power [W], its config, where)."""
+    import numpy as np
+
+    from . import cube
+    from .config import config_from_toml
+
+    c = cube.read(path)
+    power = np.where(c["data"]["status"] == 0, c["data"]["mean_power"], np.nan)
+    if not np.any(np.isfinite(power)):
+        raise ConfigError(f"--from {path}: the cube has no cell of status OK; no power to "
+                          "budget")
+    idx = np.unravel_index(int(np.nanargmax(power)), power.shape)
+    at = {k: float(v[i]) for (k, v), i in zip(c["axes"].items(), idx)}
+    cfg = config_from_toml(c["attrs"]["config"]).replace(**at)
+    return float(power[idx]), cfg, {"cell": at, "cell_index": [int(i) for i in idx],
+                                    "cells_ok": int(np.sum(np.isfinite(power))),
+                                    "cells": int(power.size)}
+
+
+def _spin(cfg: Config, values: dict[str, float] | None = None) -> tuple[float, float]:
+    rpm = (values or {}).get("flywheel.spin_rpm", cfg.flywheel.spin_rpm)
+    return float(rpm), cfg.flywheel.spin_inertia
+
+
+def _from_file(m: MissionConfig, path: Path) -> Mission:
+    import numpy as np
+
+    from . import tuner_record
+    from .api import InputFileError, file_kind
+    from .config import config_from_toml
+
+    kind = file_kind(path)
+    if kind == "run":
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            a = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        if int(a.get("status", -1)) != 0:
+            raise ConfigError(f"--from {path}: the run's status is {a.get('status')} (not "
+                              "OK): its mean power is not a result")
+        cfg = config_from_toml(a["config"])
+        p = float(a["mean_power"])
+        src = dict(kind="run", file=str(path), description=f"run file {path}: mean power "
+                   f"{p:.4g} W")
+        return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m)
+    if kind == "cube":
+        p, cfg, where = _cell_power(path)
+        cell = ", ".join(f"{k} = {v:g}" for k, v in where["cell"].items())
+        src = dict(kind="cube", file=str(path), **where, description=f"cube {path}: best "
+                   f"cell of status OK ({cell}): mean power {p:.4g} W")
+        return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m)
+    if kind == "tune":
+        try:
+            rec = tuner_record.read(path)
+        except ValueError as e:
+            raise InputFileError(f"--from {e}") from None
+        attrs, data, cfg = rec["attrs"], rec["data"], rec["attrs"]["config"]
+        tuned = [t[0] for t in json.loads(attrs["tuned"])]
+        per = attrs.get("per") or None
+        if per is None:
+            p = float(attrs["mean_power"])
+            vals = {k: float(attrs[k]) for k in tuned}
+            src = dict(kind="tune", file=str(path), tuned=vals,
+                       trustworthy=bool(attrs["trustworthy"]),
+                       description=f"tune record {path}: tuned mean power {p:.4g} W ("
+                       + ", ".join(f"{k} = {v:.6g}" for k, v in vals.items()) + ")")
+            return Mission(budget(m, p, *_spin(cfg, vals)), {**src, "config": cfg.to_toml()}, m)
+        axis = np.asarray(data[per], dtype=float)
+        powers = np.asarray(data["mean_power"], dtype=float)
+        rows = []
+        for i, x in enumerate(axis):
+            vals = {k: float(data[k][i]) for k in tuned}
+            rows.append({per: float(x), **{k: v for k, v in vals.items()},
+                         **budget(m, float(powers[i]), *_spin(cfg, vals)),
+                         "trustworthy": bool(data["trustworthy"][i])})
+        if not np.any(np.isfinite(powers)):
+            raise ConfigError(f"--from {path}: the schedule has no finite mean power")
+        best = int(np.nanargmax(powers))
+        vals = {k: float(data[k][best]) for k in tuned}
+        src = dict(kind="schedule", file=str(path), per=per, best_index=best,
+                   at={per: float(axis[best]), **vals},
+                   trustworthy=bool(data["trustworthy"][best]),
+                   description=f"schedule {path}: its best value, {per} = {axis[best]:g}: "
+                   f"tuned mean power {powers[best]:.4g} W ("
+                   + ", ".join(f"{k} = {v:.6g}" for k, v in vals.items()) + ")")
+        return Mission(budget(m, float(powers[best]), *_spin(cfg, vals)),
+                       {**src, "config": cfg.to_toml()}, m, schedule=rows)
+    raise InputFileError(f"--from {path}: is an HDF5 file of another kind; expected a run "
+                         "file, a sweep cube or a tune record written by gyrowave")
+
+
+def mission(config: Config | str | Path | None = None, overrides=None,
+            source: str | Path | None = None) -> Mission:
+    """The mission budget (module docstring) of one harvested power.
+
+    Parameters
+    ----------
+    config : a :class:`Config`, a TOML path (its ``[mission]`` section is read), or None.
+    overrides : ``{"mission.hotel_load": 10.0, "wave.omega": 4.2}`` or ``["mission.hotel_
+        load=10", ...]``: ``mission.*`` keys set the budget, the others the simulated case.
+    source : a run file (its mean power), a sweep cube (its best cell of status OK), a tune
+        record (its tuned mean power) or a schedule record (its best value; every value's
+        budget in ``schedule``). The flywheel is the file's case.
+
+    The power is, in this order: ``mission.harvested_power`` if given (the flywheel is
+    ``config``'s); else ``source``; else ``config`` simulated (:func:`gyrowave.simulate`).
+    Raises :class:`ConfigError` on bad input.
+    """
+    from .api import config_of
+    from .config import read_toml
+
+    rest, mission_over = _split_overrides(overrides)
+    section = None
+    if isinstance(config, str | Path):
+        section = read_toml(config).get("mission")
+    m = load_mission(section, mission_over)
+    if m.harvested_power is not None and source is not None:
+        raise ConfigError("mission.harvested_power and --from are both given: the power is "
+                          "either given or read from the file; drop one")
+    if source is not None:
+        if rest:
+            raise ConfigError(f"--set {next(iter(rest))}: with --from the case is the file's "
+                              "(its stored config); only mission.* keys can be set")
+        return _from_file(m, Path(source))
+    cfg = config_of(config, list(rest.items()))
+    where = "the defaults (Table I)" if config is None else (
+        str(config) if not isinstance(config, Config) else "the Config given")
+    if m.harvested_power is not None:
+        p = m.harvested_power
+        src = dict(kind="given", description=f"mission.harvested_power = {p:g} W (given); "
+                   f"flywheel from {where}")
+    else:
+        from .run import simulate
+
+        r = simulate(cfg)
+        if not r.ok:
+            raise ConfigError(f"the simulated case failed ({r.summary_line()}): no power to "
+                              "budget")
+        p = float(r.summary["mean_power"])
+        src = dict(kind="simulated", description=f"simulated, {where}: mean power {p:.4g} W")
+    return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m)
