@@ -67,6 +67,21 @@ def config_reference() -> str:
             lines.append(f"| `{section}.{f.name}` | {t} | {m.get('unit') or ''} | "
                          f"{_fmt(f.default)} | {accepted} | {m.get('doc', '')} |")
         lines.append("")
+    from gyrowave.config import MissionConfig
+
+    first = " ".join((MissionConfig.__doc__ or "").split("\n\n")[0].split())
+    lines += ["## [mission]", "", first.replace("``", "`"), "",
+              "Read by `gyrowave mission` and `gyrowave.mission(...)` only (docs/cli.md); "
+              "the battery is `mission.battery_capacity`, or `mission.battery_ah` with "
+              "`mission.battery_voltage`, one way per layer (a file, a set of overrides).", "",
+              "| key | type | unit | default | accepted | meaning |",
+              "| --- | --- | --- | --- | --- | --- |"]
+    for f in dataclasses.fields(MissionConfig):
+        m = f.metadata
+        accepted = _range_text(m).replace("|", "\\|")
+        lines.append(f"| `mission.{f.name}` | {_type_of(f).__name__} | {m.get('unit') or ''} | "
+                     f"{_fmt(f.default)} | {accepted} | {m.get('doc', '')} |")
+    lines.append("")
     lines += [
         "## [sweep]",
         "",
