@@ -272,7 +272,7 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
 
 
 def mission(config: Config | str | Path | None = None, overrides=None,
-            source: str | Path | None = None) -> Mission:
+            source: str | Path | None = None, *, on_simulate=None) -> Mission:
     """The mission budget (module docstring) of one harvested power.
 
     Parameters
@@ -286,7 +286,9 @@ def mission(config: Config | str | Path | None = None, overrides=None,
 
     The power is, in this order: ``mission.harvested_power`` if given (the flywheel is
     ``config``'s); else ``source``; else ``config`` simulated (:func:`gyrowave.simulate`).
-    Raises :class:`ConfigError` on bad input.
+    ``on_simulate``: called (no arguments) just before a simulation, if one is needed (the
+    command line enables JAX's compilation cache there). Raises :class:`ConfigError` on bad
+    input.
     """
     from .api import config_of
     from .config import read_toml
@@ -314,6 +316,8 @@ def mission(config: Config | str | Path | None = None, overrides=None,
     else:
         from .run import simulate
 
+        if on_simulate is not None:
+            on_simulate()
         r = simulate(cfg)
         if not r.ok:
             raise ConfigError(f"the simulated case failed ({r.summary_line()}): no power to "

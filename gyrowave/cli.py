@@ -142,9 +142,8 @@ def _cmd_mission(args) -> int:
     from .budget import mission
 
     out = _check_output(args.out, args.overwrite) if args.out else None
-    if args.source is None:
-        enable_compile_cache()  # a simulated case, unless mission.harvested_power is given
-    result = mission(args.config, args.overrides, source=args.source)
+    result = mission(args.config, args.overrides, source=args.source,
+                     on_simulate=enable_compile_cache)
     print(result.table())
     if out is not None:
         result.to_json(out)
