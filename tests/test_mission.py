@@ -208,7 +208,8 @@ def test_mission_section_in_a_config_file(tmp_path):
 def test_no_jax_at_import_and_for_a_given_power():
     code = ("import sys, gyrowave; m = gyrowave.mission(overrides=["
             "'mission.harvested_power=10']); assert m.recharge_ratio == 81 / 10; "
-            "assert 'jax' not in sys.modules, 'jax imported'")
+            "assert 'jax' not in sys.modules, 'jax imported'; import gyrowave.budget; "
+            "assert gyrowave.mission is gyrowave.budget.mission, 'shadowed'")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
 
 
