@@ -141,6 +141,8 @@ class Mission:
                              "when charging_power <= 0)"}
         if self.schedule is not None:
             out["schedule"] = [clean(r) for r in self.schedule]
+            out["schedule_units"] = {**self.source.get("units", {}), **UNITS,
+                                     "trustworthy": "1"}
         return out
 
     def to_json(self, path: str | Path) -> None:
@@ -200,8 +202,17 @@ def _cell_power(path: Path) -> tuple[float, Config, dict[str, Any]]:
 
 
 def _spin(cfg: Config, values: dict[str, float] | None = None) -> tuple[float, float]:
-    rpm = (values or {}).get("flywheel.spin_rpm", cfg.flywheel.spin_rpm)
-    return float(rpm), cfg.flywheel.spin_inertia
+    """(spin [rpm], I_yy [kg m^2]) of ``cfg``, or of tuned ``values`` where they hold them."""
+    values = values or {}
+    return (float(values.get("flywheel.spin_rpm", cfg.flywheel.spin_rpm)),
+            float(values.get("flywheel.spin_inertia", cfg.flywheel.spin_inertia)))
+
+
+def _key_units(keys) -> dict[str, str]:
+    """The unit of each config key ("1" for none)."""
+    from .config import key_info
+
+    return {k: key_info(k)["unit"] or "1" for k in keys}
 
 
 def _from_file(m: MissionConfig, path: Path) -> Mission:
@@ -228,8 +239,9 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
     if kind == "cube":
         p, cfg, where = _cell_power(path)
         cell = ", ".join(f"{k} = {v:g}" for k, v in where["cell"].items())
-        src = dict(kind="cube", file=str(path), **where, description=f"cube {path}: best "
-                   f"cell of status OK ({cell}): mean power {p:.4g} W")
+        src = dict(kind="cube", file=str(path), **where, units=_key_units(where["cell"]),
+                   description=f"cube {path}: best cell of status OK ({cell}): mean power "
+                   f"{p:.4g} W")
         return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m)
     if kind == "tune":
         try:
@@ -242,7 +254,7 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
         if per is None:
             p = float(attrs["mean_power"])
             vals = {k: float(attrs[k]) for k in tuned}
-            src = dict(kind="tune", file=str(path), tuned=vals,
+            src = dict(kind="tune", file=str(path), tuned=vals, units=_key_units(vals),
                        trustworthy=bool(attrs["trustworthy"]),
                        description=f"tune record {path}: tuned mean power {p:.4g} W ("
                        + ", ".join(f"{k} = {v:.6g}" for k, v in vals.items()) + ")")
@@ -260,7 +272,7 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
         best = int(np.nanargmax(powers))
         vals = {k: float(data[k][best]) for k in tuned}
         src = dict(kind="schedule", file=str(path), per=per, best_index=best,
-                   at={per: float(axis[best]), **vals},
+                   at={per: float(axis[best]), **vals}, units=_key_units([per, *vals]),
                    trustworthy=bool(data["trustworthy"][best]),
                    description=f"schedule {path}: its best value, {per} = {axis[best]:g}: "
                    f"tuned mean power {powers[best]:.4g} W ("
@@ -323,5 +335,6 @@ def mission(config: Config | str | Path | None = None, overrides=None,
             raise ConfigError(f"the simulated case failed ({r.summary_line()}): no power to "
                               "budget")
         p = float(r.summary["mean_power"])
-        src = dict(kind="simulated", description=f"simulated, {where}: mean power {p:.4g} W")
+        src = dict(kind="simulated", summary_line=r.summary_line(),
+                   description=f"simulated, {where}: mean power {p:.4g} W")
     return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m)

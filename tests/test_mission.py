@@ -309,6 +309,8 @@ def test_from_a_cube_uses_its_best_ok_cell(cube3):
     assert float(ds["mean_power"].values[tuple(m.source["cell_index"])]) == float(power.max())
     assert int(np.sum(ds["status"].values == 0)) == m.source["cells_ok"]
     assert "best cell of status OK" in m.table()
+    assert m.source["units"] == {"wave.omega": "rad/s", "pto.damping": "N m s",
+                                 "flywheel.spin_rpm": "rpm"}
 
 
 def test_from_tune_and_schedule_records(tune_records):
@@ -332,7 +334,12 @@ def test_from_tune_and_schedule_records(tune_records):
         assert row["wave.omega"] == float(data["wave.omega"][i])
         assert row["harvested_power"] == float(data["mean_power"][i])
         assert row["spin_rpm"] == float(data["flywheel.spin_rpm"][i])
-    assert "schedule" in sched.to_dict()
+    d = sched.to_dict()
+    assert len(d["schedule"]) == len(sched.schedule)
+    assert d["schedule_units"]["wave.omega"] == "rad/s"
+    assert d["schedule_units"]["flywheel.spin_rpm"] == "rpm"
+    assert d["schedule_units"]["recharge_time"] == "h"
+    assert set(d["schedule"][0]) <= set(d["schedule_units"])
 
 
 # ---- the documents ---------------------------------------------------------------------------
