@@ -127,9 +127,10 @@ class Mission:
         raise AttributeError(name)
 
     def to_dict(self) -> dict[str, Any]:
-        """What MISSION.json holds: infinite values (unlimited) as null."""
+        """What MISSION.json holds: infinite values (unlimited) and NaN (a schedule value
+        without a finite power) as null."""
         def clean(d):
-            return {k: (None if isinstance(v, float) and math.isinf(v) else v)
+            return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                     for k, v in d.items()}
         out = {"power_kind": self.power_kind, **clean(self.values),
                "units": {k: UNITS[k] for k in self.values},
@@ -138,7 +139,8 @@ class Mission:
                "mission_units": {f.name: f.metadata["unit"] or "1"
                                  for f in dataclasses.fields(self.mission)},
                "null_means": "unlimited (the battery never runs down, or never recharges "
-                             "when charging_power <= 0)"}
+                             "when charging_power <= 0); in a schedule also: no finite "
+                             "power at that value"}
         if self.schedule is not None:
             out["schedule"] = [clean(r) for r in self.schedule]
             out["schedule_units"] = {**self.source.get("units", {}), **UNITS,
@@ -146,7 +148,7 @@ class Mission:
         return out
 
     def to_json(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n")
 
     def table(self) -> str:
         """A short human table: label, value, unit."""
@@ -165,7 +167,8 @@ class Mission:
                 shown = f"{x:.0f}" if key == "flywheel_energy" else f"{x:.4g}"
             lines.append(f"  {label:<38} {shown:>12} {unit}".rstrip())
         if self.schedule:
-            r = [row["recharge_ratio"] for row in self.schedule]
+            r = [row["recharge_ratio"] for row in self.schedule
+                 if not math.isnan(row["recharge_ratio"])] or [math.nan]
             lines.append(f"  schedule: {len(r)} values of {self.source['per']}, recharge / "
                          f"operation time {min(r):.4g} to {max(r):.4g} x")
         return "\n".join(lines)

@@ -373,3 +373,18 @@ def test_theory_table_and_readme(power):
 def test_harvest_share_at_10_w():
     """81 W of work against 10 W harvested: 81 / 91 of the time harvesting, no run-down."""
     assert delphin(10.0)["harvest_share_needed"] == pytest.approx(81.0 / 91.0, rel=1e-14)
+
+
+def test_json_is_strict_nan_and_inf_are_null(tmp_path):
+    from gyrowave.budget import Mission
+
+    m = load_mission(None, {"mission.hotel_load": 10.0})
+    rows = [{"wave.omega": 1.0, **budget(m, math.nan, 30000.0, I_YY)},
+            {"wave.omega": 2.0, **budget(m, 5.0, 30000.0, I_YY)}]
+    r = Mission(budget(m, 5.0, 30000.0, I_YY), {"description": "test", "per": "wave.omega"},
+                m, schedule=rows)
+    r.to_json(tmp_path / "m.json")
+    d = json.loads((tmp_path / "m.json").read_text(),
+                   parse_constant=lambda c: pytest.fail(f"non-standard JSON {c}"))
+    assert d["recharge_time"] is None and d["schedule"][0]["harvested_power"] is None
+    assert "never" in r.table()
