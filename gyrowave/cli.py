@@ -142,6 +142,12 @@ def _cmd_mission(args) -> int:
     from .budget import mission
 
     out = _check_output(args.out, args.overwrite) if args.out else None
+    if args.source is not None and args.config is not None:
+        other = [s for s in read_toml(args.config) if s not in ("mission", "sweep", "tune")]
+        if other:
+            print(f"gyrowave: note: with --from the case is {args.source}'s; the "
+                  f"[{'], ['.join(other)}] of {args.config} are not read (its [mission] is)",
+                  file=sys.stderr)
     result = mission(args.config, args.overrides, source=args.source,
                      on_simulate=enable_compile_cache)
     print(result.table())

@@ -271,7 +271,7 @@ def short_run(tmp_path_factory):
     return r, path
 
 
-def test_from_a_run_file_and_simulated(short_run, tmp_path):
+def test_from_a_run_file_and_simulated(short_run, tmp_path, capsys):
     import gyrowave
     from gyrowave.cli import main
 
@@ -284,6 +284,12 @@ def test_from_a_run_file_and_simulated(short_run, tmp_path):
     assert d["harvested_power"] == p and d["source"]["kind"] == "run"
     assert d["source"]["file"] == str(path)
     assert d["recharge_time"] * (p - 0.1) == pytest.approx(648.0, rel=1e-12)
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[mission]\nhotel_load = 0.2\n[wave]\nomega = 3.0\n")
+    assert main(["mission", str(cfg), "--from", str(path)]) == 0
+    printed = capsys.readouterr()
+    assert "[wave] of" in printed.err and "are not read" in printed.err
+    assert f"{p:.4g} W" in printed.out
     simulated = gyrowave.mission(None, SHORT_RUN)  # the same case, simulated again
     assert simulated.source["kind"] == "simulated"
     assert simulated.values["harvested_power"] == p
