@@ -394,3 +394,22 @@ def test_json_is_strict_nan_and_inf_are_null(tmp_path):
                    parse_constant=lambda c: pytest.fail(f"non-standard JSON {c}"))
     assert d["recharge_time"] is None and d["schedule"][0]["harvested_power"] is None
     assert "never" in r.table()
+
+
+def test_from_a_file_that_is_not_a_result(tmp_path, capsys):
+    import h5py
+
+    from gyrowave.cli import main
+
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f["x"] = [1.0]
+    text = tmp_path / "c.toml"
+    text.write_text("[mission]\n")
+    for path, words in ((tmp_path / "none.h5", "no such file"),
+                        (other, "an HDF5 file of another kind; expected a run file, a sweep "
+                                "cube or a tune record"),
+                        (text, "not a readable HDF5 file")):
+        assert main(["mission", "--from", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert str(path) in err and words in err, err
