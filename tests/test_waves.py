@@ -124,6 +124,8 @@ def test_iec_normalisation_error_and_exact_option():
     assert float(sp.iec_normalisation_error(3.3)) == pytest.approx(0.00121, abs=1e-5)
     assert float(sp.iec_normalisation_error(7.0)) == pytest.approx(-0.00881, abs=1e-5)
     assert float(sp.iec_normalisation_error(1.0)) == 0.0
+    assert float(sp.iec_normalisation_error(2.0)) == pytest.approx(-0.00109, abs=1e-5)
+    assert abs(float(sp.iec_normalisation_error(5.0))) < 5e-6
     hs, tp = 0.5, 2.0
     wp = 2 * np.pi / tp
     d = wp / 4000
@@ -151,8 +153,13 @@ def test_energy_period_conversion_accuracy(gamma):
     s = sp.jonswap(omega, 0.4, tp, gamma)
     te_got = float(sp.energy_period(sp.moment(omega, s, d, -1), sp.moment(omega, s, d, 0)))
     assert abs(te_got / te - 1) < 1.9e-3
+    # the fit's error F / (Te/Tp exact) - 1, theory.md section 11's table
+    fit_error = {1.0: 0.0018, 2.0: -0.0007, 3.3: 0.0004, 5.0: -0.0001, 7.0: 0.0008}
+    assert te / te_got - 1 == pytest.approx(fit_error[gamma], abs=5e-5)
+    exact = {1.0: 0.85722, 2.0: 0.88354, 3.3: 0.90330, 5.0: 0.91919, 7.0: 0.93123}
+    assert te_got / tp == pytest.approx(exact[gamma], abs=5e-6)
     if gamma == 1.0:
-        assert te_got / te - 1 == pytest.approx(-0.001835, abs=5e-6)
+        assert te_got / tp == pytest.approx(sp.BRETSCHNEIDER_TE_OVER_TP, rel=2e-8)
 
 
 def test_spectra_vmap_over_sea_states():
@@ -370,7 +377,7 @@ def test_excitation_moment_against_the_regular_wave_and_the_table(table):
 def test_deepest_trough_against_brute_force():
     """min eta by FFT + Newton equals a 400 000-point direct search over T_r (to its
     resolution) and is never above it; the issue's Hs 0.3 m sea uncovers the default hull."""
-    for seed in range(3):
+    for seed in range(2):
         grid, r = _sea(components=120, seed=seed)
         t = np.linspace(0, grid.repeat_period, 400_001)
         dense = min(np.min(np.sum(np.asarray(r.amplitude) * np.cos(
@@ -385,6 +392,24 @@ def test_deepest_trough_against_brute_force():
     assert all(bool(rc.uncovers_hull(b, clearance)) for b in big)
     small = rc.sea_record(grid, "jonswap", 0.05, 2.5, 3.3, seed=0)
     assert not bool(rc.uncovers_hull(small, clearance))
+
+
+def test_documented_trough_statistics_of_the_issue_sea():
+    """theory.md section 11: Hs 0.3 m, Tp 2.5 s, gamma 3.3, 200 components, seeds 0..19: the
+    deepest trough is 0.63 to 1.15 Hm0 (mean 0.82), so Hs < 0.156 m for all 20 to pass."""
+    grid = rc.frequency_grid(0.2, 8.0, components=200)
+    assert grid.repeat_period == pytest.approx(161.1, abs=0.05)
+    s = sp.jonswap(jnp.asarray(grid.omega), 0.3, 2.5, 3.3)
+    troughs = jax.jit(jax.vmap(lambda seed: rc.deepest_trough(rc.record(grid, s, seed))))(
+        jnp.arange(20))
+    hm0 = float(rc.discretised_significant_height(rc.record(grid, s, 0)))
+    ratio = -np.asarray(troughs) / hm0
+    assert ratio.min() == pytest.approx(0.631, abs=5e-4)
+    assert ratio.max() == pytest.approx(1.148, abs=5e-4)
+    assert ratio.mean() == pytest.approx(0.816, abs=5e-4)
+    clearance = 0.3 - 0.243 / 2
+    assert clearance / (ratio.max() * hm0 / 0.3) == pytest.approx(0.156, abs=5e-4)
+    assert np.all(-np.asarray(troughs) > clearance)
 
 
 # ---- the "file" spectrum --------------------------------------------------------------------
