@@ -464,3 +464,38 @@ def test_import_gyrowave_does_not_import_waves():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_sea_state_record_entry_point(tmp_path, table):
+    """The issue's keys: Te converted to Tp, a file spectrum, and the errors naming keys."""
+    keys = dict(omega_min=0.2, omega_max=8.0, components=100, table=table)
+    grid, a = rc.sea_state_record("jonswap", significant_height=0.1, energy_period=2.2,
+                                  gamma=3.3, seed=4, **keys)
+    tp = float(sp.peak_period_from_energy_period(2.2, 3.3))
+    b = rc.sea_record(grid, "jonswap", 0.1, tp, 3.3, seed=4)
+    np.testing.assert_array_equal(np.asarray(a.amplitude), np.asarray(b.amplitude))
+    np.testing.assert_array_equal(np.asarray(a.phase), np.asarray(b.phase))
+    p = tmp_path / "s.csv"
+    w = np.linspace(0.2, 8.0, 300)
+    p.write_text("omega [rad/s],S [m^2 s/rad]\n" + "".join(
+        f"{float(x)!r},{float(v)!r}\n" for x, v in zip(w, sp.bretschneider(w, 0.1, 2.0))))
+    _, c = rc.sea_state_record("file", spectrum_file=p, seed=4, **keys)
+    d = rc.sea_record(grid, "bretschneider", 0.1, 2.0, seed=4)
+    # linear interpolation between 300 rows (0.026 rad/s apart) moves Hm0 by 7e-6
+    np.testing.assert_allclose(float(rc.discretised_significant_height(c)),
+                               float(rc.discretised_significant_height(d)), rtol=2e-5)
+    with pytest.raises(ConfigError, match="wave.significant_height must not be given"):
+        rc.sea_state_record("file", spectrum_file=p, significant_height=0.1, **keys)
+    with pytest.raises(ConfigError, match="needs wave.spectrum_file"):
+        rc.sea_state_record("file", **keys)
+    with pytest.raises(ConfigError, match="wave.spectrum_file is read only"):
+        rc.sea_state_record("bretschneider", significant_height=0.1, peak_period=2.0,
+                            spectrum_file=p, **keys)
+    with pytest.raises(ConfigError, match="wave.spectrum = 'regular'"):
+        rc.sea_state_record("regular", **keys)
+    with pytest.raises(ConfigError, match="wave.seed"):
+        rc.sea_state_record("bretschneider", significant_height=0.1, peak_period=2.0,
+                            seed=-3, **keys)
+    with pytest.raises(ConfigError, match="outside the hydrodynamic table"):
+        rc.sea_state_record("bretschneider", significant_height=0.1, peak_period=2.0,
+                            omega_min=0.2, omega_max=9.0, components=50, table=table)

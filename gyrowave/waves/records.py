@@ -345,3 +345,56 @@ def file_spectrum(omega_file, s_file, omega, source="the spectrum file"):
                           f"{w.min():g} to {w.max():g} rad/s, outside {source} ({lo:g} to "
                           f"{hi:g} rad/s); no extrapolation")
     return jnp.interp(jnp.asarray(w), jnp.asarray(omega_file), jnp.asarray(s_file))
+
+
+# ---- one entry point with the issue's key names (for the config wiring) --------------------
+
+#: Spectra a record can be built from: the named formulas and "file" (a CSV of S(omega)).
+RECORD_SPECTRA = spectra.SPECTRA + ("file",)
+
+
+def sea_state_record(spectrum: str, *, omega_min: float, omega_max: float,
+                     components: int | None = None, repeat_period: float | None = None,
+                     significant_height: float | None = None,
+                     peak_period: float | None = None, energy_period: float | None = None,
+                     gamma: float | None = None, seed: int = 0, cell: int = 0,
+                     spectrum_file: str | Path | None = None, table=None,
+                     normalisation: str = "iec") -> tuple[FrequencyGrid, Record]:
+    """Check a sea state's keys (Python values, ConfigError naming the key) and build its
+    grid and record: the keys are those of issue 18's ``[wave]`` section (``spectrum``,
+    ``significant_height`` [m], ``peak_period`` or ``energy_period`` [s], ``gamma``,
+    ``seed``, ``components``, ``omega_min`` / ``omega_max`` [rad/s]; ``spectrum_file`` for
+    ``spectrum = "file"``, which takes none of Hs, Tp, Te, gamma). With ``table`` (a
+    HydroTable) the grid is also checked against the table's range (no extrapolation)."""
+    if spectrum not in RECORD_SPECTRA:
+        raise ConfigError(f"wave.spectrum = {spectrum!r}; accepted here: "
+                          f"{', '.join(RECORD_SPECTRA)}")
+    grid = frequency_grid(omega_min, omega_max, components=components,
+                          repeat_period=repeat_period)
+    seed = check_seed(seed)
+    if isinstance(cell, bool) or not isinstance(cell, (int, np.integer)) or cell < 0:
+        raise ConfigError(f"cell index = {cell!r}; accepted: a whole number >= 0")
+    if table is not None:
+        excitation_coefficients(table, grid)
+    if spectrum == "file":
+        given = [k for k, v in (("wave.significant_height", significant_height),
+                                ("wave.peak_period", peak_period),
+                                ("wave.energy_period", energy_period),
+                                ("wave.gamma", gamma)) if v is not None]
+        if given:
+            raise ConfigError(f"wave.spectrum = 'file' takes its spectrum from "
+                              f"wave.spectrum_file; {', '.join(given)} must not be given")
+        if spectrum_file is None:
+            raise ConfigError("wave.spectrum = 'file' needs wave.spectrum_file (a CSV of "
+                              "S(omega))")
+        w_file, s_file = read_spectrum_csv(spectrum_file)
+        s = file_spectrum(w_file, s_file, grid.omega, source=str(spectrum_file))
+        return grid, record(grid, s, seed, cell)
+    if spectrum_file is not None:
+        raise ConfigError(f"wave.spectrum_file is read only with wave.spectrum = 'file' "
+                          f"(here {spectrum!r})")
+    tp = spectra.check_sea_state(significant_height, peak_period, energy_period, gamma,
+                                 spectrum)
+    return grid, sea_record(grid, spectrum, float(significant_height), tp,
+                            None if gamma is None else float(gamma), seed, cell,
+                            normalisation)
