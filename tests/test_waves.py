@@ -354,11 +354,16 @@ def test_excitation_moment_against_the_regular_wave_and_the_table(table):
     exc = rc.excitation_coefficients(table, grid)
     t = np.linspace(0.0, 17.0, 41)
     got = np.asarray(rc.excitation_moment(r, exc, t))
+    # independent: numpy's interpolation of the table's complex X5 (module docstring of
+    # gyrowave.hydro.table), then the regular-wave moment of each component, summed
+    cols = table.to_columns()
+    x5 = cols["excitation_amplitude"] * np.exp(1j * cols["excitation_phase"])
+    x5_k = (np.interp(grid.omega, cols["omega"], x5.real)
+            + 1j * np.interp(grid.omega, cols["omega"], x5.imag))
+    a, phi = np.asarray(r.amplitude), np.asarray(r.phase)
     want = np.zeros_like(t)
     for k in range(grid.components):
-        _, _, amp, ph = table.at(float(grid.omega[k]))
-        want += float(r.amplitude[k]) * float(amp) * np.cos(grid.omega[k] * t
-                                                            + float(r.phase[k]) + float(ph))
+        want += a[k] * abs(x5_k[k]) * np.cos(grid.omega[k] * t + phi[k] + np.angle(x5_k[k]))
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.max(np.abs(want)))
     n = 1024
     np.testing.assert_allclose(np.asarray(rc.excitation_on_period(r, exc, n)),
