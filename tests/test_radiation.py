@@ -1,0 +1,220 @@
+"""The radiation-with-memory fit (gyrowave.hydro.radiation): numpy/scipy only, no JAX."""
+
+from importlib import resources
+
+import numpy as np
+import pytest
+from scipy import linalg, signal
+
+from gyrowave.hydro import radiation as rad
+
+# A known passive kernel: a sum of two second-order sections c s / (s^2 + 2 z w s + w^2)
+# (each has Re K = 2 c z w w'^2 / |D|^2 >= 0), order 4, K(0) = 0, relative degree 1.
+SECTIONS = ((30.0, 0.25, 3.0), (12.0, 0.15, 6.5))  # (c [N m], zeta [-], omega_n [rad/s])
+A_INF = 10.0  # [kg m^2]
+
+
+def _synthetic_k(omega):
+    s = 1j * np.asarray(omega)
+    return sum(c * s / (s**2 + 2 * z * wn * s + wn**2) for c, z, wn in SECTIONS)
+
+
+def _synthetic_poles():
+    p = []
+    for _, z, wn in SECTIONS:
+        p += [-z * wn + 1j * wn * np.sqrt(1 - z**2), -z * wn - 1j * wn * np.sqrt(1 - z**2)]
+    return np.array(sorted(p, key=lambda x: x.imag))
+
+
+def _synthetic_impulse(t):
+    """Analytic inverse Laplace transform of the sections (independent of the realisation)."""
+    out = np.zeros_like(t)
+    for c, z, wn in SECTIONS:
+        sig, wd = z * wn, wn * np.sqrt(1 - z**2)
+        out += c * np.exp(-sig * t) * (np.cos(wd * t) - sig / wd * np.sin(wd * t))
+    return out
+
+
+def _shipped_table():
+    with resources.files("gyrowave.data").joinpath("hydro_default.csv").open() as fh:
+        d = np.genfromtxt(fh, delimiter=",", names=True, comments="#")
+    return d["omega"], d["added_mass"], d["radiation_damping"]
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    w = np.linspace(0.2, 8.0, 80)
+    k = _synthetic_k(w)
+    return w, A_INF + k.imag / w, k.real
+
+
+@pytest.fixture(scope="module")
+def shipped_fit():
+    w, a, b = _shipped_table()
+    return rad.fit_radiation(w, a, b, rad.default_a_inf()["a_inf_kg_m2"])
+
+
+def test_recovers_a_known_rational_kernel(synthetic):
+    w, a, b = synthetic
+    # A target only an exact fit meets: orders 2 and 3 cannot, order 4 is the kernel itself.
+    fit = rad.fit_radiation(w, a, b, A_INF, r2_target=1 - 1e-12)
+    assert fit.order == 4
+    assert [h[0] for h in fit.history] == [2, 3, 4]
+    np.testing.assert_allclose(fit.poles, _synthetic_poles(), rtol=1e-9)
+    assert fit.r2_added_mass > 1 - 1e-13 and fit.r2_damping > 1 - 1e-13
+    # The realisation's K(jw), off the fitted grid and beyond it, is the kernel's.
+    wt = np.geomspace(0.01, 100.0, 301)
+    np.testing.assert_allclose(fit.transfer(wt), _synthetic_k(wt), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(fit.added_mass(wt), A_INF + _synthetic_k(wt).imag / wt,
+                               rtol=1e-9)
+    # K(0) = 0 and strictly proper: no constant term in s N(s), degree n - 1.
+    assert fit.numerator[-1] == 0.0 and fit.numerator.size == fit.order
+    assert fit.min_real_part >= 0
+    t = np.linspace(0.0, 15.0, 301)
+    np.testing.assert_allclose(fit.impulse_response(t), _synthetic_impulse(t), rtol=0,
+                               atol=1e-9 * np.abs(_synthetic_impulse(t)).max())
+
+
+def test_realisation_is_balanced(synthetic):
+    w, a, b = synthetic
+    fit = rad.fit_radiation(w, a, b, A_INF, r2_target=1 - 1e-12)
+    wc = linalg.solve_continuous_lyapunov(fit.A, -fit.B @ fit.B.T)
+    wo = linalg.solve_continuous_lyapunov(fit.A.T, -fit.C.T @ fit.C)
+    hsv = np.diag(wc)
+    np.testing.assert_allclose(wc, np.diag(hsv), atol=1e-9 * hsv.max())
+    np.testing.assert_allclose(wo, wc, atol=1e-9 * hsv.max())
+    assert np.all(np.diff(hsv) <= 0) and np.all(hsv > 0)
+    # The diagonal is the kernel's Hankel singular values, which do not depend on the
+    # realisation: sqrt(eig(Wc Wo)) of scipy's companion form of the same s N / D.
+    a_c, b_c, c_c, _ = signal.tf2ss(fit.numerator, fit.denominator)
+    wc_c = linalg.solve_continuous_lyapunov(a_c, -b_c @ b_c.T)
+    wo_c = linalg.solve_continuous_lyapunov(a_c.T, -c_c.T @ c_c)
+    hsv_c = np.sort(np.sqrt(np.linalg.eigvals(wc_c @ wo_c).real))[::-1]
+    np.testing.assert_allclose(hsv, hsv_c, rtol=1e-8)
+    # and it is a realisation of that kernel (a similarity of the companion form)
+    np.testing.assert_allclose(fit.transfer(w), np.polyval(fit.numerator, 1j * w)
+                               / np.polyval(fit.denominator, 1j * w), rtol=1e-10)
+
+
+def test_cosine_transform_is_exact_for_piecewise_linear_damping():
+    # A hat B(w) = max(0, 1 - |w - w0| / d) on three nodes: its cosine transform is
+    # d cos(w0 t) sinc^2(d t / 2) for every t, long times included (where a trapezoid rule
+    # on these nodes would be wrong by O(1)).
+    w0, d = 5.0, 0.7
+    w = np.array([1.0, w0 - d, w0, w0 + d, 9.0])
+    b = np.array([0.0, 0.0, 1.0, 0.0, 0.0])
+    t = np.concatenate([[0.0, 1e-7, 1e-3], np.linspace(0.01, 200.0, 2001)])
+    exact = 2 / np.pi * d * np.cos(w0 * t) * np.sinc(d * t / (2 * np.pi)) ** 2
+    got = rad.impulse_response_from_damping(w, b, t, tail="none")
+    np.testing.assert_allclose(got, exact, rtol=0, atol=1e-12)
+
+
+def test_cosine_transform_of_a_known_damping():
+    # B of the synthetic kernel on a wide fine grid; beyond 400 rad/s the inverse-square tail
+    # is the kernel's own asymptote (Re K ~ 2 c z w_n / w^2), so only the piecewise-linear
+    # quadrature error remains: about (h^2/12) int |B''| ~ 1e-5 of max K at h = 0.01 rad/s.
+    w = np.concatenate([np.arange(0.01, 20.0, 0.01), np.geomspace(20.0, 400.0, 3000)[1:]])
+    t = np.linspace(0.0, 15.0, 151)
+    k_num = rad.impulse_response_from_damping(w, _synthetic_k(w).real, t)
+    k_exact = _synthetic_impulse(t)
+    np.testing.assert_allclose(k_num, k_exact, rtol=0, atol=1e-4 * np.abs(k_exact).max())
+    # Truncating instead (tail="none") loses (2/pi) int_400^inf B dw, about 2 sum(c z w_n)
+    # / (pi * 400) at t = 0: the tail option is what closes it.
+    k_cut = rad.impulse_response_from_damping(w, _synthetic_k(w).real, [0.0], tail="none")
+    lost = 2 * sum(2 * c * z * wn for c, z, wn in SECTIONS) / (np.pi * 400.0)
+    assert k_exact[0] - k_cut[0] == pytest.approx(lost, rel=1e-2)
+
+
+def test_shipped_table_fit_meets_the_target_and_is_passive(shipped_fit):
+    fit = shipped_fit
+    assert 2 <= fit.order <= rad.MAX_ORDER
+    assert fit.r2_added_mass >= 0.99 and fit.r2_damping >= 0.99
+    assert np.all(fit.poles.real < 0)
+    # Passivity, independently of the fit's own grid: Re K from the realisation on a
+    # different, denser grid.
+    wt = np.geomspace(1e-3, 1e4, 20001)
+    assert fit.damping(wt).min() >= -1e-9 * 45.0
+    # The fitted R^2 recomputed here from the realisation (not the fit's polynomials).
+    w, a, b = _shipped_table()
+    assert rad.r_squared(a, fit.added_mass(w)) == pytest.approx(fit.r2_added_mass, abs=1e-9)
+    assert rad.r_squared(b, fit.damping(w)) == pytest.approx(fit.r2_damping, abs=1e-9)
+
+
+def test_impulse_response_of_the_table_matches_the_realisation(shipped_fit):
+    fit = shipped_fit
+    w, _, b = _shipped_table()
+    # The table stops at 8 rad/s where B is still 58 % of its peak, so K(t) depends on the
+    # tail: take the fit's own B beyond the table (to 400 rad/s, then its inverse-square
+    # asymptote). The two K(t) then differ only through the fit's error on the table's
+    # range, bounded by (2/pi) int_0^w_N |B_table - B_fit| dw (|cos| <= 1).
+    w_tail = np.geomspace(w[-1], 400.0, 4000)[1:]
+    w_ext = np.concatenate([w, w_tail])
+    b_ext = np.concatenate([b, fit.damping(w_tail)])
+    t = np.linspace(0.0, 20.0, 401)
+    k_num = rad.impulse_response_from_damping(w_ext, b_ext, t)
+    k_fit = fit.impulse_response(t)
+    wf = np.linspace(0.0, w[-1], 40001)
+    b_lin = np.interp(wf, np.r_[0.0, w], np.r_[0.0, b])
+    bound = 2 / np.pi * np.trapezoid(np.abs(b_lin - fit.damping(wf)), wf)
+    assert bound < 0.05 * np.abs(k_fit).max()  # the check has teeth
+    assert np.abs(k_num - k_fit).max() <= bound
+
+
+def test_impossible_target_raises_naming_order_and_r2():
+    w, a, b = _shipped_table()
+    with pytest.raises(rad.RadiationFitError) as err:
+        rad.fit_radiation(w, a, b, rad.default_a_inf()["a_inf_kg_m2"], r2_target=0.99999,
+                          max_order=3)
+    msg = str(err.value)
+    assert "order 2: R^2(A) = " in msg and "order 3: R^2(A) = " in msg
+    assert "0.99999" in msg and "rad/s" in msg
+
+
+def test_non_passive_fit_is_refused():
+    # The shipped table at order 5 reaches R^2 >= 0.99 but has Re K < 0 near 2 rad/s.
+    w, a, b = _shipped_table()
+    with pytest.raises(rad.RadiationFitError, match=r"order 5: .*NOT passive"):
+        rad.fit_radiation(w, a, b, rad.default_a_inf()["a_inf_kg_m2"], min_order=5,
+                          max_order=5)
+
+
+def test_bad_input_is_refused():
+    w, a, b = _shipped_table()
+    with pytest.raises(ValueError, match="r2_target"):
+        rad.fit_radiation(w, a, b, 20.0, r2_target=1.5)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        rad.fit_radiation(w[::-1], a, b, 20.0)
+    with pytest.raises(ValueError, match="tail"):
+        rad.impulse_response_from_damping(w, b, [0.0], tail="exp")
+
+
+def test_radiation_module_imports_no_jax():
+    import subprocess
+    import sys
+
+    code = ("import sys, gyrowave, gyrowave.hydro.radiation; "
+            "print(sorted(m for m in ('jax', 'equinox', 'diffrax') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_a_inf_agrees_with_the_trend_of_the_table():
+    # Independent of Capytaine's omega = inf solve: the A_inf that the table's A(w) and B(w)
+    # prefer under the fit's structure (A -> A_inf like 1/w^2) is the one maximising R^2 at
+    # a near-exact order (8: R^2 ~ 1 - 1e-7). It agrees with the stored one to the 1 %
+    # single-mesh uncertainty stated in a_inf_default.json.
+    from scipy.optimize import minimize_scalar
+
+    w, a, b = _shipped_table()
+
+    def worst_r2(a_inf):
+        fit = rad.fit_radiation(w, a, b, a_inf, min_order=8, max_order=8, r2_target=1e-9,
+                                passivity_tol=np.inf)
+        return -min(fit.r2_added_mass, fit.r2_damping)
+
+    best = minimize_scalar(worst_r2, bounds=(17.0, 24.0), method="bounded",
+                           options={"xatol": 1e-3})
+    stored = rad.default_a_inf()["a_inf_kg_m2"]
+    assert -best.fun > 0.99999
+    assert best.x == pytest.approx(stored, rel=0.01)
