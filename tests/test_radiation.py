@@ -218,3 +218,25 @@ def test_a_inf_agrees_with_the_trend_of_the_table():
     stored = rad.default_a_inf()["a_inf_kg_m2"]
     assert -best.fun > 0.99999
     assert best.x == pytest.approx(stored, rel=0.01)
+
+
+def test_theory_section_12_quotes_the_fit(shipped_fit):
+    """The numbers docs/theory.md section 12 states about the shipped table's fit."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "theory.md").read_text()
+    sec = text[text.index("## 12. Radiation with memory"):]
+    fit = shipped_fit
+    table_rows = {h[0]: h for h in fit.history}
+    assert f"$A_\\infty$ = {fit.a_inf:.3f} kg m²" in sec
+    for n, r2a, r2b, *_ in table_rows.values():
+        assert f"| {n} | " in sec and f"{r2a:.5f}" in sec and f"{r2b:.5f}" in sec
+    assert f"The accepted fit has order {fit.order}." in sec
+    for p in fit.poles[fit.poles.imag > 0]:
+        assert f"${p.real:.3f} \\pm {p.imag:.3f}j$" in sec
+        assert f"$\\omega_n$ {abs(p):.2f} rad/s" in sec
+    assert f"$K(t=0)$ = {fit.impulse_response([0.0])[0]:.1f} N m" in sec
+    w, a, b = _shipped_table()
+    for tail in ("none", "inverse-square"):
+        k0 = rad.impulse_response_from_damping(w, b, [0.0], tail=tail)[0]
+        assert f"{k0:.1f} N m" in sec
