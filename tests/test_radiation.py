@@ -240,3 +240,16 @@ def test_theory_section_12_quotes_the_fit(shipped_fit):
     for tail in ("none", "inverse-square"):
         k0 = rad.impulse_response_from_damping(w, b, [0.0], tail=tail)[0]
         assert f"{k0:.1f} N m" in sec
+
+
+def test_impulse_response_of_a_repeated_pole(synthetic):
+    # A Jordan block (eigenvectors singular) takes the matrix-exponential path:
+    # K(s) = 1 / (s + 1)^2, K(t) = t exp(-t).
+    import dataclasses
+
+    w, a, b = synthetic
+    fit = rad.fit_radiation(w, a, b, A_INF, r2_target=1 - 1e-12)
+    jordan = dataclasses.replace(fit, order=2, A=np.array([[-1.0, 1.0], [0.0, -1.0]]),
+                                 B=np.array([[0.0], [1.0]]), C=np.array([[1.0, 0.0]]))
+    t = np.linspace(0.0, 10.0, 41)
+    np.testing.assert_allclose(jordan.impulse_response(t), t * np.exp(-t), atol=1e-12)

@@ -181,13 +181,20 @@ class RadiationFit:
 
     def impulse_response(self, t) -> np.ndarray:
         """``K(t) = C exp(A t) B`` [N m] at times ``t`` [s] (>= 0)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        # Diagonalise once: the poles are distinct for a fitted (generic) rational function.
+        t_in = np.asarray(t, dtype=float)
+        t = np.atleast_1d(t_in)
+        if np.any(t < 0) or not np.all(np.isfinite(t)):
+            raise ValueError("t must be finite and >= 0 [s]")
+        # Diagonalise once: the poles of a fitted (generic) rational function are distinct;
+        # where the eigenvectors are ill-conditioned, use the matrix exponential instead.
         lam, v = np.linalg.eig(self.A)
-        cv = (self.C @ v)[0]
-        vb = np.linalg.solve(v, self.B)[:, 0]
-        k = (np.exp(np.outer(t, lam)) @ (cv * vb)).real
-        return k
+        if np.linalg.cond(v) < 1e8:
+            cv = (self.C @ v)[0]
+            vb = np.linalg.solve(v, self.B)[:, 0]
+            k = (np.exp(np.outer(t, lam)) @ (cv * vb)).real
+        else:
+            k = np.array([(self.C @ linalg.expm(self.A * ti) @ self.B)[0, 0] for ti in t])
+        return k.reshape(t_in.shape)
 
     def summary(self) -> dict:
         """Order, R^2, poles [rad/s] and passivity, as plain JSON-able values."""
