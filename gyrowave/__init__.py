@@ -12,7 +12,7 @@ implementation)::
     gyrowave.HydroTable, gyrowave.load_table(cfg)
     gyrowave.STATUS_OK, STATUS_SOLVER_FAILED, STATUS_NON_FINITE, STATUS_MAX_STEPS,
     STATUS_INACCURATE, NOT_COMPUTED, STATUS_TEXT
-    gyrowave.plots.<figure>(...) -> matplotlib Figure
+    gyrowave.plots.<figure>(...) -> matplotlib Figure      (imported on first use)
 
 JAX's float64 mode is enabled inside gyrowave's own entry points only, never at import.
 The heavy modules (JAX, equinox, diffrax) load on first use of a name that needs them, so
@@ -37,8 +37,11 @@ _LAZY = {
     "NOT_COMPUTED": "cube",
     "tune": "tuner", "TuneResult": "tuner",
 }
+# Submodules reachable as attributes (``gyrowave.plots.power_map(cube)`` after ``import
+# gyrowave``), imported on first use like the names above (matplotlib only then).
+_SUBMODULES = ("plots",)
 
-__all__ = ["Config", "ConfigError", "load_config", "__version__", *_LAZY]
+__all__ = ["Config", "ConfigError", "load_config", "__version__", *_LAZY, *_SUBMODULES]
 
 
 def __getattr__(name):
@@ -46,6 +49,10 @@ def __getattr__(name):
         import importlib
 
         return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    if name in _SUBMODULES:
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'gyrowave' has no attribute {name!r}")
 
 
