@@ -165,7 +165,7 @@ def reach_optimum() -> dict:
     t = time.perf_counter()
     r = tune(start, tune=BOUNDS, settings={"iterations": 60})
     tuner_warm = time.perf_counter() - t
-    opt = float(r.mean_power[0])
+    opt = float(r.mean_power)
     hist = r.history["objective"][:, 0, 0]
     first = int(np.flatnonzero(hist >= 0.99 * opt)[0])
     tuner_evals = first + 1  # one value + gradient solve per iteration, counting the start

@@ -12,9 +12,12 @@ implementation)::
     gyrowave.HydroTable, gyrowave.load_table(cfg)
     gyrowave.STATUS_OK, STATUS_SOLVER_FAILED, STATUS_NON_FINITE, STATUS_MAX_STEPS,
     STATUS_INACCURATE, NOT_COMPUTED, STATUS_TEXT
+    gyrowave.summary(path_or_result, per=None, csv=None) -> Summary   a table with units
     gyrowave.plots.<figure>(...) -> matplotlib Figure      (imported on first use)
 
 JAX's float64 mode is enabled inside gyrowave's own entry points only, never at import.
+The entry points use JAX's persistent compilation cache like the CLI (opt out with
+``GYROWAVE_CACHE_DIR=off``; :mod:`gyrowave.compile_cache`).
 The heavy modules (JAX, equinox, diffrax) load on first use of a name that needs them, so
 the command line can configure them first (see :mod:`gyrowave.cli`).
 
@@ -24,6 +27,14 @@ submodule of the same name.
 """
 
 __version__ = "0.1.0"
+
+import os as _os  # noqa: E402
+
+# The API uses JAX's persistent compilation cache as the CLI does (gyrowave.compile_cache);
+# equinox's checks must then compile to NaN, not to host callbacks the cache will not
+# store. Before equinox's first import; never where the cache is off or the user chose.
+if _os.environ.get("GYROWAVE_CACHE_DIR", "").lower() != "off":
+    _os.environ.setdefault("EQX_ON_ERROR", "nan")
 
 from .config import Config, ConfigError, load_config  # noqa: E402
 
@@ -36,6 +47,7 @@ _LAZY = {
     "STATUS_MAX_STEPS": "solve", "STATUS_INACCURATE": "solve", "STATUS_TEXT": "solve",
     "NOT_COMPUTED": "cube",
     "tune": "tuner", "TuneResult": "tuner",
+    "summary": "report", "Summary": "report",
 }
 # Submodules reachable as attributes (``gyrowave.plots.power_map(cube)`` after ``import
 # gyrowave``), imported on first use like the names above (matplotlib only then).

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .config import Config, ConfigError, read_toml
+from .spelling import python_names
 
 CUBE = "a gyrowave sweep cube (HDF5 written by `gyrowave sweep` or gyrowave.sweep)"
 RUN = "a gyrowave run file (HDF5 written by `gyrowave simulate` or RunResult.to_hdf5)"
@@ -161,6 +162,7 @@ def _config_and_section(config, overrides) -> tuple[Config, dict[str, Any]]:
     return cfg, section
 
 
+@python_names  # a Python caller's error names overwrite=, resume=, not the CLI's flags
 def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | None = None,
           out: str | Path | None = None, overrides: Mapping[str, Any] | list[str] | None = None,
           **settings):
@@ -186,7 +188,10 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
     ``attrs["summary_line"]``. Raises :class:`ConfigError` on bad input.
     """
     from . import sweeper as engine
+    from .compile_cache import enable_compile_cache
     from .grid import refuse_axis_overrides, sweep_spec
+
+    enable_compile_cache()  # as the CLI (gyrowave.compile_cache)
 
     unknown = set(settings) - set(SPEC_KEYS) - set(RUN_KEYS)
     if unknown:

@@ -11,6 +11,7 @@
     gyrowave hydro export [CONFIG] [--set ...] --out TABLE.csv [--overwrite]
     gyrowave plot FIGURE [INPUT.h5 ...] [--set ...] --out FIG.png|.svg|.pdf
                   (tune: TUNE.h5 [CUBE.h5]; schedule: TUNE.h5 of tune --per)
+    gyrowave summary FILE.h5 [--per AXIS] [--csv OUT.csv]
 
 Bad input (a :class:`~gyrowave.config.ConfigError`) or a file-system error prints one line
 ``gyrowave: error: ...`` naming the key or the path and what is accepted, and exits with
@@ -30,6 +31,7 @@ from pathlib import Path
 # persistent compilation cache refuses to store. Must precede the first equinox import.
 os.environ.setdefault("EQX_ON_ERROR", "nan")
 
+from .compile_cache import enable_compile_cache  # noqa: E402  (also the API's)
 from .config import ConfigError, load_config, read_toml  # noqa: E402
 
 EXIT_FAILED = 1  # the command ran, but a result failed (simulate: status != 0)
@@ -73,21 +75,6 @@ def _cmd_simulate(args) -> int:
     result.to_hdf5(args.out)
     print(f"{result.summary_line()} -> {args.out}")
     return 0 if result.ok else EXIT_FAILED
-
-
-def enable_compile_cache() -> None:
-    """JAX's persistent compilation cache, so a repeated run skips compilation.
-
-    Location: ``$GYROWAVE_CACHE_DIR`` (default ``~/.cache/gyrowave/jax``); set it to
-    ``off`` to disable.
-    """
-    where = os.environ.get("GYROWAVE_CACHE_DIR", str(Path.home() / ".cache/gyrowave/jax"))
-    if where.lower() == "off":
-        return
-    import jax
-
-    jax.config.update("jax_compilation_cache_dir", where)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 
 def _cmd_sweep(args) -> int:
@@ -134,7 +121,8 @@ def _cmd_tune(args) -> int:
                   per=args.per, limits=args.limit, objective=args.objective)
     result.to_hdf5(args.out)
     print(f"{result.summary_line()} -> {args.out}")
-    return 0 if all(result.limits_met) and all(s != "failed" for s in result.stop_reason) else 1
+    g = result.grouped()  # a point tune's scalars as one group
+    return 0 if all(g.limits_met) and all(s != "failed" for s in g.stop_reason) else 1
 
 
 def _cmd_demo(args) -> int:
@@ -274,6 +262,19 @@ def _cmd_plot(args) -> int:
     return 0
 
 
+def _cmd_summary(args) -> int:
+    from .report import build
+
+    if args.csv is not None:
+        _check_output(args.csv, args.overwrite)
+    table = build(args.file, args.per, per_flag="--per")
+    print(table)
+    if args.csv is not None:
+        table.to_csv(args.csv)
+        print(f"-> {args.csv}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="gyrowave",
@@ -365,14 +366,34 @@ def build_parser() -> argparse.ArgumentParser:
                         "objective; the paper's Fig. 11 is rms)")
     p.add_argument("--out", required=True, help="figure to write: .png, .svg or .pdf")
     p.set_defaults(func=_cmd_plot)
+
+    p = sub.add_parser("summary", help="a table with units of a run file, cube or tune "
+                       "record: the best cell (per --per value), the metrics, the limit and "
+                       "bound status",
+                       description="Prints a table with units: for a run file its cell, "
+                       "metrics and status; for a sweep cube the best cell (highest "
+                       "mean_power of status ok), overall or per value of --per, with every "
+                       "metric, its share of the absorption limit, the status counts and the "
+                       "grid edge it sits on; for a tune record each group's tuned values, "
+                       "objective, limits (measured, met) and the keys on a bound.")
+    p.add_argument("file", metavar="FILE.h5", help="a run file, sweep cube or tune record")
+    p.add_argument("--per", metavar="AXIS", help="a cube axis: the best cell per value of it "
+                   "(a tune record: its own --per axis)")
+    p.add_argument("--csv", metavar="OUT.csv", help="also write the table as CSV (header "
+                   "'name [unit]', full precision)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --csv file")
+    p.set_defaults(func=_cmd_summary)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from .spelling import command_line
+
     try:
-        return args.func(args)
+        with command_line():  # errors name this command's flags
+            return args.func(args)
     except ConfigError as e:
         print(f"gyrowave: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

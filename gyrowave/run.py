@@ -24,6 +24,7 @@ import numpy as np
 
 from . import __version__, edge
 from .batch import broadcast_params, solve_batch
+from .compile_cache import enable_compile_cache
 from .config import Config, ConfigError, config_from_toml, load_config, parse_overrides
 from .hydro.table import HydroTable
 from .solve import (
@@ -104,6 +105,17 @@ class RunResult:
             return summary[name]
         raise AttributeError(name)
 
+    def __dir__(self):  # the series and metrics complete like attributes (Jupyter's tab)
+        return sorted(set(super().__dir__()) | set(self.series) | set(self.summary))
+
+    def __repr__(self) -> str:
+        return f"<RunResult: {self.summary_line()}>"
+
+    def _repr_html_(self) -> str:
+        from .report import run_summary
+
+        return run_summary(self.attributes(), "RunResult")._repr_html_()
+
     @property
     def ok(self) -> bool:
         return int(self.summary["status"]) == STATUS_OK
@@ -126,24 +138,28 @@ class RunResult:
                 f"energy residual {s['energy_residual']:.2e}{transient}"
                 + (f"; note: {note}" if note else ""))
 
+    def attributes(self) -> dict[str, Any]:
+        """The run file's attributes (see module docstring), but ``created``."""
+        a: dict[str, Any] = dict(self.summary)
+        a["status_text"] = STATUS_TEXT[int(self.summary["status"])]
+        a["precession_note"] = precession_note(self.summary)
+        for k, u in METRIC_UNITS.items():
+            a[f"units_{k}"] = u
+        a["config"] = self.config.to_toml()
+        a["gyrowave_version"] = self.version
+        a["hydro_source"] = self.hydro_source
+        a.update(self.solver.as_attrs())
+        return a
+
     def to_hdf5(self, path: str | Path) -> None:
         """Write the run file (see module docstring)."""
         with h5py.File(path, "w") as f:
             for name, unit in SERIES.items():
                 d = f.create_dataset(name, data=self.series[name])
                 d.attrs["units"] = unit
-            for k, v in self.summary.items():
+            for k, v in self.attributes().items():
                 f.attrs[k] = v
-            f.attrs["status_text"] = STATUS_TEXT[int(self.summary["status"])]
-            f.attrs["precession_note"] = precession_note(self.summary)
-            for k, u in METRIC_UNITS.items():
-                f.attrs[f"units_{k}"] = u
-            f.attrs["config"] = self.config.to_toml()
-            f.attrs["gyrowave_version"] = self.version
-            f.attrs["hydro_source"] = self.hydro_source
             f.attrs["created"] = datetime.datetime.now(datetime.UTC).isoformat()
-            for k, v in self.solver.as_attrs().items():
-                f.attrs[k] = v
 
     @classmethod
     def from_hdf5(cls, path: str | Path) -> RunResult:
@@ -182,9 +198,11 @@ def simulate(config: Config | str | Path | None = None,
     Returns
     -------
     RunResult with the series at every ``simulation.dt`` and the window summary.
-    Float64 is used throughout (JAX's x64 mode is enabled for the call only).
+    Float64 is used throughout (JAX's x64 mode is enabled for the call only). JAX's
+    persistent compilation cache is used as by the CLI (:mod:`gyrowave.compile_cache`).
     """
     cfg = _as_config(config, overrides)
+    enable_compile_cache()  # as the CLI: a restarted process finds the programs compiled
     with jax.enable_x64(True):
         plan = edge.prepare(cfg, table)  # the configuration edge, as for a sweep's cells
         table, settings = plan.table, plan.settings

@@ -50,6 +50,7 @@ import numpy as np
 from .config import Config, ConfigError, load_config, parse_set, read_toml
 from .model import CONFIG_FIELDS, WINDOW_EXTREMA, SystemParams, resolve, system_params
 from .solve import trajectory
+from .spelling import python_names
 
 OBJECTIVES = ("mean_power", "rms_power")
 LIMIT_METRICS = tuple(WINDOW_EXTREMA)  # peak_power, precession_min/max, pitch_amplitude
@@ -698,7 +699,9 @@ def _append(history, aux, loss, problem):
 class TuneResult:
     """What :func:`tune` found, per group (one group, or one per value of the ``per`` axis).
 
-    Arrays are over groups (length 1 without ``per``); ``values[key]`` are the tuned values
+    Per-group fields are arrays over the ``per`` values for a schedule, and plain scalars
+    (float, bool, int, str) for a point tune (no ``per``); :meth:`grouped` gives either as
+    arrays over groups. ``values[key]`` are the tuned values
     [key units], ``objective`` the objective [W] at them (``mean_power`` or ``rms_power``),
     ``mean_power`` and ``power_bound`` [W], ``limit_values[metric]`` the measured window
     extrema, ``limits_met``, ``converged``, ``stop_reason``, ``trustworthy`` (with
@@ -740,10 +743,45 @@ class TuneResult:
 
     def __getitem__(self, key: str):
         """The tuned value of ``key`` (a float without ``per``, else an array)."""
-        v = self.values[key]
+        v = self.grouped().values[key]
         return float(v[0]) if self.per is None else v
 
+    def grouped(self) -> TuneResult:
+        """This result with every per-group field an array over groups (the texts a list),
+        as a schedule holds them: a point tune's scalars become groups of one."""
+        if np.ndim(self.objective) > 0:
+            return self
+
+        def one(v):
+            return None if v is None else np.atleast_1d(np.asarray(v))
+        return dataclasses.replace(
+            self, values={k: one(v) for k, v in self.values.items()},
+            limit_values={k: one(v) for k, v in self.limit_values.items()},
+            stop_reason=[self.stop_reason], reason=[self.reason],
+            **{f: one(getattr(self, f)) for f in _GROUPED})
+
+    def _as_point(self) -> TuneResult:
+        """A point tune's result with its groups of one as scalars."""
+        def first(v, kind):
+            return None if v is None else kind(np.asarray(v).ravel()[0])
+        kinds = {"limits_met": bool, "converged": bool, "trustworthy": bool,
+                 "iterations": int, "best_start": int}
+        return dataclasses.replace(
+            self, values={k: first(v, float) for k, v in self.values.items()},
+            limit_values={k: first(v, float) for k, v in self.limit_values.items()},
+            stop_reason=str(self.stop_reason[0]), reason=str(self.reason[0]),
+            **{f: first(getattr(self, f), kinds.get(f, float)) for f in _GROUPED})
+
+    def __repr__(self) -> str:
+        return f"<TuneResult: {self.summary_line()}>"
+
+    def _repr_html_(self) -> str:
+        from .report import summary
+
+        return summary(self)._repr_html_()
+
     def summary_line(self) -> str:
+        self = self.grouped()
         keys = ", ".join(t.key for t in self.tuned)
         bad = [] if all(self.limits_met) else ["LIMITS NOT MET"]
         if not all(self.trustworthy):
@@ -773,6 +811,11 @@ class TuneResult:
         write(self, path)
 
 
+# TuneResult's per-group fields besides values, limit_values, stop_reason and reason
+_GROUPED = ("objective", "mean_power", "power_bound", "limits_met", "converged",
+            "trustworthy", "iterations", "best_start", "cube_best")
+
+
 def _split_overrides(overrides) -> tuple[list[str], dict[str, Any]]:
     if isinstance(overrides, Mapping):
         overrides = [f"{k}={v!r}" if isinstance(v, str) else f"{k}={v}"
@@ -798,6 +841,7 @@ def _power_scale_batch(sp: SystemParams, table):
     return mp.excitation**2 / (8.0 * mp.damping)
 
 
+@python_names  # a Python caller's error names tune=, limits=, per=, not the CLI's flags
 def tune(config: Config | str | Path | None = None,
          overrides: Mapping[str, Any] | Sequence[str] | None = None, *,
          tune: Mapping[str, tuple[float, float]] | Sequence[str],
@@ -829,10 +873,12 @@ def tune(config: Config | str | Path | None = None,
 
     Float64 throughout (enabled for the call). Raises :class:`ConfigError` on bad input.
     """
+    from .compile_cache import enable_compile_cache
     from .edge import check_cells
     from .hydro.table import load_table
     from .solve import SolverSettings
 
+    enable_compile_cache()  # as the CLI (gyrowave.compile_cache)
     t_start = time.perf_counter()
     plain, tune_set = _split_overrides(overrides)
     section: dict[str, Any] = {}
@@ -925,7 +971,7 @@ def tune(config: Config | str | Path | None = None,
     result.cube_best = cube_best
     if cube_best is not None and not lims:
         _keep_best_cell(result, cube_best, best_cell)
-    return result
+    return result if per_axis is not None else result._as_point()
 
 
 def warm_up(config: Config | None, tune: Mapping[str, tuple[float, float]] | Sequence[str], *,

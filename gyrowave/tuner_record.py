@@ -15,7 +15,8 @@ Layout::
     /limits_met, /stop_reason, /reason, /rerun
                              schedule only: the result over the per axis
     attributes               mean_power, objective, one per tuned key named by the key
-                             (final value), converged, iterations, stop_reason,
+                             (final value), limit_<metric> (measured), converged,
+                             iterations, stop_reason,
                              trustworthy, reason, limits_met, rerun (the command that
                              simulates the tuned point) -- for a schedule the first
                              value's; config (resolved TOML, tuned values in place),
@@ -62,6 +63,7 @@ def _scale(f: h5py.File, name: str, values, units: str = "1") -> h5py.Dataset:
 def write(result, path: str | Path) -> None:
     """Write ``result`` (a :class:`gyrowave.tuner.TuneResult`) to ``path``."""
     path = Path(path)
+    result = result.grouped()  # a point tune's scalars as arrays of one group
     hist = result.history
     n_it, n_groups, n_starts = next(iter(hist.values())).shape
     schedule = result.per is not None
@@ -114,6 +116,8 @@ def write(result, path: str | Path) -> None:
         a["power_bound"] = float(result.power_bound[0])
         for t in result.tuned:
             a[t.key] = float(result.values[t.key][0])
+        for m, v in result.limit_values.items():  # the measured window extremum
+            a[f"limit_{m}"] = float(v[0])
         a["converged"] = bool(np.all(result.converged))
         a["iterations"] = int(np.max(result.iterations))
         a["stop_reason"] = result.stop_reason[0] if not schedule else ", ".join(

@@ -12,7 +12,11 @@ and 52 substeps, Tsit5), for long windows and for free roll are marked slow (abo
 in all on 2 shared cores).
 """
 
+import json
 import math
+import os
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -739,3 +743,180 @@ def test_theory_literal_exprk4_against_the_reference(table):
     fastest = err[(5.7, 0.1, 40000.0)]
     assert fastest["mean_power"] == printed(LITERAL_FASTEST_MEAN_POWER_ERROR)
     assert fastest["roll_moment_rms"] == printed(LITERAL_FASTEST_ROLL_MOMENT_ERROR)
+
+
+# ---- the notebooks' text (tools/make_notebooks.py, tools/notebook_numbers.json) -------------
+# Every number of a notebook's markdown is either measured, pinned in
+# tools/notebook_numbers.json and measured below (the text there as printed, its "kind"
+# "=" within half a unit of its last digit, "<" an upper bound), or given: an input of the
+# code beside it, a value or label of the paper, an assumption, listed here per notebook.
+# A number in the text that is neither fails test_notebook_text_numbers_are_all_pinned.
+# Re-pinning after a physics change: GYROWAVE_REPIN=1 python -m pytest
+# tests/test_documented_numbers.py -k notebook -m "slow or not slow" rewrites the "=" texts
+# of notebook_numbers.json from the measurements (same precision), then
+# `python tools/make_notebooks.py` regenerates the notebooks ("<" bounds are reworded by hand).
+NOTEBOOK_NUMBERS_FILE = Path(__file__).resolve().parents[1] / "tools" / "notebook_numbers.json"
+NOTEBOOK_NUMBERS = json.loads(NOTEBOOK_NUMBERS_FILE.read_text())
+NOTEBOOK_GIVEN = {
+    # the headline case the code cell runs (ω, B_g, spin)
+    "01-quickstart.ipynb": {"4.76", "0.3", "30 000"},
+    "02-paper-reproduction.ipynb": {
+        "2013", "9", "5", "6", "7", "13", "8", "10", "11", "12",  # the paper's equations, figures
+        "0.9999",  # Fig. 7's R² threshold, asserted by the cell below it
+        "1e-10",  # ODE45's tolerance in the paper
+        "0.3", "30 000", "0.05", "0.1", "200",  # Fig. 8's case and the compared dampings, 200 s
+        "0.7", "4.76", "40 000",  # Fig. 9's case (caption, text) and the top spin
+        "0", "180",  # the range the paper's excursions leave
+        "0.2", "15 000",  # Fig. 10's pair
+        "50", "20",  # the paper's grid, 50 x 20 x 8 cells
+        "0.16", "35 000", "1",  # Fig. 12's cases
+    },
+    "03-design-study.ipynb": {"20", "150", "24"},  # assumed: 20 % of the mass, 150 Wh/kg; 24 h
+}
+_NUMBER_TOKEN = re.compile(r"(?<![A-Za-z0-9_.])[0-9]+(?: [0-9]{3})*(?:\.[0-9]+)?"
+                           r"(?:e-?[0-9]+)?(?:-[0-9]+(?:\.[0-9]+)?)?(?![A-Za-z0-9_])")
+
+
+def _notebook_markdown(name: str) -> str:
+    import nbformat
+
+    nb = nbformat.read(Path(__file__).resolve().parents[1] / "notebooks" / name, as_version=4)
+    return "\n".join(c.source for c in nb.cells if c.cell_type == "markdown")
+
+
+def _tokens(text: str) -> set[str]:
+    """The numbers of a text as printed; a range "54-126" is its two ends."""
+    out = set()
+    for m in _NUMBER_TOKEN.finditer(text):
+        t = m.group(0)
+        if "-" in t and "e-" not in t:
+            out.update(t.split("-"))
+        else:
+            out.add(t)
+    return out
+
+
+def test_notebook_text_numbers_are_all_pinned():
+    pinned = {v["text"] for v in NOTEBOOK_NUMBERS.values()}
+    for name, given in NOTEBOOK_GIVEN.items():
+        found = _tokens(_notebook_markdown(name))
+        assert found - given - pinned == set(), (name, "numbers neither pinned nor given")
+        assert "1e-3" in _tokens("about 1e-3° of") and _tokens("54-126°") == {"54", "126"}
+    for key, v in NOTEBOOK_NUMBERS.items():  # each pinned text is in a notebook's text
+        assert any(v["text"] in _tokens(_notebook_markdown(n)) for n in NOTEBOOK_GIVEN), key
+
+
+def test_notebooks_are_generated_from_the_pinned_numbers(tmp_path):
+    """The stored notebooks are what tools/make_notebooks.py writes from
+    notebook_numbers.json (a re-pinned number not regenerated is seen)."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    subprocess.run([sys.executable, str(root / "tools" / "make_notebooks.py")], check=True,
+                   env={**os.environ, "GYROWAVE_NOTEBOOKS_OUT": str(tmp_path)},
+                   capture_output=True)
+    for name in NOTEBOOK_GIVEN:
+        assert (tmp_path / name).read_text() == (root / "notebooks" / name).read_text(), name
+
+
+def repinned(text: str, value: float) -> str:
+    """``value`` printed as ``text`` is (its decimals, exponent or trailing zeros)."""
+    mant, _, exp = text.partition("e")
+    if exp:
+        d = len(mant.split(".")[1]) if "." in mant else 0
+        m, _, e = f"{value:.{d}e}".partition("e")
+        return f"{m}e{int(e)}"
+    if "." in text:
+        return f"{value:.{len(text.split('.')[1])}f}"
+    z = len(text) - len(text.rstrip("0")) if text.rstrip("0") else 0
+    n = int(round(value / 10**z)) * 10**z
+    return f"{n:,}".replace(",", " ") if " " in text else str(n)
+
+
+def test_repinned_keeps_the_precision():
+    assert repinned("5.16", 5.2371) == "5.24" and repinned("1e-3", 7.6e-4) == "8e-4"
+    assert repinned("20", 18.3) == "20" and repinned("165", 165.69) == "166"
+    assert repinned("30 000", 29990.0) == "30 000"
+
+
+def _check_notebook_numbers(measured: dict) -> None:
+    """Compare (or with GYROWAVE_REPIN=1 re-pin) the measured notebook numbers."""
+    repin = os.environ.get("GYROWAVE_REPIN") == "1"
+    wrong = []
+    for key, value in measured.items():
+        entry = NOTEBOOK_NUMBERS[key]
+        text, kind = entry["text"], entry["kind"]
+        ok = value < float(text) if kind == "<" else value == printed(text)
+        if not ok:
+            wrong.append(f"{key}: text {kind} {text}, measured {value:.6g}"
+                         + (f" (prints {repinned(text, value)})" if kind == "=" else ""))
+            if repin and kind == "=":
+                entry["text"] = repinned(text, value)
+    if repin and wrong:
+        NOTEBOOK_NUMBERS_FILE.write_text(json.dumps(NOTEBOOK_NUMBERS, indent=2,
+                                                    ensure_ascii=False) + "\n")
+    assert not wrong, "; ".join(wrong)
+
+
+def _precession_spectrum(r):
+    """Lowest and highest precession [deg] over the window, and the third harmonic and the
+    largest other component (beyond 3 bins of ω and 3ω) over the main one [%]."""
+    t = np.asarray(r.t)
+    w = t >= r.config.simulation.average_from
+    b = np.degrees(np.asarray(r.precession)[w])
+    amp = np.abs(np.fft.rfft(b - b.mean()))
+    freq = np.fft.rfftfreq(b.size, t[1] - t[0]) * 2 * np.pi
+    i1, i3 = (int(np.argmin(abs(freq - k * r.config.wave.omega))) for k in (1, 3))
+    main, third = amp[i1 - 2:i1 + 3].max(), amp[i3 - 2:i3 + 3].max()
+    other = np.ones(amp.size, bool)
+    other[0] = False
+    for i in (i1, i3):
+        other[max(i - 3, 0):i + 4] = False
+    return b.min(), b.max(), 100 * third / main, 100 * amp[other].max() / main
+
+
+def test_notebook_numbers():
+    """The notebooks' measured numbers that single runs give (the headline case at 40 000
+    rpm in both readings, the paper grid's best cell) and the config's."""
+    cell40 = {**HEADLINE, "flywheel.spin_rpm": 40000.0}
+    lo, hi, third, _ = _precession_spectrum(run(cell40))
+    plo, phi, pthird, pfurther = _precession_spectrum(run(cell40, "published"))
+    assert 0 < min(lo, plo) and max(hi, phi) < 180  # "no excursions beyond 0-180°"
+    best = run(_best_grid_cell())
+    a = CFG.auv.mass
+    _check_notebook_numbers({
+        "fig9_third_harmonic": third, "fig9_min": lo, "fig9_max": hi,
+        "fig9_published_min": plo, "fig9_published_max": phi,
+        "fig9_published_third_harmonic": pthird, "fig9_published_further": pfurther,
+        "best_cell_mean_power": best.mean_power,
+        "best_cell_share": 100 * best.mean_power / best.power_bound,
+        "submergence": CFG.hydro.submergence, "vehicle_mass": a, "battery_mass": 0.2 * a,
+        "battery_energy": 0.2 * a * 150.0 / 1000.0, "amplitude": CFG.wave.amplitude})
+
+
+@pytest.mark.slow
+def test_notebook_numbers_of_the_paper_grid_and_fig8(tmp_path_factory):
+    """Notebook 02's numbers that need the paper grid (shared with the README's slow test)
+    and Fig. 8(d)'s exprk4 / tsit5 pairs (five runs at rtol 1e-10)."""
+    from gyrowave.plots.convergence import NONLINEAR_RPM, OMEGA
+
+    summary, cube = _paper_grid(tmp_path_factory, "1dof")
+    share = cube["mean_power"] / cube["power_bound"]
+    i = np.unravel_index(np.nanargmax(share), share.shape)
+    tight = {"simulation.solver": "tsit5", "simulation.rtol": 1e-10, "simulation.atol": 1e-11}
+
+    def apart(bg, coupling, substeps):
+        cell = {"wave.omega": OMEGA, "pto.damping": bg, "flywheel.spin_rpm": NONLINEAR_RPM}
+        a = run(cell, coupling, **{"simulation.substeps": substeps})
+        b = run(cell, coupling, **tight)
+        return float(np.max(abs(np.degrees(a.precession - b.precession))))
+
+    _check_notebook_numbers({
+        "grid_max_share": 100 * float(share[i]),
+        "grid_max_share_omega": float(cube["wave.omega"][i[0]]),
+        "best_cell_omega": summary["best"]["at"]["wave.omega"],
+        "fig8_divergence": max(apart(0.3, "conservative", 3), apart(0.3, "published", 0)),
+        "fig8_published_low_damping": max(apart(0.05, "published", 0),
+                                          apart(0.1, "published", 0)),
+    })

@@ -59,13 +59,13 @@ def _tune_linear(omega, k, table):
 
 
 def _check_linear(result, rpm, bg, bound):
-    assert result.stop_reason == ["converged"], result.reason
+    assert result.stop_reason == "converged", result.reason
     # small waves indeed: the precession stays within a few degrees of upright
     run = __import__("gyrowave").simulate(result.config).summary
     assert run["precession_max"] - math.pi / 2 < 0.07
-    assert result.trustworthy[0]
+    assert result.trustworthy
     # >= 98 % of the limit; above 100 % by at most the finite window's ripple (0.5 %)
-    assert 0.98 * bound <= result.mean_power[0] <= 1.005 * bound
+    assert 0.98 * bound <= result.mean_power <= 1.005 * bound
     assert abs(result["pto.damping"] / bg - 1) < 0.03
     assert abs(result["flywheel.spin_rpm"] / rpm - 1) < 0.03
 
@@ -85,7 +85,7 @@ def linear_free(table):
 def test_linear_theory_one_case(linear_free):
     result, rpm, bg, bound, _, _ = linear_free
     _check_linear(result, rpm, bg, bound)
-    assert result.iterations[0] > 3  # it had to travel
+    assert result.iterations > 3  # it had to travel
 
 
 def test_warm_up_compiles_what_the_tune_calls(table):
@@ -102,7 +102,7 @@ def test_warm_up_compiles_what_the_tune_calls(table):
     assert cached() == before + 1
     result = tune(cfg, tune=LINEAR_BOUNDS, settings={"iterations": 2})
     assert cached() == before + 1
-    assert np.isfinite(result.mean_power[0])
+    assert np.isfinite(result.mean_power)
 
 
 @pytest.mark.slow
@@ -150,9 +150,10 @@ def test_limits_and_settings_refused():
     with pytest.raises(ConfigError, match="tune.iterations"):
         TuneSettings.from_mapping({"iterations": 2.5})
     assert TuneSettings.from_mapping({"iterations": 7}).iterations == 7
-    with pytest.raises(ConfigError, match="outside --tune"):
+    # from Python the messages name the keyword arguments (the CLI's: tests/test_api.py)
+    with pytest.raises(ConfigError, match=r"outside tune\['pto.damping'\] = \(1, 10\)"):
         tune(None, tune=["pto.damping=1:10"])  # the default 0.3 N m s lies outside
-    with pytest.raises(ConfigError, match="--limit peak_power: given 2 times"):
+    with pytest.raises(ConfigError, match=r"limits \(peak_power\): given 2 times"):
         tune(None, tune=["pto.damping=0.1:10"], limits=["peak_power<=200", "peak_power>=1"])
 
 
@@ -253,9 +254,9 @@ def test_rms_and_mean_optima_part_when_nonlinear(table):
     runs = {}
     for objective in ("mean_power", "rms_power"):
         r = tune(start, tune=LINEAR_BOUNDS, objective=objective, settings={"iterations": 60})
-        assert r.stop_reason == ["converged"] and r.trustworthy[0], r.reason
+        assert r.stop_reason == "converged" and r.trustworthy, r.reason
         runs[objective] = (r, simulate(r.config).summary)
-        assert r.objective[0] == pytest.approx(runs[objective][1][objective], rel=1e-12)
+        assert r.objective == pytest.approx(runs[objective][1][objective], rel=1e-12)
     (rm, sm), (rr, sr) = runs["mean_power"], runs["rms_power"]
     assert sm["precession_max"] - math.pi / 2 > 0.5  # nonlinear indeed
     assert abs(sm["rms_power"] / sm["mean_power"] / math.sqrt(1.5) - 1) > 0.01
@@ -429,7 +430,7 @@ def test_from_cube_refuses_contradictions(tmp_path):
         tune(None, ["wave.omega=4.0"], **kw)
     with pytest.raises(ConfigError, match="cube axis wave.omega is neither tuned"):
         tune(None, ["wave.amplitude=0.1"], **kw)  # agrees; but omega is left open
-    with pytest.raises(ConfigError, match="--per pto.inertia: not an axis"):
+    with pytest.raises(ConfigError, match="per='pto.inertia': not an axis"):
         tune(None, per="pto.inertia", **kw)
     # agreeing: the cube's own file, its [sweep] section ignored; a slice of omega. Gets
     # past every check to the cells, which this empty cube has not computed.
@@ -446,11 +447,11 @@ def test_from_cube_beats_best_cell_confirmed_by_simulate(small_cube):
     c = cube.read(path)
     best_cell = np.nanmax(c["data"]["mean_power"][1])  # omega = 4.76 slice
     result = tune(toml, ["wave.omega=4.76"], tune=CUBE_BOUNDS, source=path)
-    assert result.cube_best[0] == best_cell
-    assert result.mean_power[0] >= best_cell
+    assert result.cube_best == best_cell
+    assert result.mean_power >= best_cell
     run = simulate(result.config)
-    assert run.summary["mean_power"] == pytest.approx(result.mean_power[0], rel=1e-12)
-    assert result.converged[0], result.stop_reason
+    assert run.summary["mean_power"] == pytest.approx(result.mean_power, rel=1e-12)
+    assert result.converged, result.stop_reason
 
 
 @pytest.mark.slow
@@ -486,7 +487,7 @@ def test_limits_binding_and_not(linear_free):
     limit = 0.6 * unlimited["peak_power"]
     bound = tune(cfg, tune=LINEAR_BOUNDS, limits=[f"peak_power<={limit}"],
                  settings={"iterations": 60})
-    assert bound.limits_met[0] and bound.converged[0], bound.stop_reason
+    assert bound.limits_met and bound.converged, bound.stop_reason
     run = simulate(bound.config).summary
     assert run["peak_power"] <= 1.01 * limit
     assert run["peak_power"] >= 0.95 * limit  # it binds: the optimum sits at the limit
@@ -495,8 +496,8 @@ def test_limits_binding_and_not(linear_free):
     # rad below it, and a pitch limit of 1 rad, are far away
     loose = tune(cfg, tune=LINEAR_BOUNDS, limits=["pitch_amplitude<=1.0", "precession_min>=0.5"],
                  settings={"iterations": 60})
-    assert loose.limit_values["pitch_amplitude"][0] < 0.1
-    assert loose.limit_values["precession_min"][0] > 1.5
+    assert loose.limit_values["pitch_amplitude"] < 0.1
+    assert loose.limit_values["precession_min"] > 1.5
     for key in LINEAR_BOUNDS:
         assert loose[key] == pytest.approx(free[key], rel=1e-6)
 
@@ -522,14 +523,14 @@ def test_lower_limit_binds(linear_free):
     for start, stop_reason in ((cfg, "converged"), (on_bound, "bound")):
         if start is on_bound:
             free = tune(start, tune=LINEAR_BOUNDS, settings={"iterations": 60})
-            assert free.stop_reason == ["bound"] and free["flywheel.spin_rpm"] > 39990
+            assert free.stop_reason == "bound" and free["flywheel.spin_rpm"] > 39990
             unlimited = simulate(free.config).summary
             assert math.pi / 2 - unlimited["precession_min"] > 1.5 * x  # the stop cuts in
         bound = tune(start, tune=LINEAR_BOUNDS, limits=[f"precession_min>={stop!r}"],
                      settings={"iterations": 60})
-        assert bound.limits_met[0] and bound.stop_reason == [stop_reason], bound.stop_reason
+        assert bound.limits_met and bound.stop_reason == stop_reason, bound.stop_reason
         run = simulate(bound.config).summary
-        assert bound.limit_values["precession_min"][0] == run["precession_min"]
+        assert bound.limit_values["precession_min"] == run["precession_min"]
         assert stop <= run["precession_min"] <= stop + 0.01 * x
         assert run["mean_power"] < 0.99 * unlimited["mean_power"]
 
@@ -550,19 +551,19 @@ def test_roughness_check_fires_on_a_rough_case():
                          "pto.damping=0.06", "flywheel.spin_rpm=35000"],
                   tune=bounds, limits=["pitch_amplitude<=0.01"],
                   settings={"iterations": 2, "check_every": 1})
-    assert not result.trustworthy[0]
-    assert result.stop_reason == ["untrustworthy gradient"]
-    assert "noisy" in result.reason[0] or "disagrees" in result.reason[0]
+    assert not result.trustworthy
+    assert result.stop_reason == "untrustworthy gradient"
+    assert "noisy" in result.reason or "disagrees" in result.reason
     assert "UNTRUSTWORTHY" in result.summary_line()
-    h, stopped = result.history, result.iterations[0] - 1  # the row where it stopped
+    h, stopped = result.history, result.iterations - 1  # the row where it stopped
     assert h["objective"].shape[0] > stopped + 2  # rounds without a step followed
     for key, (lo, hi) in bounds.items():
         assert lo <= result[key] <= hi
         np.testing.assert_array_equal(h[key][stopped:, 0, 0], result[key])
-    np.testing.assert_array_equal(h["objective"][stopped:, 0, 0], result.objective[0])
-    assert result.objective[0] > 0
-    assert result.limit_values["pitch_amplitude"][0] > 0.1
-    assert not result.limits_met[0] and "LIMITS NOT MET" in result.summary_line()
+    np.testing.assert_array_equal(h["objective"][stopped:, 0, 0], result.objective)
+    assert result.objective > 0
+    assert result.limit_values["pitch_amplitude"] > 0.1
+    assert not result.limits_met and "LIMITS NOT MET" in result.summary_line()
 
 
 @pytest.mark.slow

@@ -7,13 +7,27 @@ Edit the cells here and regenerate, or edit the notebooks in Jupyter and strip t
 (``jupyter nbconvert --clear-output --inplace notebooks/*.ipynb``) before committing.
 """
 
+import json
+import os
+import re
 from pathlib import Path
 
 import nbformat as nbf
 
-OUT = Path(__file__).resolve().parents[1] / "notebooks"
-md = nbf.v4.new_markdown_cell
+HERE = Path(__file__).resolve().parent
+OUT = Path(os.environ.get("GYROWAVE_NOTEBOOKS_OUT", HERE.parent / "notebooks"))
+# The measured numbers of the notebooks' text, pinned: tests/test_documented_numbers.py
+# measures each (GYROWAVE_REPIN=1 there rewrites this file from the measurements; then
+# regenerate the notebooks with this script).
+NUMBERS = json.loads((HERE / "notebook_numbers.json").read_text())
 code = nbf.v4.new_code_cell
+
+
+def md(text):
+    """A markdown cell; ``{{name}}`` is the pinned number ``name`` of notebook_numbers.json."""
+    return nbf.v4.new_markdown_cell(re.sub(r"\{\{(\w+)\}\}",
+                                           lambda m: NUMBERS[m.group(1)]["text"], text))
+
 
 QUICK = '''import os
 
@@ -42,7 +56,7 @@ write("01-quickstart.ipynb", [
        "`gyrowave plot`)."),
     code(QUICK),
     md("## One run\n\nThe paper's headline case: ω = 4.76 rad/s, B_g = 0.3 N m s, 30 000 rpm, "
-       "a 0.1 m regular wave. Overrides are a mapping of `section.key` to a value; every key "
+       "a {{amplitude}} m regular wave. Overrides are a mapping of `section.key` to a value; every key "
        "not given takes its Table I default."),
     code('''import gyrowave
 
@@ -85,7 +99,7 @@ write("02-paper-reproduction.ipynb", [
        "counterpart of one figure and says where and why it differs. Two differences run "
        "through all of them:\n\n"
        "* **Hydrodynamics.** The paper used the panel code THARBM for a hull \"just below the "
-       "surface\"; gyrowave uses Capytaine for a capsule hull with its axis 0.3 m deep "
+       "surface\"; gyrowave uses Capytaine for a capsule hull with its axis {{submergence}} m deep "
        "(`hydro.submergence`, an assumption: the paper gives no depth).\n"
        "* **The coupling.** The paper's precession equation (eq. 9) carries the gyroscopic "
        "coupling with the sign that creates energy; gyrowave's default is the energy-"
@@ -116,8 +130,8 @@ fig'''),
        "exponential integrator (exprk4), compared here with diffrax's adaptive Tsit5 and "
        "Dopri8 over steps and tolerances. Panel (d) tests the paper's point about nonlinear "
        "responses (two settings drifting apart): at this case (B_g = 0.3 N m s, 30 000 rpm) "
-       "exprk4 and the tightest Tsit5 stay within about 1e-3° of each other over 200 s in "
-       "both readings (we measured the same, < 2e-3°, at B_g = 0.05 and 0.1 N m s in the "
+       "exprk4 and the tightest Tsit5 stay within about {{fig8_divergence}}° of each other over 200 s in "
+       "both readings (we measured the same, < {{fig8_published_low_damping}}°, at B_g = 0.05 and 0.1 N m s in the "
        "published reading), so the divergence of the paper's Fig. 8(d) is not reproduced at "
        "these cases; what made the paper's trajectories drift apart is not known here."),
     code('''plots.convergence(overrides=SHORT, substeps=(2, 3, 12) if QUICK else (2, 3, 6, 12, 24),
@@ -126,9 +140,9 @@ fig'''),
        "The paper's caption gives ω = 0.7 Hz, its text 4.76 rad/s; gyrowave uses 4.76 rad/s "
        "and B_g = 0.3 N m s. In the energy-consistent reading the precession stays linear "
        "over the whole spin range at this damping (one dominant frequency, a third harmonic "
-       "under 2 % of it, within 54-126° at 40 000 rpm). With the published coupling (second "
-       "figure) the precession grows to 15-165° at 40 000 rpm, with a third harmonic of 20 % "
-       "and further components up to 10 % of the main one: the growing multi-frequency "
+       "under {{fig9_third_harmonic}} % of it, within {{fig9_min}}-{{fig9_max}}° at 40 000 rpm). With the published coupling (second "
+       "figure) the precession grows to {{fig9_published_min}}-{{fig9_published_max}}° at 40 000 rpm, with a third harmonic of {{fig9_published_third_harmonic}} % "
+       "and further components up to {{fig9_published_further}} % of the main one: the growing multi-frequency "
        "content of the paper's Fig. 9(b). Excursions beyond 0-180°, which the paper reports "
        "at its highest spins, do not appear at this case in either reading (200 s runs)."),
     code('''spins = np.arange(10000.0, 40001.0, 10000.0 if QUICK else 2500.0)
@@ -144,8 +158,8 @@ plots.precession(overrides=SHORT, spins=spins)'''),
        "The paper plots the rms power; `metric=\"rms_power\"` does the same (mean power is what "
        "a battery receives). The paper's grid is 50 × 20 × 8 cells of 200 s (`gyrowave demo` "
        "sweeps it in well under a minute); here a coarser one. Energy-consistent powers stay "
-       "below a quarter of the absorption limit (23 % at most, at 5.7 rad/s; the best cell, "
-       "5.16 W at 4.72 rad/s, reaches 15 %); the paper's \"high power at low frequencies and "
+       "below a quarter of the absorption limit ({{grid_max_share}} % at most, at {{grid_max_share_omega}} rad/s; the best cell, "
+       "{{best_cell_mean_power}} W at {{best_cell_omega}} rad/s, reaches {{best_cell_share}} %); the paper's \"high power at low frequencies and "
        "small damping\" is absent."),
     code('''axes = {"wave.omega": {"start": 0.88, "stop": 5.7, "num": 6 if QUICK else 50},
         "pto.damping": {"start": 0.1, "stop": 10.0, "num": 4 if QUICK else 20, "spacing": "log"},
@@ -187,32 +201,29 @@ assert (cube["status"] == gyrowave.STATUS_OK).all()
 plots.power_map(cube)'''),
     md("## The best damping in each sea\n\n"
        "For each wave frequency the damping with the highest mean power, the power, and the "
-       "share of the absorption limit it reaches."),
-    code('''ok = cube["mean_power"].where(cube["status"] == gyrowave.STATUS_OK)
-best_damping = ok.idxmax("pto.damping")
-best_power = ok.max("pto.damping")
-share = best_power / cube["power_bound"].isel({"pto.damping": 0})
-table = best_power.to_dataframe(name="best mean power [W]")
-table["best B_g [N m s]"] = best_damping.values
-table["share of the absorption limit"] = share.values
-assert (share.values < 1).all()  # energy-consistent: never beyond the limit
+       "share of the absorption limit it reaches: `gyrowave.summary` (the table of "
+       "`gyrowave summary CUBE.h5 --per wave.omega`, with units; `.to_csv(path)` writes it)."),
+    code('''table = gyrowave.summary(cube, per="wave.omega")
+assert all(s < 1 for s in table.column("share_of_limit"))  # energy-consistent: never beyond the limit
 table'''),
     md("## What it means for the battery\n\n"
        "Assumptions (change them to your vehicle): the paper notes batteries are typically "
-       "about 20 % of an AUV's mass; for this 84 kg vehicle that is about 17 kg of lithium-ion "
-       "cells at about 150 Wh/kg, i.e. roughly 2.5 kWh. The harvester runs only while the AUV "
-       "sits in the waves (0.1 m amplitude, the paper's case). The time to recharge is the "
+       "about 20 % of an AUV's mass; for this {{vehicle_mass}} kg vehicle that is about {{battery_mass}} kg of lithium-ion "
+       "cells at about 150 Wh/kg, i.e. roughly {{battery_energy}} kWh. The harvester runs only while the AUV "
+       "sits in the waves ({{amplitude}} m amplitude, the paper's case). The time to recharge is the "
        "battery energy over the mean power; the energy per day is the mean power over 24 h. "
        "Spinning the flywheel costs bearing and motor losses that this model does not "
        "include, so these are upper bounds."),
     code('''BATTERY_WH = 0.20 * 84.0 * 150.0  # [Wh]: 20 % of the mass, 150 Wh/kg (assumed)
-p = table["best mean power [W]"]
-table["energy per day [Wh]"] = 24.0 * p
-table["days to recharge from empty"] = BATTERY_WH / (24.0 * p)
+best = table.to_dataframe().set_index("wave.omega [rad/s]")
+p = best["mean_power [W]"]
+battery = best[["pto.damping [N m s]", "mean_power [W]"]].copy()
+battery["energy per day [Wh]"] = 24.0 * p
+battery["days to recharge from empty"] = BATTERY_WH / (24.0 * p)
 print(f"battery {BATTERY_WH:.0f} Wh; best case {p.max():.2f} W = {24 * p.max():.0f} Wh/day, "
       f"{BATTERY_WH / (24 * p.max()):.0f} days for a full charge")
-table.round(3)'''),
-    md("A few watts in 0.1 m waves: a trickle charge that extends a mission by a fraction "
+battery.round(3)'''),
+    md("A few watts in {{amplitude}} m waves: a trickle charge that extends a mission by a fraction "
        "of the battery per day at the best frequencies and damping, not a fast recharge. "
        "Power grows with the square of the wave amplitude (sweep `wave.amplitude` to see it), "
        "so larger seas matter more than any setting of the device."),
