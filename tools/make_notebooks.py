@@ -185,9 +185,9 @@ plots.coupling(overrides={**SHORT, **grid})'''),
 
 write("03-design-study.ipynb", [
     md("# Design study: what the harvester gives an AUV\n\n"
-       "A sweep of wave frequency × PTO damping at the highest spin, the best damping for "
-       "each sea, and what that power means for a battery. (Tuning and scheduling the damping "
-       "against the sea state come with the tuner, `gyrowave tune`.)"),
+       "A sweep of wave frequency × PTO damping at the highest spin, the damping tuned "
+       "between the grid points for every sea (a control schedule, `gyrowave.tune`), and "
+       "what that power means for a battery."),
     code(QUICK + '''
 
 import numpy as np
@@ -196,16 +196,32 @@ from gyrowave import plots'''),
     md("## The sweep"),
     code('''axes = {"wave.omega": {"start": 2.0, "stop": 5.7, "num": 4 if QUICK else 30},
         "pto.damping": {"start": 0.1, "stop": 10.0, "num": 4 if QUICK else 24, "spacing": "log"}}
-cube = gyrowave.sweep(axes=axes, overrides={"flywheel.spin_rpm": 40000.0, **SHORT})
+import tempfile
+from pathlib import Path
+
+cube_path = Path(tempfile.mkdtemp()) / "design.h5"  # a file, so that the tuner can start from it
+cube = gyrowave.sweep(axes=axes, overrides={"flywheel.spin_rpm": 40000.0, **SHORT}, out=cube_path)
 assert (cube["status"] == gyrowave.STATUS_OK).all()
 plots.power_map(cube)'''),
     md("## The best damping in each sea\n\n"
        "For each wave frequency the damping with the highest mean power, the power, and the "
-       "share of the absorption limit it reaches: `gyrowave.summary` (the table of "
-       "`gyrowave summary CUBE.h5 --per wave.omega`, with units; `.to_csv(path)` writes it)."),
-    code('''table = gyrowave.summary(cube, per="wave.omega")
+       "share of the absorption limit it reaches: `gyrowave.summary`, the table that "
+       "`gyrowave summary design.h5 --per wave.omega` prints (with units; `.to_csv(path)` "
+       "writes it, `.to_dataframe()` gives it to pandas)."),
+    code('''table = gyrowave.summary(cube_path, per="wave.omega")
 assert all(s < 1 for s in table.column("share_of_limit"))  # energy-consistent: never beyond the limit
 table'''),
+    md("## Tuning between the grid points: the schedule\n\n"
+       "The grid's best cell in each sea is only as good as the grid is fine. `gyrowave.tune` "
+       "starts from the cube's best cells and climbs the power by its gradient (forward-mode "
+       "autodiff through the same solve), separately for every frequency and all at once: "
+       "the control schedule a harvester needs as the sea changes. Every tuned frequency is "
+       "at least as good as its best cell."),
+    code('''sched = gyrowave.tune(source=cube_path, tune={"pto.damping": (0.1, 10.0)}, per="wave.omega")
+print(sched.summary_line())
+assert (sched.mean_power >= sched.cube_best).all()
+assert (sched.mean_power <= sched.power_bound).all()
+plots.schedule(sched)'''),
     md("## What it means for the battery\n\n"
        "Assumptions (change them to your vehicle): the paper notes batteries are typically "
        "about 20 % of an AUV's mass; for this {{vehicle_mass}} kg vehicle that is about {{battery_mass}} kg of lithium-ion "
@@ -216,8 +232,10 @@ table'''),
        "include, so these are upper bounds."),
     code('''BATTERY_WH = 0.20 * 84.0 * 150.0  # [Wh]: 20 % of the mass, 150 Wh/kg (assumed)
 best = table.to_dataframe().set_index("wave.omega [rad/s]")
-p = best["mean_power [W]"]
 battery = best[["pto.damping [N m s]", "mean_power [W]"]].copy()
+battery["tuned B_g [N m s]"] = sched.values["pto.damping"]
+battery["tuned mean power [W]"] = sched.mean_power
+p = battery["tuned mean power [W]"]
 battery["energy per day [Wh]"] = 24.0 * p
 battery["days to recharge from empty"] = BATTERY_WH / (24.0 * p)
 print(f"battery {BATTERY_WH:.0f} Wh; best case {p.max():.2f} W = {24 * p.max():.0f} Wh/day, "
