@@ -7,7 +7,8 @@ Four fresh processes, each ``import gyrowave`` then one ``gyrowave.simulate()`` 
 defaults, 200 s): two with ``GYROWAVE_CACHE_DIR=off`` (what the API did before it used
 the cache: every process compiles), then two with a new, empty cache directory in /tmp (the
 first fills it, the second is the restarted kernel that finds it). Each reports the import
-time and the first call's time [s], measured inside the process (time.perf_counter).
+time and the first call's time [s], measured inside the process (time.perf_counter), and
+the process's CPU time (user + system, the whole process) [s], steadier on a loaded machine.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -38,10 +40,14 @@ print(f"{t1 - t0:.3f} {t2 - t1:.3f}")
 def one(cache: str) -> dict:
     env = {k: v for k, v in os.environ.items() if k != "EQX_ON_ERROR"}
     env.update(GYROWAVE_CACHE_DIR=cache, PYTHONPATH=str(ROOT))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run([sys.executable, "-c", CODE], env=env, capture_output=True,
                          text=True, check=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     imp, first = map(float, out.stdout.split())
-    return dict(import_s=imp, first_simulate_s=first, total_s=imp + first)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return dict(import_s=imp, first_simulate_s=first, total_s=round(imp + first, 3),
+                process_cpu_s=round(cpu, 2))
 
 
 def main() -> None:
