@@ -14,7 +14,7 @@ result: a run file, a sweep cube or a tune record (or the objects behind them:
                  values, the objective, the mean power and the absorption limit, each
                  limit's measured value and whether the limits were met, the tuned keys on
                  a bound of their box ("pto.damping at its upper bound 10"), how the
-                 optimisation stopped
+                 optimisation stopped, and (tuned from a cube) the cube's best cell
 
 Everything is read from the file, generically: a metric is any dataset over the cube's
 axes (or, in a run file, any attribute with a ``units_<name>`` companion), its unit the
@@ -344,6 +344,10 @@ def _tune_summary(data: dict, attrs: Mapping, name: str, per: str | None,
     units.append("1")
     mp, pb = columns[cols.index("mean_power")], columns[cols.index("power_bound")]
     columns.append([_share(a, b) for a, b in zip(mp, pb)])
+    if "cube_best" in attrs:  # tuned from a cube: its best cell per group, for comparison
+        cols.append("cube_best")
+        units.append(_unit(data["cube_best"][1]) if rec_per and "cube_best" in data else "W")
+        columns.append(group_values("cube_best"))
     n = len(columns[0])
     for m, text in zip(lim_metrics, limits):
         field = f"limit_{m}"

@@ -62,12 +62,15 @@ def _scale(f: h5py.File, name: str, values, units: str = "1") -> h5py.Dataset:
 
 def write(result, path: str | Path) -> None:
     """Write ``result`` (a :class:`gyrowave.tuner.TuneResult`) to ``path``."""
+    from .solve import METRIC_UNITS
+
     path = Path(path)
     result = result.grouped()  # a point tune's scalars as arrays of one group
     hist = result.history
     n_it, n_groups, n_starts = next(iter(hist.values())).shape
     schedule = result.per is not None
     units = {t.key: key_info(t.key)["unit"] for t in result.tuned}
+    units.update({f"limit_{m}": METRIC_UNITS.get(m, "1") for m in result.limit_values})
     with h5py.File(path, "w") as f:
         f.attrs["status"] = "incomplete"
         it = _scale(f, "iteration", np.arange(n_it))
@@ -81,7 +84,7 @@ def write(result, path: str | Path) -> None:
         for name, v in hist.items():
             data = v if schedule else v[:, 0, :]
             d = f.create_dataset(f"history_{name}", data=np.asarray(data, dtype=float))
-            base = name.removeprefix("grad_").removeprefix("limit_")
+            base = name.removeprefix("grad_")
             d.attrs["units"] = (units.get(base, "W" if name == "objective" else "1")
                                 if not name.startswith("grad_") else
                                 f"W/({units.get(base, '1')})")
@@ -102,7 +105,7 @@ def write(result, path: str | Path) -> None:
             for name, v in per_data.items():
                 d = f.create_dataset(name, data=np.asarray(v))
                 d.attrs["units"] = units.get(name, "W" if "power" in name or
-                                             name == "objective" else "1")
+                                             name in ("objective", "cube_best") else "1")
                 d.dims[0].attach_scale(pax)
             for name, v in (("stop_reason", result.stop_reason), ("reason", result.reason),
                             ("rerun", reruns)):

@@ -113,6 +113,8 @@ def test_tune_records(tune_records):
         assert sched.column("wave.omega") == list(f["wave.omega"][()])
         assert sched.column("mean_power") == list(f["mean_power"][()])
         spin = f["flywheel.spin_rpm"][()]
+        assert sched.column("cube_best") == list(f["cube_best"][()])
+    assert dict(zip(sched.columns, sched.units))["cube_best"] == "W"
     lo, hi = TUNE_BOUNDS["flywheel.spin_rpm"]
     for v, note in zip(spin, sched.column("on a bound")):  # the bound named where it is met
         on = abs(v - hi) <= 1e-6 * hi
