@@ -7,6 +7,7 @@ implementation)::
     gyrowave.sweep(config=None, axes={...}, out=None, ...) -> Dataset  a grid of cells
     gyrowave.load_config(path=None, overrides=None) -> Config
     gyrowave.tune(config=None, overrides=None, tune={...}, source=None, per=None) -> TuneResult
+    gyrowave.mission(config=None, overrides=None, source=None) -> Mission   energy budget
     gyrowave.load_sweep(path, overrides) -> (Config, SweepSpec)
     gyrowave.open_cube(path) -> Dataset, gyrowave.open_run(path) -> Dataset (dim t)
     gyrowave.HydroTable, gyrowave.load_table(cfg)
@@ -48,6 +49,7 @@ _LAZY = {
     "NOT_COMPUTED": "cube",
     "tune": "tuner", "TuneResult": "tuner",
     "summary": "report", "Summary": "report",
+    "mission": "budget", "Mission": "budget",
 }
 # Submodules reachable as attributes (``gyrowave.plots.power_map(cube)`` after ``import
 # gyrowave``), imported on first use like the names above (matplotlib only then).
