@@ -13,9 +13,12 @@ implementation)::
     gyrowave.HydroTable, gyrowave.load_table(cfg)
     gyrowave.STATUS_OK, STATUS_SOLVER_FAILED, STATUS_NON_FINITE, STATUS_MAX_STEPS,
     STATUS_INACCURATE, NOT_COMPUTED, STATUS_TEXT
-    gyrowave.plots.<figure>(...) -> matplotlib Figure
+    gyrowave.summary(path_or_result, per=None, csv=None) -> Summary   a table with units
+    gyrowave.plots.<figure>(...) -> matplotlib Figure      (imported on first use)
 
 JAX's float64 mode is enabled inside gyrowave's own entry points only, never at import.
+The entry points use JAX's persistent compilation cache like the CLI (opt out with
+``GYROWAVE_CACHE_DIR=off``; :mod:`gyrowave.compile_cache`).
 The heavy modules (JAX, equinox, diffrax) load on first use of a name that needs them, so
 the command line can configure them first (see :mod:`gyrowave.cli`).
 
@@ -25,6 +28,14 @@ submodule of the same name.
 """
 
 __version__ = "0.1.0"
+
+import os as _os  # noqa: E402
+
+# The API uses JAX's persistent compilation cache as the CLI does (gyrowave.compile_cache);
+# equinox's checks must then compile to NaN, not to host callbacks the cache will not
+# store. Before equinox's first import; never where the cache is off or the user chose.
+if _os.environ.get("GYROWAVE_CACHE_DIR", "").lower() != "off":
+    _os.environ.setdefault("EQX_ON_ERROR", "nan")
 
 from .config import Config, ConfigError, load_config  # noqa: E402
 
@@ -37,10 +48,14 @@ _LAZY = {
     "STATUS_MAX_STEPS": "solve", "STATUS_INACCURATE": "solve", "STATUS_TEXT": "solve",
     "NOT_COMPUTED": "cube",
     "tune": "tuner", "TuneResult": "tuner",
+    "summary": "report", "Summary": "report",
     "mission": "budget", "Mission": "budget",
 }
+# Submodules reachable as attributes (``gyrowave.plots.power_map(cube)`` after ``import
+# gyrowave``), imported on first use like the names above (matplotlib only then).
+_SUBMODULES = ("plots",)
 
-__all__ = ["Config", "ConfigError", "load_config", "__version__", *_LAZY]
+__all__ = ["Config", "ConfigError", "load_config", "__version__", *_LAZY, *_SUBMODULES]
 
 
 def __getattr__(name):
@@ -48,6 +63,10 @@ def __getattr__(name):
         import importlib
 
         return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    if name in _SUBMODULES:
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'gyrowave' has no attribute {name!r}")
 
 
