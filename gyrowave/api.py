@@ -38,13 +38,13 @@ class InputFileError(ConfigError):
 def file_kind(path: str | Path) -> str:
     """'cube', 'run', 'tune' (a tune record) or 'hdf5' (another HDF5 file); raises
     :class:`InputFileError` for a missing file or one that is not HDF5."""
-    import h5py
+    from .cube import open_h5
 
     p = Path(path)
     if not p.exists():
         raise InputFileError(f"{p}: no such file")
     try:
-        with h5py.File(p, "r") as f:
+        with open_h5(p) as f:  # also a cube a sweep is writing (its committed cells)
             if "sweep" in f.attrs and "config" in f.attrs:
                 return "cube"
             if "t" in f and "config" in f.attrs:
@@ -77,19 +77,16 @@ def open_cube(path: str | Path, *, lazy: bool = False):
     ``[sweep.axes]``; variables are the metrics (``mean_power`` [W], ..., ``status``), each
     with its ``units`` attribute; the file's attributes (config TOML, sweep spec, solver
     settings, timings) are the Dataset's. Loaded into memory unless ``lazy`` (then close
-    it, or use it as a context manager).
+    it, or use it as a context manager). While a sweep writes the cube, it holds the
+    cells committed so far (the others read as not computed: status -1, NaN).
     """
-    import xarray as xr
+    from .cube import open_dataset
 
     p = _expect(path, "cube")
-    try:
-        ds = xr.open_dataset(p, engine="h5netcdf")
+    try:  # while a sweep writes it: the cells committed so far
+        return open_dataset(p, load=not lazy)
     except (OSError, ValueError) as e:
         raise InputFileError(f"{p}: cannot be read as {CUBE}: {e}") from None
-    if lazy:
-        return ds
-    with ds:
-        return ds.load()
 
 
 def open_run(path: str | Path):

@@ -42,14 +42,31 @@ status last (series, then metrics, then status), and the chunk's ``chunk_done`` 
 and flushed after its data. A process killed at any point leaves a readable file in which
 every flagged chunk is complete and every cell with a status has all its data; ``--resume``
 recomputes the rest.
+
+A cube being written. The cube is created with HDF5's latest file format and its writer
+(:class:`CubeWriter`) switches to single-writer/multiple-reader mode (SWMR) once it has
+opened the file, so other processes can read it while the sweep runs: :func:`open_h5`
+(h5py) and :func:`open_dataset` (xarray) see every committed cell (the rest reads as not
+computed). Plain ``h5py.File(path)`` or ``xarray.open_dataset`` without ``swmr=True`` are
+refused by HDF5 while the file is open for writing ("already open for write"). A second
+writer is refused as "in use by another process": the writer holds an advisory lock on the
+file (:class:`WriteLock`, an open-file-description lock on Linux, ``lockf`` elsewhere),
+which the operating system releases when the process ends, however it ends. A writer that
+was killed leaves HDF5's "open for write" flag in the superblock; the next writer, holding
+the lock and finding no process with the file open, clears it (as ``h5clear -s`` would:
+:func:`clear_stale_flags`), so ``--resume`` works as before, and readers read such a file
+meanwhile through :func:`open_h5` (SWMR read).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
 import shutil
+import struct
+import time
 from pathlib import Path
 
 import h5py
@@ -78,6 +95,198 @@ HDF5_CHUNK_ELEMENTS = 2**16  # elements of one HDF5 chunk (512 KiB of float64)
 # what the cells depend on beyond config and spec; a resume must match every one
 PROVENANCE = ("gyrowave_version", "hydro_sha256", "chunk_size", "chunk_lanes", "chunk_rule",
               "order_rule", "order_sha256")
+
+
+IN_USE = "is in use by another process"
+LIBVER = "latest"  # SWMR needs the latest file format (superblock version 3)
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+class CubeInUse(ConfigError):
+    """The cube is being written by another process (or held open by one)."""
+
+
+def _lookup3(data: bytes, initval: int = 0) -> int:
+    """Bob Jenkins' lookup3 ``hashlittle``, the checksum HDF5 puts on its metadata."""
+    m = 0xFFFFFFFF
+
+    def rot(x, k):
+        return ((x << k) | (x >> (32 - k))) & m
+
+    n = len(data)
+    a = b = c = (0xDEADBEEF + n + initval) & m
+    k = data
+    while n > 12:
+        w0, w1, w2 = struct.unpack_from("<III", k)
+        a, b, c = (a + w0) & m, (b + w1) & m, (c + w2) & m
+        a = (a - c) & m; a ^= rot(c, 4); c = (c + b) & m  # noqa: E702
+        b = (b - a) & m; b ^= rot(a, 6); a = (a + c) & m  # noqa: E702
+        c = (c - b) & m; c ^= rot(b, 8); b = (b + a) & m  # noqa: E702
+        a = (a - c) & m; a ^= rot(c, 16); c = (c + b) & m  # noqa: E702
+        b = (b - a) & m; b ^= rot(a, 19); a = (a + c) & m  # noqa: E702
+        c = (c - b) & m; c ^= rot(b, 4); b = (b + a) & m  # noqa: E702
+        n -= 12
+        k = k[12:]
+    if n == 0:
+        return c
+    w0, w1, w2 = struct.unpack("<III", k + bytes(12 - n))
+    a, b, c = (a + w0) & m, (b + w1) & m, (c + w2) & m
+    c ^= b; c = (c - rot(b, 14)) & m  # noqa: E702
+    a ^= c; a = (a - rot(c, 11)) & m  # noqa: E702
+    b ^= a; b = (b - rot(a, 25)) & m  # noqa: E702
+    c ^= b; c = (c - rot(b, 16)) & m  # noqa: E702
+    a ^= c; a = (a - rot(c, 4)) & m  # noqa: E702
+    b ^= a; b = (b - rot(a, 14)) & m  # noqa: E702
+    c ^= b; c = (c - rot(b, 24)) & m  # noqa: E702
+    return c
+
+
+def _superblock(head: bytes) -> tuple[int, int, int] | None:
+    """(flags offset, checksum offset, flags) of a version 2/3 superblock at offset 0, or
+    None (another version, or not HDF5)."""
+    if not head.startswith(HDF5_SIGNATURE) or len(head) < 12 or head[8] not in (2, 3):
+        return None
+    end = 12 + 4 * head[9]  # four addresses of head[9] bytes each, then the checksum
+    if len(head) < end + 4:
+        return None
+    return 11, end, head[11]
+
+
+def clear_stale_flags(path: str | Path) -> bool:
+    """Clear the "open for write" flags a killed writer left in the superblock (what
+    ``h5clear -s`` does); True if cleared. Only while no process has the file open in
+    HDF5 (an exclusive ``flock`` probe succeeds: HDF5 readers and writers hold one), and
+    only if the stored checksum verifies, so nothing but a stale flag is ever changed.
+    Call it holding the :class:`WriteLock` (no live SWMR writer, which holds no flock)."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: leave it to h5clear
+        return False
+    fd = os.open(path, os.O_RDWR)
+    try:
+        head = os.pread(fd, 64, 0)
+        sb = _superblock(head)
+        if sb is None or sb[2] == 0:
+            return False
+        flag_at, sum_at, _ = sb
+        if struct.unpack_from("<I", head, sum_at)[0] != _lookup3(head[:sum_at]):
+            return False
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return False  # open in HDF5 somewhere (e.g. a reader): not stale, or not now
+        try:
+            new = head[:flag_at] + b"\0" + head[flag_at + 1:sum_at]
+            os.pwrite(fd, new + struct.pack("<I", _lookup3(new)), 0)
+            os.fsync(fd)
+        finally:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+        return True
+    finally:
+        os.close(fd)
+
+
+class WriteLock:
+    """The advisory lock of the one process writing a cube (exclusive, non-blocking).
+
+    Linux: an open-file-description lock (``F_OFD_SETLK``) on the cube itself, which
+    neither HDF5's own ``flock`` nor closing another descriptor of the file affects;
+    elsewhere ``lockf``. Released by :meth:`release` or when the process ends.
+    Raises :class:`CubeInUse` if another process holds it.
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.fd: int | None = None
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: HDF5's own file lock is the only guard
+            return
+        fd = os.open(self.path, os.O_RDWR)
+        try:
+            if hasattr(fcntl, "F_OFD_SETLK"):  # struct flock: type, whence, start, len, pid
+                fcntl.fcntl(fd, fcntl.F_OFD_SETLK,
+                            struct.pack("hhqqi4x", fcntl.F_WRLCK, os.SEEK_SET, 0, 0, 0))
+            else:
+                fcntl.lockf(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise CubeInUse(f"{self.path} {IN_USE} (a sweep is writing it); wait for it to "
+                            "finish or stop it, then run again (--resume completes it)"
+                            ) from None
+        self.fd = fd
+
+    def release(self) -> None:
+        if self.fd is not None:
+            os.close(self.fd)  # closing the descriptor releases the lock
+            self.fd = None
+
+    def __enter__(self) -> WriteLock:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def _in_use(path, err: OSError) -> CubeInUse:
+    return CubeInUse(f"{path} {IN_USE} (HDF5: {str(err).split('(', 1)[-1].rstrip(')')}); "
+                     "close it there (e.g. a notebook's open Dataset) or wait for it")
+
+
+def open_h5(path: str | Path, wait_s: float = 2.0):
+    """Open a gyrowave HDF5 file for reading (an ``h5py.File``), also while a sweep writes
+    it (SWMR read: the committed cells) or after a writer was killed.
+
+    A file held exclusively by another process (being created, or written without SWMR)
+    is retried for ``wait_s`` [s], then refused as :class:`CubeInUse`. Other errors (no
+    such file, not HDF5) raise the ``OSError`` of h5py.
+    """
+    deadline = time.monotonic() + wait_s
+    while True:
+        try:
+            return h5py.File(path, "r")
+        except OSError as e:
+            err = e
+        text = str(err)
+        if "already open for write" in text:  # a SWMR writer, or a killed writer's flag
+            try:
+                return h5py.File(path, "r", swmr=True)
+            except OSError as e:
+                err, text = e, str(e)
+        if "unable to lock file" not in text and "already open for write" not in text:
+            raise err
+        if time.monotonic() > deadline:
+            raise _in_use(path, err) from None
+        time.sleep(0.05)
+
+
+def open_dataset(path: str | Path, wait_s: float = 2.0, load: bool = False):
+    """The cube as an ``xarray.Dataset`` (engine h5netcdf), also while a sweep writes it
+    (SWMR read); errors as :func:`open_h5`. Lazy unless ``load``.
+
+    ``load`` reads a consistent snapshot of a cube being written: ``status`` first, then
+    the rest, and every cell whose status was "not computed" then reads as not computed
+    (NaN, -1), although its chunk may have been committed while the others were read. A
+    lazy Dataset of a cube being written reads each variable when it is accessed.
+    """
+    import xarray as xr
+
+    with open_h5(path, wait_s) as f:  # waits out a moment's exclusive hold; says in use
+        swmr = bool(f.swmr_mode)
+    kw = {"driver_kwds": {"swmr": True}} if swmr else {}
+    ds = xr.open_dataset(path, engine="h5netcdf", **kw)
+    if not load:
+        return ds
+    with ds:
+        status = np.array(ds["status"].values)  # first: a cell with a status has its data
+        ds = ds.load()
+    if swmr and "status" in ds:
+        ds["status"].values[...] = status
+        pending = status == NOT_COMPUTED
+        for name, v in ds.data_vars.items():
+            if name != "status" and v.dims[:pending.ndim] == ds["status"].dims:
+                v.values[pending] = NOT_COMPUTED if v.dtype.kind == "i" else np.nan
+    return ds
 
 
 def hdf5_chunks(shape: tuple[int, ...], target: int = HDF5_CHUNK_ELEMENTS) -> tuple[int, ...]:
@@ -171,8 +380,10 @@ def create(path: str | Path, cfg: Config, spec: SweepSpec, settings: SolverSetti
     check_space(path, spec, n_t)
     early = cube_bytes(spec, n_t) <= EARLY_ALLOC_BYTES
     try:
-        f = h5py.File(path, "w")
+        f = h5py.File(path, "w", libver=LIBVER)
     except OSError as e:
+        if "unable to lock file" in str(e):
+            raise _in_use(path, e) from None
         raise _creation_error(path, e) from None
     with f:
         scales = []
@@ -250,7 +461,7 @@ def not_compared_keys(spec: SweepSpec) -> set[str]:
 def what_is(path: str | Path) -> str:
     """What a file is, in a few words (for messages): a cube, a run file, another file."""
     try:
-        with h5py.File(path, "r") as f:
+        with open_h5(path) as f:
             if "sweep" in f.attrs:
                 return "a gyrowave sweep cube"
             if "config" in f.attrs and "t" in f:
@@ -268,13 +479,13 @@ def check_resumable(path: str | Path, cfg: Config, spec: SweepSpec,
     if kind != "a gyrowave sweep cube":
         raise ConfigError(f"--resume: {path} is {kind}; expected a sweep cube written by "
                           "gyrowave sweep")
-    with h5py.File(path, "r") as f:
+    with open_h5(path) as f:
         if CHUNK_DONE not in f:
             raise ConfigError(f"--resume: {path} was written by an earlier gyrowave "
                               f"({f.attrs.get('gyrowave_version', '?')}: no {CHUNK_DONE}); "
                               "write a new cube (--overwrite)")
     try:
-        with h5py.File(path, "r") as f:
+        with open_h5(path) as f:
             stored_cfg = config_from_toml(f.attrs["config"])
             stored_spec = json.loads(f.attrs["sweep"])
             stored = {k: f.attrs.get(k) for k in PROVENANCE}
@@ -301,7 +512,7 @@ def check_resumable(path: str | Path, cfg: Config, spec: SweepSpec,
 
 def pending_chunks(path: str | Path) -> np.ndarray:
     """Indices of the chunks not yet committed."""
-    with h5py.File(path, "r") as f:
+    with open_h5(path) as f:
         return np.flatnonzero(f[CHUNK_DONE][()] == 0)
 
 
@@ -339,11 +550,32 @@ def _write_cells(dset: h5py.Dataset, cells: np.ndarray, data: np.ndarray) -> Non
 
 
 class CubeWriter:
-    """Commits finished chunks to an existing cube (the single writer of the file)."""
+    """Commits finished chunks to an existing cube (the single writer of the file).
 
-    def __init__(self, path: str | Path, spec: SweepSpec):
+    Opens it, then switches to SWMR mode (readers see each flushed commit); a cube of an
+    earlier gyrowave (older file format) is written without SWMR. It holds the
+    :class:`WriteLock` (``lock``, or one it takes: :class:`CubeInUse` if another process
+    writes the cube) until :meth:`close`.
+    """
+
+    def __init__(self, path: str | Path, spec: SweepSpec, lock: WriteLock | None = None):
         self.spec = spec
-        self.file = h5py.File(path, "r+", rdcc_nbytes=16 * 2**20)
+        self.lock = lock or WriteLock(path)  # a second writer: CubeInUse
+        try:
+            clear_stale_flags(path)
+            self.file = h5py.File(path, "r+", libver=LIBVER, rdcc_nbytes=16 * 2**20)
+        except OSError as e:
+            self.lock.release()
+            if "unable to lock file" in str(e) or "already open for write" in str(e):
+                raise _in_use(path, e) from None
+            raise
+        except BaseException:
+            self.lock.release()
+            raise
+        self.swmr = False
+        with contextlib.suppress(ValueError, OSError, RuntimeError):
+            self.file.swmr_mode = True  # needs superblock version 3: not an older cube
+            self.swmr = True
 
     def commit(self, chunk: int, cells: np.ndarray, results: dict[str, np.ndarray],
                series: dict[str, np.ndarray] | None = None) -> None:
@@ -376,7 +608,10 @@ class CubeWriter:
         self.file.flush()
 
     def close(self) -> None:
-        self.file.close()
+        try:
+            self.file.close()
+        finally:
+            self.lock.release()
 
     def __enter__(self) -> CubeWriter:
         return self
@@ -387,7 +622,7 @@ class CubeWriter:
 
 def blocks(path: str | Path, names: tuple[str, ...]):
     """Yield ``{name: values}`` over the cube's HDF5 chunks (bounded memory at any size)."""
-    with h5py.File(path, "r") as f:
+    with open_h5(path) as f:
         first = f[names[0]]
         slabs = first.iter_chunks() if first.chunks else [()]
         for sl in slabs:
@@ -397,9 +632,16 @@ def blocks(path: str | Path, names: tuple[str, ...]):
 def read(path: str | Path) -> dict:
     """The cube's axes, metrics and attributes as numpy arrays and plain values (the whole
     cube in memory: for large cubes use :func:`blocks` or xarray)."""
-    with h5py.File(path, "r") as f:
+    with open_h5(path) as f:
         spec = json.loads(f.attrs["sweep"])
         axes = {k: f[k][()] for k, _ in spec["axes"]}
-        data = {name: f[name][()] for name in (*METRICS, *INT_OUTPUTS)}
+        # status first (while a sweep writes: a cell with a status has all its metrics)
+        data = {"status": f["status"][()]}
+        data.update({name: f[name][()] for name in (*METRICS, *INT_OUTPUTS)
+                     if name != "status"})
+        pending = data["status"] == NOT_COMPUTED
+        for name in METRICS:  # cells committed after the status was read: not yet
+            data[name][pending] = np.nan
+        data["num_steps"][pending] = NOT_COMPUTED
         attrs = dict(f.attrs)
     return dict(axes=axes, data=data, attrs=attrs)

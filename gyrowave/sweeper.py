@@ -409,19 +409,29 @@ def run_sweep(cfg: Config, spec: SweepSpec, out: str | Path, *, resume: bool = F
         if spec.series_every:
             n_t = len(SolverSettings.from_config(cfg).ts[::spec.series_every])
         cube.check_space(out, spec, n_t)
-    plan = plan_sweep(cfg, spec, table)
-    if resume:
-        if not out.exists():
-            raise ConfigError(f"--resume: {out} does not exist; run without --resume first")
-        cube.check_resumable(out, cfg, spec, plan.provenance())
-        pending = [int(i) for i in cube.pending_chunks(out)]
-    else:
-        if out.exists() and not overwrite:
-            raise ConfigError(f"{out} exists; pass --resume to complete it or --overwrite to "
-                              "replace it")
-        cube.create(out, cfg, spec, plan.settings, plan.n_chunks, plan.table.source,
-                    plan.series_times, plan.provenance())
-        pending = list(range(plan.n_chunks))
+    # the one writer: a cube another process writes is refused here ("in use by another
+    # process"); the lock passes to the CubeWriter, which releases it when it closes
+    lock = cube.WriteLock(out) if out.exists() and (resume or overwrite) else None
+    try:
+        plan = plan_sweep(cfg, spec, table)
+        if resume:
+            if not out.exists():
+                raise ConfigError(f"--resume: {out} does not exist; run without --resume "
+                                  "first")
+            cube.clear_stale_flags(out)  # a killed writer's flag (no live writer: the lock)
+            cube.check_resumable(out, cfg, spec, plan.provenance())
+            pending = [int(i) for i in cube.pending_chunks(out)]
+        else:
+            if out.exists() and not overwrite:
+                raise ConfigError(f"{out} exists; pass --resume to complete it or --overwrite "
+                                  "to replace it")
+            cube.create(out, cfg, spec, plan.settings, plan.n_chunks, plan.table.source,
+                        plan.series_times, plan.provenance())
+            pending = list(range(plan.n_chunks))
+    except BaseException:
+        if lock is not None:
+            lock.release()
+        raise
     # every chunk but the last holds chunk_size cells
     last = plan.n_chunks - 1
     todo = sum(plan.chunk_size for i in pending if i != last) + (
@@ -430,7 +440,7 @@ def run_sweep(cfg: Config, spec: SweepSpec, out: str | Path, *, resume: bool = F
     t0 = time.perf_counter()
     first_chunk_s = 0.0
     computed = [0, 0]  # cells, chunks
-    with cube.CubeWriter(out, spec) as writer:
+    with cube.CubeWriter(out, spec, lock=lock) as writer:
         prior = _prior(writer)
 
         def commit(i: int, result: dict) -> None:
@@ -511,9 +521,7 @@ def summarize(path: str | Path, wall: float | None = None, computed: int | None 
                    not_computed=counts.get(cube.NOT_COMPUTED, 0), wall_s=wall,
                    computed=computed, not_settled=not_settled)
     if best[1] is not None:
-        import h5py
-
-        with h5py.File(path, "r") as f:
+        with cube.open_h5(path) as f:
             keys = [k for k, _ in json.loads(f.attrs["sweep"])["axes"]]
             summary["best"] = dict(mean_power=best[0],
                                    power_bound=float(f["power_bound"][best[1]]),

@@ -12,6 +12,7 @@ import pytest
 import xarray as xr
 
 import gyrowave
+from gyrowave import cube
 from gyrowave.config import ConfigError
 from gyrowave.cube import CHUNK_DONE, NOT_COMPUTED
 from gyrowave.grid import load_sweep
@@ -97,9 +98,9 @@ def test_resume_after_sigkill_equals_an_uninterrupted_run(reference_cube, config
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None:
         try:
-            with h5py.File(out, "r", locking=False) as f:
+            with cube.open_h5(out) as f:  # SWMR read while the sweep writes
                 done = int(f[CHUNK_DONE][()].sum())
-        except (OSError, KeyError):
+        except (OSError, KeyError, ConfigError):
             done = 0
         if done >= 1:
             break
@@ -107,8 +108,9 @@ def test_resume_after_sigkill_equals_an_uninterrupted_run(reference_cube, config
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert 1 <= done < n_chunks, f"kill landed after {done} of {n_chunks} chunks"
-    # the killed file is readable; every flagged chunk is whole
-    with h5py.File(out, "r") as f:
+    # the killed file is readable (gyrowave's reader: HDF5's "open for write" flag of the
+    # killed SWMR writer is still set until a resume clears it); every flagged chunk is whole
+    with cube.open_h5(out) as f:
         flags = f[CHUNK_DONE][()]
         status = f["status"][()]
     assert 1 <= flags.sum() < n_chunks

@@ -145,9 +145,9 @@ def _wait_for_a_committed_chunk(proc, out, timeout=300.0):
     done, deadline = 0, time.time() + timeout
     while time.time() < deadline and proc.poll() is None and done < 1:
         try:
-            with h5py.File(out, "r", locking=False) as f:
+            with cube.open_h5(out) as f:  # SWMR read while the sweep writes
                 done = int(f[CHUNK_DONE][()].sum())
-        except (OSError, KeyError):
+        except (OSError, KeyError, ConfigError):
             pass
         time.sleep(0.01)
     return done
@@ -165,6 +165,13 @@ def test_sigint_stops_promptly_says_how_to_resume_and_resume_completes(tmp_path)
         cmd += ["--set", s]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     _wait_for_a_committed_chunk(proc, out)
+    # while it runs: the committed cells read; a second writer is refused (issue 16.11)
+    live = gyrowave.open_cube(out)
+    ok = live.status.values == STATUS_OK
+    assert ok.any() and np.isfinite(live.mean_power.values[ok]).all()
+    assert np.isnan(live.mean_power.values[live.status.values == NOT_COMPUTED]).all()
+    with pytest.raises(ConfigError, match="is in use by another process"):
+        run_sweep(*load_sweep(p, SHORT), out, resume=True, progress=False)
     t_int = time.time()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
