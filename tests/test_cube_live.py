@@ -124,6 +124,11 @@ def test_another_process_reads_the_committed_cells_while_the_cube_is_written(wri
     s = summarize(out)
     assert s["ok"] == 4 and s["not_computed"] == 2
     assert s["best"]["mean_power"] == 105.0
+    # tune --from reads the cube by cube.read, plot by open_cube: the committed cells
+    c = cube.read(out)
+    np.testing.assert_array_equal(c["data"]["status"].ravel(), [0, 0, -1, -1, 0, 0])
+    png = out.with_suffix(".png")
+    assert main(["plot", "power-map", str(out), "--out", str(png)]) == 0 and png.stat().st_size
     # the same from a third process: the documented reader, in a fresh interpreter
     code = (f"import gyrowave; ds = gyrowave.open_cube({str(out)!r}); "
             "print(int((ds.status.values == 0).sum()), float(ds.mean_power.max()))")
