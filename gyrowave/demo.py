@@ -21,6 +21,7 @@
 
 from __future__ import annotations
 
+import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -44,6 +45,21 @@ COUPLING_RPM = 40000.0
 LOW_FREQUENCY = {"wave.omega": 0.88, "flywheel.spin_rpm": 40000.0}
 LOW_FREQUENCY_DAMPING = 0.1
 SCHEDULE_TUNE = {"pto.damping": (0.1, 10.0), "flywheel.spin_rpm": (5000.0, 40000.0)}
+
+
+PHASES = ("the paper's grid", "the headline case in three readings",
+          "the 40 000 rpm plane in the published and literal readings",
+          "the control schedule (tuned beside the sweeps)", "the figures")
+
+
+def _phase(progress, i: int) -> None:
+    """One line on stderr as phase ``i`` (0-based) of :data:`PHASES` starts, wherever a
+    progress bar would be drawn (:func:`gyrowave.progress.bar_kind`; not with --quiet)."""
+    from .progress import bar_kind
+
+    if bar_kind(progress) is not None:
+        print(f"gyrowave demo: phase {i + 1} of {len(PHASES)}: {PHASES[i]}", file=sys.stderr,
+              flush=True)
 
 
 def _sweep(cfg, spec, path: Path, progress):
@@ -125,12 +141,14 @@ def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
     spec = sweep_spec({**PAPER_GRID, "chunk_size": CHUNK}, cfg)
     warmed = tuner.submit(_warm_up, readings, len(dict(spec.axes)["wave.omega"]))
     cube_path = out / "paper_grid.h5"
+    _phase(progress, 0)
     summary = _sweep(cfg, spec, cube_path, progress)
     print(summary_line(summary, cube_path))
     figures = [draw.submit(_draw, plots.power_map, out / "power_map.png", cube_path)]
     scheduled = tuner.submit(_schedule, cube_path, out, stop)
 
     results = {}
+    _phase(progress, 1)
     for coupling in READINGS:
         r = simulate(load_config(None, [*HEADLINE, f"simulation.coupling={coupling}"]))
         path = out / f"run_{coupling}.h5"
@@ -150,6 +168,7 @@ def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
              "pto.damping": [float(v) for v in cons["pto.damping"].values[::2]],
              "flywheel.spin_rpm": [COUPLING_RPM]}
     planes, summaries = {}, [summary]
+    _phase(progress, 2)
     for reading in ("published", "literal"):
         r_cfg = readings[reading]
         r_path = out / f"{reading}_{COUPLING_RPM:.0f}rpm.h5"
@@ -164,11 +183,13 @@ def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
         cubes = {"conservative": cons_plane, **{k: open_cube(v) for k, v in planes.items()}}
         figures.append(draw.submit(_draw, plots.coupling, out / "coupling.png", cubes))
 
+    _phase(progress, 3)
     sched = scheduled.result()
     warmed.result()  # done before the schedule began; raises what it raised, if anything
     print(f"{sched.summary_line()} -> {out / 'schedule.h5'}")
     figures.append(draw.submit(_draw, plots.schedule, out / "schedule.png",
                                out / "schedule.h5"))
+    _phase(progress, 4)
     low_data = low.result()[1]
     paths = [f.result()[0] for f in figures]
 

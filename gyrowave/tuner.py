@@ -826,6 +826,9 @@ def tune(config: Config | str | Path | None = None,
         power"; sqrt(3/2) times the mean where beta_dot is a sinusoid, so the two share
         their optimum in linear theory and part where the precession is nonlinear) [W].
     settings : :class:`TuneSettings` or a mapping of its fields (over the ``[tune]`` section).
+    progress : None (a bar of iterations in a notebook or on a terminal, none in a pipe:
+        :mod:`gyrowave.progress`), True / False (always / never), or a callable called every
+        iteration as ``progress(iteration, lanes_active, aux)``.
 
     Float64 throughout (enabled for the call). Raises :class:`ConfigError` on bad input.
     """
@@ -918,7 +921,14 @@ def tune(config: Config | str | Path | None = None,
                       limits=lims, smoothing=ts.smoothing)
     with jax.enable_x64(True):
         args = (jax.tree.map(jnp.asarray, sps), table, jnp.asarray(scale), None, None)
-        run = _optimise(problem, y0, args, ts, progress)
+        from .progress import tuning_progress  # a bar of iterations (or the caller's hook)
+
+        hook, close = tuning_progress(progress, (ts.limit_rounds if lims else 1)
+                                      * (ts.iterations + 1), len(y0))
+        try:
+            run = _optimise(problem, y0, args, ts, hook)
+        finally:
+            close()
     result = _collect(run, problem, cfg, tuned, lims, objective, per_axis, per_values, starts,
                       ts, str(source) if source is not None else None,
                       time.perf_counter() - t_start)
