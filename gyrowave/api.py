@@ -177,6 +177,11 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
         ``resume``, ``overwrite``, ``executor``, ``scheduler``, ``workers``, ``progress``,
         ``table`` (as :func:`gyrowave.sweeper.run_sweep`).
 
+    dry_run : True: compute nothing into a cube; return the dict of
+        :func:`gyrowave.sweeper.estimate_sweep` (cells, chunks, memory, cube size and an
+        estimated wall time from one timed chunk, ``lines`` the report of ``gyrowave
+        sweep --dry-run``).
+
     Returns
     -------
     xarray.Dataset over the axes, loaded in memory, with the run summary in
@@ -185,10 +190,11 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
     from . import sweeper as engine
     from .grid import refuse_axis_overrides, sweep_spec
 
+    dry_run = bool(settings.pop("dry_run", False))
     unknown = set(settings) - set(SPEC_KEYS) - set(RUN_KEYS)
     if unknown:
         raise ConfigError(f"gyrowave.sweep: unknown setting(s) {', '.join(sorted(unknown))}; "
-                          f"accepted: {', '.join((*SPEC_KEYS, *RUN_KEYS))}")
+                          f"accepted: {', '.join((*SPEC_KEYS, *RUN_KEYS, 'dry_run'))}")
     cfg, section = _config_and_section(config, overrides)
     if axes is not None:
         if not isinstance(axes, Mapping):
@@ -201,6 +207,12 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
     spec = sweep_spec(section, cfg)
     refuse_axis_overrides([k for k, _ in override_pairs(overrides) if not k.startswith("sweep.")],
                           spec, python=True)
+    if dry_run:  # the cost, measured here, nothing written (gyrowave sweep --dry-run)
+        est = engine.estimate_sweep(cfg, spec, out, resume=bool(settings.get("resume")),
+                                    workers=settings.get("workers"),
+                                    table=settings.get("table"))
+        est["lines"] = engine.estimate_lines(est, spec, out)
+        return est
     if out is not None:
         summary = engine.run_sweep(cfg, spec, out, **settings)
         ds = open_cube(out)

@@ -3,7 +3,7 @@
     gyrowave demo [--out DIR] [--quiet]
     gyrowave simulate [CONFIG] [--set SECTION.KEY=VALUE ...] --out RUN.h5
     gyrowave sweep CONFIG [--set ...] --out CUBE.h5 [--resume] [--executor local|dask]
-                   [--scheduler ADDRESS | --workers N] [--quiet]
+                   [--scheduler ADDRESS | --workers N] [--quiet] [--dry-run]
     gyrowave tune [CONFIG] [--set ...] --tune KEY=LOW:HIGH [--tune ...] [--from CUBE.h5]
                   [--per AXIS] [--limit METRIC<=VALUE ...] [--objective mean_power|rms_power]
                   --out TUNE.h5 [--overwrite]
@@ -103,6 +103,17 @@ def _cmd_sweep(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers {args.workers}: expected an integer >= 1")
     enable_compile_cache()
+    if args.dry_run:  # the cost, measured on this machine; nothing written
+        from .sweeper import estimate_lines, estimate_sweep
+
+        est = estimate_sweep(cfg, spec, args.out, resume=args.resume, workers=args.workers)
+        print(f"gyrowave sweep {args.config} --dry-run:")
+        for line in estimate_lines(est, spec, args.out):
+            print(f"  {line}")
+        return 0
+    if args.out is None:
+        raise ConfigError("--out CUBE.h5: required (the cube to write); only --dry-run "
+                          "runs without it")
     again = " ".join(["gyrowave sweep", args.config, *(f"--set '{o}'" for o in args.overrides),
                       "--out", args.out, "--resume"]
                      + ([f"--executor {args.executor}"] if args.executor != "local" else []))
@@ -296,7 +307,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("sweep", help="a grid of cells to an HDF5 cube ([sweep.axes] in CONFIG)")
     _config_args(p, config_required=True)
-    p.add_argument("--out", required=True, help="cube to write (HDF5)")
+    p.add_argument("--out", default=None, help="cube to write (HDF5; required but with "
+                   "--dry-run)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print cells, chunks, memory, cube size and an estimated wall time "
+                        "(a short calibration on this machine), and write nothing")
     p.add_argument("--resume", action="store_true",
                    help="complete an interrupted cube (same config), computing only missing cells")
     p.add_argument("--overwrite", action="store_true", help="replace an existing cube")

@@ -550,3 +550,119 @@ def summary_line(summary: dict, out: str | Path) -> str:
         parts.append(f"best mean power {b['mean_power']:.4g} W at {where} "
                      f"(absorption limit there {b['power_bound']:.4g} W)")
     return "; ".join(parts) + f" -> {out}"
+
+
+def _samples_per_lane(spec: SweepSpec, settings: SolverSettings) -> int:
+    """Saved samples a lane holds while it integrates (as :func:`plan_sweep` counts them)."""
+    if spec.series_every:
+        return settings.n_out
+    if settings.fixed_step:
+        return 4  # reduced while integrating: stage values and coefficients only
+    return settings.n_out - settings.window_start
+
+
+def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, *,
+                   resume: bool = False, workers: int | None = None,
+                   table: HydroTable | None = None, calibrate: bool = True) -> dict:
+    """What a sweep will cost, without writing anything (``gyrowave sweep --dry-run``).
+
+    Returns a dict: ``cells``, ``todo_cells`` (all, or those a ``resume`` of ``out`` still
+    computes), ``chunks``, ``todo_chunks``, ``chunk_size`` (cells), ``lanes_per_call``,
+    ``threads``, ``states`` (the model's state components: 9, 11 with ``auv.roll``),
+    ``samples`` (per lane), ``call_bytes`` (working memory of one call: lanes x samples x
+    states x 8 B x 4 working copies), ``memory_bytes`` (``threads`` calls at once plus the
+    results in flight), ``cube_bytes`` (the datasets of the finished cube on disk), and with
+    ``calibrate`` the measurement: ``compile_s`` (compiling the sweep's program now, 0 if
+    this process has it), ``round_s`` (one round: ``threads`` chunks of real cells from the
+    middle of the processing order computed at once, one a thread, as the sweep runs them,
+    timed after compiling), ``calibration_chunks``, ``commit_s`` (committing one such chunk,
+    timed in memory: :func:`gyrowave.cube.commit_seconds`), ``wall_s`` (the estimate:
+    ``compile_s`` + ceil(``todo_chunks`` / ``threads``) x ``round_s`` + ``todo_chunks`` x
+    ``commit_s``, the commits counted as if they did not overlap the computing) [s].
+    """
+    from .model import N_STATE
+
+    plan = plan_sweep(cfg, spec, table)
+    settings = plan.settings
+    n_t = 0 if plan.series_times is None else len(plan.series_times)
+    todo_chunks = plan.n_chunks
+    todo_cells = spec.n_cells
+    if resume and out is not None and Path(out).exists():
+        pending = cube.pending_chunks(out)
+        last = plan.n_chunks - 1
+        todo_chunks = len(pending)
+        todo_cells = sum(plan.chunk_size for i in pending if i != last) + (
+            spec.n_cells - last * plan.chunk_size if last in pending else 0)
+    threads = max(1, min(workers or available_cpus(), max(todo_chunks, 1)))
+    states = N_STATE + (2 if plan.base.roll else 0)  # BYTES_PER_SAMPLE assumes 9
+    samples = _samples_per_lane(spec, settings)
+    call_bytes = plan.lanes_per_call * samples * states * 8 * 4
+    result_bytes = plan.chunk_size * (8 * len(METRICS) + 16 + 8 * 2 * n_t)
+    est = dict(cells=spec.n_cells, todo_cells=todo_cells, chunks=plan.n_chunks,
+               todo_chunks=todo_chunks, chunk_size=plan.chunk_size,
+               lanes_per_call=plan.lanes_per_call, threads=threads, states=states,
+               samples=samples, call_bytes=call_bytes,
+               memory_bytes=threads * call_bytes
+               + IN_FLIGHT_PER_THREAD * threads * result_bytes,
+               cube_bytes=cube.cube_bytes(spec, n_t), fixed_step=settings.fixed_step)
+    if calibrate and todo_chunks:
+        # a chunk from the middle of the first block: under an adaptive solver the cells
+        # are in descending cost order there, so it is a typical one, not the costliest
+        first = min(plan.n_chunks, -(-plan.block // plan.chunk_size)) // 2
+        chunks = [min(first + j, plan.n_chunks - 1) for j in range(threads)]
+        est["compile_s"] = precompile(broadcast_params(plan.base, plan.lanes(chunks[0])),
+                                      plan.table, settings,
+                                      with_series=bool(spec.series_every))
+
+        def work(i):
+            return compute_chunk(plan.base, plan.table, settings, plan.lanes(i),
+                                 spec.series_every)
+
+        # one chunk per thread at once, as the sweep runs them: the time of a round
+        t0 = time.perf_counter()
+        with ThreadPoolExecutor(threads) as pool:
+            results = list(pool.map(work, chunks))
+        est["round_s"] = time.perf_counter() - t0
+        est["calibration_chunks"] = chunks
+        n = len(plan.cells(chunks[0]))
+        est["commit_s"] = cube.commit_seconds(
+            {k: np.asarray(results[0][k])[:n] for k in (*METRICS, *cube.INT_OUTPUTS)})
+        est["wall_s"] = (est["compile_s"] + -(-todo_chunks // threads) * est["round_s"]
+                         + todo_chunks * est["commit_s"])
+    return est
+
+
+def _size(n: float) -> str:
+    for unit, f in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= f:
+            return f"{n / f:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+def estimate_lines(est: dict, spec: SweepSpec, out: str | Path | None = None) -> list[str]:
+    """The dry run's report, one fact a line, units and how each number was found."""
+    axes = " x ".join(f"{len(v)} ({k})" for k, v in spec.axes)
+    lines = [f"cells: {est['cells']} = {axes}"
+             + (f"; {est['todo_cells']} still to compute" if est["todo_cells"] !=
+                est["cells"] else ""),
+             f"chunks: {est['todo_chunks']} of {est['chunk_size']} cells to run (calls of "
+             f"{est['lanes_per_call']} lanes), on {est['threads']} thread(s)",
+             f"memory: about {_size(est['memory_bytes'])} ({est['threads']} call(s) at once "
+             f"x {_size(est['call_bytes'])}: {est['lanes_per_call']} lanes x "
+             f"{est['samples']} samples x {est['states']} states x 8 B x 4 working copies, "
+             "plus the results in flight)",
+             f"cube on disk: {_size(est['cube_bytes'])} once every cell is written"
+             + (f" ({out})" if out else "")]
+    if "wall_s" in est:
+        rounds = -(-est["todo_chunks"] // est["threads"])
+        how = ("every cell costs the same (fixed step)" if est["fixed_step"] else
+               "adaptive steps: cells differ, a chunk from the middle of the cost order")
+        lines.append(
+            f"wall time: about {est['wall_s']:.3g} s (an estimate: compiling "
+            f"{est['compile_s']:.3g} s, measured now; + {rounds} round(s) x "
+            f"{est['round_s']:.3g} s, a round of {est['threads']} chunk(s) of "
+            f"{est['chunk_size']} real cells, one a thread, timed after compiling on this "
+            f"machine now; + {est['todo_chunks']} commit(s) x {est['commit_s'] * 1e3:.3g} ms, "
+            f"timed in memory; {how})")
+    lines.append("nothing written (dry run)")
+    return lines

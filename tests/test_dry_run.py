@@ -1,0 +1,98 @@
+"""``gyrowave sweep --dry-run`` (issue 16, point 10): cells, chunks, memory, cube size and an
+estimated wall time from one timed chunk, and nothing written."""
+
+import math
+
+import numpy as np
+import pytest
+
+import gyrowave
+from gyrowave import cube
+from gyrowave.cli import main
+from gyrowave.config import load_config
+from gyrowave.grid import load_sweep, sweep_spec
+from gyrowave.model import initial_state, system_params
+from gyrowave.solve import METRICS
+from gyrowave.sweeper import estimate_sweep, run_sweep
+
+SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]
+CONFIG = """
+[sweep]
+chunk_size = 32
+[sweep.axes]
+"wave.omega" = { start = 3.0, stop = 5.7, num = 16 }
+"pto.damping" = { start = 0.3, stop = 10.0, num = 6, spacing = "log" }
+"""
+
+
+@pytest.fixture()
+def config_file(tmp_path):
+    p = tmp_path / "sweep.toml"
+    p.write_text(CONFIG)
+    return p
+
+
+def _sets(items):
+    return sum((["--set", s] for s in items), [])
+
+
+def test_dry_run_prints_the_cost_and_writes_nothing(config_file, tmp_path, capsys):
+    before = sorted(tmp_path.iterdir())
+    assert main(["sweep", str(config_file), *_sets(SHORT), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert sorted(tmp_path.iterdir()) == before  # nothing written
+    assert "cells: 96 = 16 (wave.omega) x 6 (pto.damping)" in out
+    assert "chunks: 3 of 32 cells to run (calls of 32 lanes)" in out
+    assert "memory: about" in out and "9 states" in out
+    assert "cube on disk:" in out and "nothing written (dry run)" in out
+    assert "wall time: about" in out and "an estimate" in out and "timed" in out
+    # the cube path may be named: still not written
+    target = tmp_path / "c.h5"
+    assert main(["sweep", str(config_file), *_sets(SHORT), "--out", str(target),
+                 "--dry-run"]) == 0
+    assert not target.exists() and f"({target})" in capsys.readouterr().out
+    # without --dry-run, --out is needed
+    assert main(["sweep", str(config_file), *_sets(SHORT)]) == 2
+    assert "--out CUBE.h5: required" in capsys.readouterr().err
+
+
+def test_the_estimate_matches_a_real_run(config_file, tmp_path):
+    cfg, spec = load_sweep(config_file, SHORT)
+    est = estimate_sweep(cfg, spec, workers=2)
+    assert (est["cells"], est["chunks"], est["chunk_size"]) == (96, 3, 32)
+    assert est["chunks"] == math.ceil(96 / 32) and est["threads"] == 2
+    out = tmp_path / "real.h5"
+    summary = run_sweep(cfg, spec, out, workers=2, progress=False)
+    # the cube's size on disk: the datasets' allocated storage equals the estimate
+    with cube.open_h5(out) as f:
+        stored = sum(f[n].id.get_storage_size() for n in (*METRICS, *cube.INT_OUTPUTS))
+    assert stored == est["cube_bytes"]
+    # the wall time (compiled already in this process: compare the rest)
+    real = summary["wall_s"]
+    predicted = est["wall_s"] - est["compile_s"]
+    print(f"estimated {predicted:.3f} s, real {real:.3f} s, ratio {real / predicted:.2f}")
+    assert predicted / 3 < real < 3 * predicted
+    # a resume of the finished cube has nothing to do: no calibration
+    done = estimate_sweep(cfg, spec, out, resume=True)
+    assert done["todo_chunks"] == 0 and done["todo_cells"] == 0 and "wall_s" not in done
+
+
+def test_memory_counts_the_models_states():
+    """Nine states, eleven with free roll (BYTES_PER_SAMPLE assumes nine): the estimate
+    takes the count from the model's initial state."""
+    for roll, states in ((False, 9), (True, 11)):
+        cfg = load_config(None, [*SHORT, f"auv.roll={str(roll).lower()}"])
+        assert initial_state(system_params(cfg)).shape[-1] == states
+        spec = sweep_spec({"axes": {"wave.omega": [4.0, 4.76]}}, cfg)
+        est = estimate_sweep(cfg, spec, calibrate=False)
+        assert est["states"] == states
+        assert est["call_bytes"] == est["lanes_per_call"] * est["samples"] * states * 8 * 4
+
+
+def test_the_python_api_dry_run(tmp_path):
+    target = tmp_path / "c.h5"
+    est = gyrowave.sweep(axes={"wave.omega": [4.0, 4.76]}, out=target, dry_run=True,
+                         overrides=SHORT)
+    assert not target.exists()
+    assert est["cells"] == 2 and est["wall_s"] > 0 and np.isfinite(est["round_s"])
+    assert est["lines"][0].startswith("cells: 2 = 2 (wave.omega)")
