@@ -23,8 +23,11 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 import traceback
 from pathlib import Path
+
+_T0 = time.perf_counter()  # the command's start (--dry-run counts its start-up from here)
 
 # Equinox's runtime checks become NaN (a failed cell) instead of host callbacks, which JAX's
 # persistent compilation cache refuses to store. Must precede the first equinox import.
@@ -106,7 +109,9 @@ def _cmd_sweep(args) -> int:
     if args.dry_run:  # the cost, measured on this machine; nothing written
         from .sweeper import estimate_lines, estimate_sweep
 
+        startup_s = time.perf_counter() - _T0  # imports and reading the config so far
         est = estimate_sweep(cfg, spec, args.out, resume=args.resume, workers=args.workers)
+        est["startup_s"] = startup_s
         print(f"gyrowave sweep {args.config} --dry-run:")
         for line in estimate_lines(est, spec, args.out):
             print(f"  {line}")

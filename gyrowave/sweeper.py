@@ -577,12 +577,15 @@ def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, 
     middle of the processing order computed at once, one a thread, as the sweep runs them,
     timed after compiling), ``calibration_chunks``, ``commit_s`` (committing one such chunk,
     timed in memory: :func:`gyrowave.cube.commit_seconds`), ``wall_s`` (the estimate:
+    ``planning_s`` (planning the grid, measured now, with JAX's import if it came first) +
     ``compile_s`` + ceil(``todo_chunks`` / ``threads``) x ``round_s`` + ``todo_chunks`` x
     ``commit_s``, the commits counted as if they did not overlap the computing) [s].
     """
     from .model import N_STATE
 
+    t_plan = time.perf_counter()
     plan = plan_sweep(cfg, spec, table)
+    planning_s = time.perf_counter() - t_plan
     settings = plan.settings
     n_t = 0 if plan.series_times is None else len(plan.series_times)
     todo_chunks = plan.n_chunks
@@ -604,7 +607,8 @@ def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, 
                samples=samples, call_bytes=call_bytes,
                memory_bytes=threads * call_bytes
                + IN_FLIGHT_PER_THREAD * threads * result_bytes,
-               cube_bytes=cube.cube_bytes(spec, n_t), fixed_step=settings.fixed_step)
+               cube_bytes=cube.cube_bytes(spec, n_t), fixed_step=settings.fixed_step,
+               planning_s=planning_s)
     if calibrate and todo_chunks:
         # a chunk from the middle of the first block: under an adaptive solver the cells
         # are in descending cost order there, so it is a typical one, not the costliest
@@ -627,7 +631,8 @@ def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, 
         n = len(plan.cells(chunks[0]))
         est["commit_s"] = cube.commit_seconds(
             {k: np.asarray(results[0][k])[:n] for k in (*METRICS, *cube.INT_OUTPUTS)})
-        est["wall_s"] = (est["compile_s"] + -(-todo_chunks // threads) * est["round_s"]
+        est["wall_s"] = (planning_s + est["compile_s"]
+                         + -(-todo_chunks // threads) * est["round_s"]
                          + todo_chunks * est["commit_s"])
     return est
 
@@ -658,7 +663,10 @@ def estimate_lines(est: dict, spec: SweepSpec, out: str | Path | None = None) ->
         how = ("every cell costs the same (fixed step)" if est["fixed_step"] else
                "adaptive steps: cells differ, a chunk from the middle of the cost order")
         lines.append(
-            f"wall time: about {est['wall_s']:.3g} s (an estimate: compiling "
+            f"wall time: about {est['wall_s'] + est.get('startup_s', 0.0):.3g} s (an "
+            "estimate: "
+            + (f"starting {est['startup_s']:.3g} s + " if "startup_s" in est else "")
+            + f"planning {est['planning_s']:.3g} s + compiling "
             f"{est['compile_s']:.3g} s, measured now; + {rounds} round(s) x "
             f"{est['round_s']:.3g} s, a round of {est['threads']} chunk(s) of "
             f"{est['chunk_size']} real cells, one a thread, timed after compiling on this "

@@ -67,9 +67,10 @@ def test_the_estimate_matches_a_real_run(config_file, tmp_path):
     with cube.open_h5(out) as f:
         stored = sum(f[n].id.get_storage_size() for n in (*METRICS, *cube.INT_OUTPUTS))
     assert stored == est["cube_bytes"]
-    # the wall time (compiled already in this process: compare the rest)
+    # the wall time (compiled already in this process, and the sweep's wall time starts
+    # after its planning: compare the rest, the rounds of chunks and the commits)
     real = summary["wall_s"]
-    predicted = est["wall_s"] - est["compile_s"]
+    predicted = est["wall_s"] - est["compile_s"] - est["planning_s"]
     print(f"estimated {predicted:.3f} s, real {real:.3f} s, ratio {real / predicted:.2f}")
     assert predicted / 3 < real < 3 * predicted
     # a resume of the finished cube has nothing to do: no calibration
