@@ -100,6 +100,8 @@ PROVENANCE = ("gyrowave_version", "hydro_sha256", "chunk_size", "chunk_lanes", "
 IN_USE = "is in use by another process"
 LIBVER = "latest"  # SWMR needs the latest file format (superblock version 3)
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+# attributes written in SWMR mode (HDF5 >= 2.0; earlier: the file is reopened for them)
+SWMR_ATTRS = h5py.version.hdf5_version_tuple >= (2, 0, 0)
 
 
 class CubeInUse(ConfigError):
@@ -603,6 +605,17 @@ class CubeWriter:
         return dict(self.file.attrs)
 
     def set_attrs(self, attrs: dict) -> None:
+        """Write file attributes (the run's timings: at its end). HDF5 2.0 writes and
+        creates attributes in SWMR mode (readers see them: tests/test_cube_live.py); before
+        2.0 SWMR promised only the raw data of existing datasets, so there the file is
+        reopened without SWMR first, without HDF5's file lock, so that a reader holding the
+        file open cannot fail the sweep at its end (the :class:`WriteLock` still keeps
+        other writers out)."""
+        if self.swmr and not SWMR_ATTRS:
+            path = self.file.filename
+            self.file.close()
+            self.file = h5py.File(path, "r+", libver=LIBVER, locking=False)
+            self.swmr = False
         for k, v in attrs.items():
             self.file.attrs[k] = v
         self.file.flush()

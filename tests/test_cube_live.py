@@ -199,3 +199,40 @@ def test_clearing_a_stale_flag_changes_nothing_else_and_never_a_file_in_use(tmp_
         x = f["x"][()]
     np.testing.assert_array_equal(x, [2] * 5 + [np.nan] * 5)
     assert not cube.clear_stale_flags(p)  # nothing left to clear
+
+
+@pytest.mark.parametrize("swmr_attrs", [True, False])
+def test_the_final_attributes_are_written_while_a_reader_holds_the_cube(
+        config_file, tmp_path, monkeypatch, swmr_attrs):
+    """The run's timings are written at its end while a reader (say a lazy Dataset in a
+    notebook) holds the file open: in SWMR mode (HDF5 >= 2.0), or by reopening without
+    HDF5's file lock (earlier HDF5): either way the writer does not fail."""
+    from gyrowave.sweeper import plan_sweep
+
+    cfg, spec = load_sweep(config_file, SHORT)
+    plan = plan_sweep(cfg, spec)
+    out = tmp_path / "attrs.h5"
+    cube.create(out, cfg, spec, plan.settings, plan.n_chunks, "default", None,
+                plan.provenance())
+    monkeypatch.setattr(cube, "SWMR_ATTRS", swmr_attrs)
+    code = (f"from gyrowave import cube\nf = cube.open_h5({str(out)!r})\n"
+            "print(f.swmr_mode, flush=True)\ninput()\nprint(f['status'].shape, flush=True)")
+    with cube.CubeWriter(out, spec) as w:
+        assert w.swmr
+        # another process holds the cube open (SWMR read) while the attributes are written
+        reader = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
+                                  stdout=subprocess.PIPE, text=True,
+                                  env=dict(os.environ, PYTHONPATH=str(ROOT)))
+        try:
+            assert reader.stdout.readline().strip() == "True"
+            w.set_attrs({"time_wall_s": 1.5, "runs": 1, "time_first_chunk_s": 0.25})
+            reader.stdin.write("\n")
+            reader.stdin.flush()
+            assert reader.stdout.readline().strip() == "(3, 2)"
+        finally:
+            reader.kill()
+            reader.wait(timeout=30)
+    with cube.open_h5(out) as f:
+        assert (f.attrs["time_wall_s"], f.attrs["runs"], f.attrs["time_first_chunk_s"]) == (
+            1.5, 1, 0.25)
+    assert cube._superblock(out.read_bytes()[:64])[2] == 0  # closed cleanly
