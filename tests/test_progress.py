@@ -145,3 +145,17 @@ def test_a_notebook_sweep_shows_the_widget_or_the_documented_text_bar(tmp_path):
     err = "".join(o.get("text", "") for o in without if o.get("name") == "stderr")
     assert not any(WIDGET in o.get("data", {}) for o in without)
     assert progress_mod.WIDGET_NOTE in err and "2/2" in err and "cells" in err
+
+
+def test_the_demo_announces_its_phases_where_a_bar_would_show(monkeypatch, capsys):
+    from gyrowave import demo
+
+    demo._phase(None, 0)  # a pipe (pytest's capture): nothing
+    demo._phase(False, 1)  # --quiet: nothing
+    assert capsys.readouterr().err == ""
+    demo._phase(True, 0)
+    monkeypatch.setenv(progress_mod.ENV, "1")
+    demo._phase(None, 4)
+    err = capsys.readouterr().err.splitlines()
+    assert err == [f"gyrowave demo: phase 1 of 5: {demo.PHASES[0]}",
+                   f"gyrowave demo: phase 5 of 5: {demo.PHASES[4]}"]
