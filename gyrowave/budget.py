@@ -190,9 +190,10 @@ def _cell_power(path: Path) -> tuple[float, Config, dict[str, Any]]:
 
     from . import cube
     from .config import config_from_toml
+    from .solve import STATUS_OK
 
     c = cube.read(path)
-    power = np.where(c["data"]["status"] == 0, c["data"]["mean_power"], np.nan)
+    power = np.where(c["data"]["status"] == STATUS_OK, c["data"]["mean_power"], np.nan)
     if not np.any(np.isfinite(power)):
         raise ConfigError(f"--from {path}: the cube has no cell of status OK; no power to "
                           "budget")
@@ -227,11 +228,12 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
 
     kind = file_kind(path)
     if kind == "run":
-        import h5py
+        from .cube import open_h5
+        from .solve import STATUS_OK
 
-        with h5py.File(path, "r") as f:
+        with open_h5(path) as f:
             a = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-        if int(a.get("status", -1)) != 0:
+        if int(a.get("status", -1)) != STATUS_OK:
             raise ConfigError(f"--from {path}: the run's status is {a.get('status')} (not "
                               "OK): its mean power is not a result")
         cfg = config_from_toml(a["config"])

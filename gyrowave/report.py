@@ -166,8 +166,12 @@ def _read_h5(path: Path) -> tuple[dict, dict]:
     """(datasets as {name: (array, attrs)}, file attributes) of a result file."""
     import h5py
 
+    from .cube import open_h5
+
     data = {}
-    with h5py.File(path, "r") as f:
+    # open_h5: also a cube that a sweep is writing (SWMR read). Status first: a sweep
+    # commits a cell's status last, so every cell with a status read here has its data.
+    with open_h5(path) as f:
         attrs = {k: f.attrs[k] for k in f.attrs}
 
         def visit(name, obj):
@@ -175,7 +179,9 @@ def _read_h5(path: Path) -> tuple[dict, dict]:
                 data[name] = (obj[()], {k: obj.attrs[k] for k in obj.attrs
                                         if k not in ("DIMENSION_LIST", "REFERENCE_LIST",
                                                      "CLASS", "NAME")})
-        f.visititems(visit)
+        if isinstance(f.get("status"), h5py.Dataset):
+            visit("status", f["status"])
+        f.visititems(lambda name, obj: None if name == "status" else visit(name, obj))
     return data, attrs
 
 
