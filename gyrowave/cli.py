@@ -71,7 +71,8 @@ def _cmd_simulate(args) -> int:
     enable_compile_cache()
     result = simulate(cfg)
     result.to_hdf5(args.out)
-    print(f"{result.summary_line()} -> {args.out}")
+    first, *rest = result.lines()
+    print("\n".join([f"{first} -> {args.out}", *rest]))
     return 0 if result.ok else EXIT_FAILED
 
 
@@ -133,7 +134,8 @@ def _cmd_tune(args) -> int:
     result = tune(args.config, args.overrides, tune=args.tune, source=args.source,
                   per=args.per, limits=args.limit, objective=args.objective)
     result.to_hdf5(args.out)
-    print(f"{result.summary_line()} -> {args.out}")
+    first, *rest = result.lines()
+    print("\n".join([f"{first} -> {args.out}", *rest]))
     return 0 if all(result.limits_met) and all(s != "failed" for s in result.stop_reason) else 1
 
 

@@ -12,7 +12,11 @@ each key and the rules tying keys together:
   ``flywheel.transverse_inertia`` and ``pto.inertia`` both reach 0);
 * for the fixed-step ``exprk4``, a step h = dt / substeps that resolves the faster of the
   wave and the coupled precession-pitch oscillation (omega h <= MAX_PHASE_PER_STEP), and for
-  the published coupling h <= MAX_STEP_PUBLISHED (docs/theory.md section 7).
+  the published coupling h <= MAX_STEP_PUBLISHED (docs/theory.md section 7). With
+  ``simulation.substeps = 0`` (automatic) :func:`choose_step` first picks the substeps that
+  the fastest cell of the run, sweep or tuned box needs (never fewer than the config's
+  default, at most :data:`MAX_AUTO_SUBSTEPS`) and says so in one line; an explicit value
+  too small for a cell is refused.
 
 A refusal is a :class:`~gyrowave.config.ConfigError` that names the key, the accepted
 range and, for a cell of a sweep, the cell (its ``key = value`` pairs).
@@ -47,6 +51,12 @@ from .solve import MAX_PHASE_PER_STEP_ROLL, SolverSettings
 
 # SystemParams field -> the config key it comes from (names cells in messages)
 FIELD_KEYS = {field: key for key, field in CONFIG_FIELDS.items()}
+# The most exprk4 substeps per output step that simulation.substeps = 0 (automatic) picks:
+# h = dt / 64 (0.78 ms at dt = 0.05 s) resolves the coupled oscillation to 1 400 rad/s and
+# the free-roll model's to 700 rad/s (the roll model at 100 000 rpm needs 62). The cost of
+# a cell grows with the substeps (64 is 21 times the default 3); beyond it give
+# simulation.substeps explicitly, or an adaptive simulation.solver.
+MAX_AUTO_SUBSTEPS = 64
 
 
 def derived(cells: SystemParams, table: HydroTable) -> dict[str, np.ndarray]:
@@ -149,7 +159,7 @@ def check_resolution(frequencies: dict, dt: float, substeps: int, coupling: str,
             f"simulation.substeps = {substeps}: the {label} frequency reaches {freq:.3g} "
             f"rad/s{where}, and the exprk4 step dt / substeps = {h:.3g} s resolves up to "
             f"{MAX_PHASE_PER_STEP / h:.3g} rad/s (validated range); set simulation.substeps "
-            f">= {need}, or simulation.solver = 'tsit5' (adaptive)")
+            f">= {need} (0 chooses it), or simulation.solver = 'tsit5' (adaptive)")
 
 
 def check_cells(cells: SystemParams, table: HydroTable, settings: SolverSettings,
@@ -195,6 +205,75 @@ def check_cells(cells: SystemParams, table: HydroTable, settings: SolverSettings
     return d
 
 
+def needed_substeps(cells: SystemParams, table: HydroTable, dt: float,
+                    coupling: str) -> tuple[int, str, int]:
+    """The fewest exprk4 substeps per output step ``dt`` [s] that pass every step check of
+    :func:`check_cells` for all of ``cells``: (substeps, what sets them, the flat index of
+    the cell that does). The checks: omega h <= MAX_PHASE_PER_STEP for the wave and the
+    coupled oscillation (the first-order literal form: its rate, h lambda <=
+    MAX_FIRST_ORDER_RATE_STEP), omega h <= MAX_PHASE_PER_STEP_ROLL for the free-roll
+    model, and h <= MAX_STEP_PUBLISHED for the published coupling."""
+    d = derived(cells, table)
+    shape = d["wave"].shape
+    need = [(1, "", 0)]
+
+    def add(values, limit: float, what: str) -> None:
+        v = np.broadcast_to(np.asarray(values, dtype=float), shape)
+        i = int(np.argmax(v)) if v.size else 0
+        fastest = float(v.flat[i]) if v.size else 0.0
+        need.append((max(1, math.ceil(fastest * dt / limit)),
+                     f"{what} {fastest:.3g} {'1/s' if 'rate' in what else 'rad/s'}", i))
+
+    if coupling == "published":
+        need.append((math.ceil(dt / MAX_STEP_PUBLISHED - 1e-9),
+                     f"the published coupling's step {MAX_STEP_PUBLISHED:.3g} s", 0))
+    add(d["wave"], MAX_PHASE_PER_STEP, "the wave")
+    if cells.first_order:
+        add(first_order_rate(cells, table), MAX_FIRST_ORDER_RATE_STEP,
+            "the first-order precession rate")
+    else:
+        add(d["coupled"], MAX_PHASE_PER_STEP, "the coupled precession-pitch oscillation")
+    if cells.roll:
+        f = roll_frequencies(cells, table)
+        add(np.maximum(*np.broadcast_arrays(*(np.asarray(v, dtype=float)
+                                             for v in f.values()))),
+            MAX_PHASE_PER_STEP_ROLL, "the roll-precession oscillation")
+    return max(need, key=lambda n: n[0])
+
+
+def choose_step(cells: SystemParams, table: HydroTable, settings: SolverSettings,
+                cfg: Config, at_least: int = 0) -> tuple[SolverSettings, str]:
+    """The solver settings for ``cells`` (a run, a sweep's cells or the corners of a tuned
+    box), and a one-line note of what automatic substeps picked ('' when nothing to say).
+
+    With ``simulation.substeps = 0`` (automatic) and exprk4: the substeps the fastest cell
+    needs (:func:`needed_substeps`), never fewer than ``settings.substeps`` (the config's
+    default, :meth:`SolverSettings.from_config`) nor ``at_least``, at most
+    :data:`MAX_AUTO_SUBSTEPS` (beyond it a ConfigError says what to set). An explicit
+    ``simulation.substeps``, or an adaptive solver, is returned unchanged: :func:`check_cells`
+    refuses a step too coarse for a cell."""
+    if cfg.simulation.substeps or not settings.fixed_step:
+        return settings, ""
+    need, what, i = needed_substeps(cells, table, settings.dt, cfg.simulation.coupling)
+    n_cells = int(np.prod(_shape(cells), dtype=object))
+    where = describe_cell(cells, i) if n_cells > 1 else ""
+    where = f" at ({where})" if where else ""
+    if need > MAX_AUTO_SUBSTEPS:
+        raise ConfigError(
+            f"simulation.substeps = 0 (automatic): {what}{where} needs {need} exprk4 "
+            f"substeps per output step, more than the automatic cap {MAX_AUTO_SUBSTEPS}; "
+            f"set simulation.substeps >= {need} explicitly, or simulation.solver = 'tsit5' "
+            "(adaptive)")
+    chosen = max(need, settings.substeps, at_least)
+    if chosen == settings.substeps:
+        return settings, ""
+    why = (f"for {what}{where}" if chosen == need else "as the cube it starts from was computed")
+    note = (f"simulation.substeps = 0 (automatic): {chosen} exprk4 substeps per output step "
+            f"(h = {settings.dt / chosen * 1e3:.3g} ms) {why}; default "
+            f"{settings.substeps}, cap {MAX_AUTO_SUBSTEPS}")
+    return dataclasses.replace(settings, substeps=chosen), note
+
+
 def check_first_order(rates, dt: float, substeps: int) -> None:
     """Refuse a step outside the validated range of the first-order literal form (raises
     ConfigError). ``rates``: :func:`gyrowave.model.first_order_rate` of the cells [1/s]."""
@@ -223,7 +302,7 @@ def check_roll(frequencies: dict, dt: float, substeps: int) -> None:
             f"simulation.substeps = {substeps}: with auv.roll = true the roll-precession "
             f"oscillation reaches {freq:.3g} rad/s, and the exprk4 step dt / substeps = "
             f"{h:.3g} s resolves up to {MAX_PHASE_PER_STEP_ROLL / h:.3g} rad/s (validated "
-            f"range); set simulation.substeps >= {need} (0 chooses it from the base config), "
+            f"range); set simulation.substeps >= {need} (0 chooses it), "
             "or simulation.solver = 'tsit5' (adaptive)")
 
 
@@ -237,6 +316,7 @@ class Prepared:
     settings: SolverSettings
     params: SystemParams
     derived: dict
+    step_note: str = ""  # what automatic substeps picked, when more than the default
 
 
 def check_wave(cfg: Config, table: HydroTable, axes: dict | None = None) -> None:
@@ -262,7 +342,7 @@ def prepare(cfg: Config, table: HydroTable | None = None) -> Prepared:
     ``table`` is given, and apply every check of this module (raises ConfigError)."""
     table = load_table(cfg) if table is None else table
     check_wave(cfg, table)
-    settings = SolverSettings.from_config(cfg)
     params = system_params(cfg)
+    settings, note = choose_step(params, table, SolverSettings.from_config(cfg), cfg)
     return Prepared(cfg, table, settings, params,
-                    check_cells(params, table, settings, cfg.simulation.coupling))
+                    check_cells(params, table, settings, cfg.simulation.coupling), note)

@@ -54,7 +54,7 @@ import numpy as np
 from . import __version__, cube
 from .batch import broadcast_params, padded_lanes, precompile, solve_batch
 from .config import Config, ConfigError
-from .edge import check_cells, check_wave
+from .edge import check_cells, check_wave, choose_step
 from .grid import SweepSpec
 from .hydro.table import COLUMNS, HydroTable, load_table
 from .model import SystemParams, system_params
@@ -109,6 +109,7 @@ class Plan:
     block: int  # cells per ordering block (a multiple of chunk_size)
     coupling: str  # simulation.coupling (the edge check needs it)
     order_sha256: str = ""
+    step_note: str = ""  # what automatic substeps picked (edge.choose_step), or ''
     _cache: dict = dataclasses.field(default_factory=dict, repr=False)
 
     @property
@@ -213,7 +214,19 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
         chunk = cap // padded_lanes(1) * padded_lanes(1)
     n = spec.n_cells
     block = max(chunk, ORDER_BLOCK_CELLS // chunk * chunk)
-    plan = Plan(spec, table, settings, base, chunk, block, cfg.simulation.coupling)
+    if cfg.simulation.substeps == 0 and settings.fixed_step:
+        # automatic substeps: those the fastest cell of the whole grid needs (block by block)
+        picks = []
+        for b in range(-(-n // block)):
+            start, stop = b * block, min((b + 1) * block, n)
+            sps = broadcast_params(base, spec.cell_fields(np.arange(start, stop)),
+                                   n=stop - start)
+            picks.append(choose_step(sps, table, settings, cfg))
+        settings, step_note = max(picks, key=lambda p: p[0].substeps)
+    else:
+        step_note = ""
+    plan = Plan(spec, table, settings, base, chunk, block, cfg.simulation.coupling,
+                step_note=step_note)
     # the cross-cell edge check, and the order, block by block
     h = hashlib.sha256(plan.order_rule.encode())
     for b in range(-(-n // block)):
@@ -472,7 +485,10 @@ def run_sweep(cfg: Config, spec: SweepSpec, out: str | Path, *, resume: bool = F
         wall = time.perf_counter() - t0
         _record(writer, prior, plan, executor, wall, stats["compile_s"], computed[0],
                 first_chunk_s)
-    return summarize(out, wall=wall, computed=computed[0])
+    summary = summarize(out, wall=wall, computed=computed[0])
+    if plan.step_note:
+        summary["step_note"] = plan.step_note
+    return summary
 
 
 def _record(writer, prior, plan, executor, wall, compile_s, cells, first_chunk_s) -> None:
@@ -541,4 +557,6 @@ def summary_line(summary: dict, out: str | Path) -> str:
         where = ", ".join(f"{k}={v:g}" for k, v in b["at"].items())
         parts.append(f"best mean power {b['mean_power']:.4g} W at {where} "
                      f"(absorption limit there {b['power_bound']:.4g} W)")
+    if summary.get("step_note"):
+        parts.append(summary["step_note"])
     return "; ".join(parts) + f" -> {out}"

@@ -47,10 +47,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .config import Config, ConfigError, load_config, parse_set, read_toml
+from .config import STATED, Config, ConfigError, load_config, parse_set, read_toml
 from .model import CONFIG_FIELDS, WINDOW_EXTREMA, SystemParams, resolve, system_params
 from .solve import trajectory
 
+# a stated key (wave.period) -> the key the model reads (wave.omega)
+RESOLVED_KEY = {stated: resolved for stated, (resolved, _, _) in STATED.items()}
 OBJECTIVES = ("mean_power", "rms_power")
 LIMIT_METRICS = tuple(WINDOW_EXTREMA)  # peak_power, precession_min/max, pitch_amplitude
 STOP_REASONS = ("converged", "iteration limit", "bound", "stalled", "untrustworthy gradient",
@@ -66,6 +68,13 @@ BOUND_MARGIN = 2e-3
 # The augmented Lagrangian's first penalty weight (raised 3x a round while infeasibility does
 # not shrink fast enough)
 MU_START = 10.0
+# A limit is met where its relative violation, as gyrowave simulate measures the metric, is
+# at most this ("to 1 %"): the result, the best feasible iterate and the cube's feasible
+# cells are all judged by it.
+LIMIT_MET = 0.01
+# u of a key reported on a bound: sigmoid(+-1000) is exactly 1 or 0 in float64, so the key
+# is exactly the bound (a start or an iterate only ever comes START_MARGIN near it)
+ON_BOUND_U = 1000.0
 # Loss of a lane whose trajectory failed (status != 0): far above any normalised loss, so
 # the line search rejects the step; its gradient is zero.
 FAILED_LOSS = 1e3
@@ -150,7 +159,18 @@ class Tuned:
             x = jnp.exp(math.log(self.lo) + s * (math.log(self.hi) - math.log(self.lo)))
         else:
             x = self.lo + s * (self.hi - self.lo)
+        # exactly the bound where the sigmoid saturates (u = +-ON_BOUND_U): lo + (hi - lo)
+        # and exp(log hi) may miss hi by an ulp, below it, where no clip would catch it
+        x = jnp.where(s >= 1.0, self.hi, jnp.where(s <= 0.0, self.lo, x))
         return jnp.clip(x, self.lo, self.hi)
+
+    def describe_bound(self, x: float) -> str:
+        """'at its upper bound 40000' where ``x`` is exactly a bound, else ''."""
+        if x == self.hi:
+            return f"at its upper bound {_exact(self.hi)}"
+        if x == self.lo:
+            return f"at its lower bound {_exact(self.lo)}"
+        return ""
 
     def unit_coordinate(self, x) -> np.ndarray:
         """Where x lies in the bounds, 0 at LOW and 1 at HIGH (log or linear) [-]."""
@@ -162,6 +182,11 @@ class Tuned:
     def to_internal(self, x) -> np.ndarray:
         s = np.clip(self.unit_coordinate(x), START_MARGIN, 1.0 - START_MARGIN)
         return np.log(s) - np.log1p(-s)
+
+
+def _exact(v: float) -> str:
+    """A bound as it was given, every digit and no more (40000, 0.1, 2.5e-05 as 0.000025)."""
+    return np.format_float_positional(float(v), trim="-")
 
 
 def parse_tune(items: Mapping[str, tuple[float, float]] | Sequence[str],
@@ -227,6 +252,11 @@ class Limit:
         """Relative violation (> 0 violated) of a measured value."""
         d = measured - self.value if self.upper else self.value - measured
         return d / self.scale
+
+    def met(self, measured):
+        """Whether a measured value meets the limit to :data:`LIMIT_MET` (NaN: not)."""
+        v = np.asarray(self.violation(np.asarray(measured, dtype=float)))
+        return np.isfinite(v) & (v <= LIMIT_MET)
 
 
 def parse_limit(item: str) -> Limit:
@@ -512,6 +542,52 @@ class _Run:
     lam: np.ndarray
     evaluations: int  # lane evaluations with gradient
     probes: int  # lane evaluations without gradient (finite differences)
+    # lanes whose result is the best feasible point seen on the way (the final iterate
+    # missed a limit or had less power); with its iteration (-1: none)
+    best_seen: np.ndarray | None = None
+
+
+class _BestFeasible:
+    """The best feasible point each lane has evaluated (every round and restart): status
+    ok, inside the bounds, every limit met as measured (:meth:`Limit.met`), the highest
+    objective. ``u`` (lanes, k), ``aux`` (lane values of an evaluation's aux), ``at``: the
+    iteration it was seen (-1: none yet)."""
+
+    def __init__(self, problem: Problem, n: int, k: int):
+        self.problem = problem
+        self.u = np.full((n, k), np.nan)
+        self.objective = np.full(n, -np.inf)
+        self.aux: dict[str, np.ndarray] | None = None
+        self.at = np.full(n, -1)
+
+    def feasible(self, aux) -> np.ndarray:
+        obj = np.asarray(aux["objective"])
+        x = np.asarray(aux["x"])
+        ok = (np.asarray(aux["status"]) == 0) & np.isfinite(obj) & (obj > 0)
+        for j, t in enumerate(self.problem.tuned):  # (a fresh state's zeros are not points)
+            ok &= (x[:, j] >= t.lo) & (x[:, j] <= t.hi)
+        for lim in self.problem.limits:
+            ok &= lim.met(aux[f"limit_{lim.metric}"])
+        return ok
+
+    def see(self, u, aux, iteration: int, lanes=None) -> None:
+        obj = np.asarray(aux["objective"])
+        better = self.feasible(aux) & (obj > self.objective)
+        if lanes is not None:
+            better &= lanes
+        if not better.any():
+            return
+        aux = {kk: np.asarray(v) for kk, v in aux.items()}
+        if self.aux is None:
+            self.aux = {}
+        for kk, v in aux.items():
+            if kk not in self.aux:
+                self.aux[kk] = np.full(v.shape, np.nan)
+            m = better.reshape((-1,) + (1,) * (v.ndim - 1))
+            self.aux[kk] = np.where(m, v, self.aux[kk])
+        self.u = np.where(better[:, None], np.asarray(u), self.u)
+        self.objective = np.where(better, obj, self.objective)
+        self.at = np.where(better, iteration, self.at)
 
 
 def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
@@ -519,6 +595,7 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
     import optimistix as optx
 
     n, k = y0.shape
+    best = _BestFeasible(problem, n, k)
     m = len(problem.limits)
     solver = optx.BFGS(rtol=ts.rtol, atol=ts.atol)
     history: dict[str, list] = {}
@@ -553,18 +630,23 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
                 loss = np.where(aux["status"] == 0, loss, FAILED_LOSS)
                 args = (args[0], args[1], jnp.asarray(new), None, None)
                 a = (args[0], args[1], args[2], jnp.asarray(lam), jnp.asarray(mu))
-                # a start on a bound (START_MARGIN inside) whose objective rises inward:
-                # the sigmoid's slope there would freeze it, so move it inside
-                unit = np.stack([t.unit_coordinate(np.asarray(aux["x"])[:, j])
-                                 for j, t in enumerate(problem.tuned)], axis=1)
-                gx = np.asarray(aux["grad_objective_u"])
-                inward = (((unit < BOUND_MARGIN) & (gx > 0))
-                          | ((unit > 1 - BOUND_MARGIN) & (gx < 0)))
-                if inward.any():
-                    y = jnp.asarray(np.where(inward, np.where(
-                        unit < 0.5, -1.0, 1.0) * INWARD_START, np.asarray(y)))
-                    loss, aux = evaluate(problem, y, a)
-                    evaluations += n
+            best.see(y, aux, total_it)
+            # a point on a bound (a start START_MARGIN inside, or a lane that stopped
+            # there) whose loss falls inward (the objective rises inward, or a limit's
+            # penalty pushes it off): the sigmoid's slope there would freeze it, so move
+            # it inside; lanes that already stopped for good stay
+            unit = np.stack([t.unit_coordinate(np.asarray(aux["x"])[:, j])
+                             for j, t in enumerate(problem.tuned)], axis=1)
+            gl = np.asarray(aux["grad_u"])
+            inward = (((unit < BOUND_MARGIN) & (gl < 0)) | ((unit > 1 - BOUND_MARGIN) & (gl > 0)))
+            inward &= (lane_stop == "")[:, None]
+            if inward.any():
+                y = jnp.asarray(np.where(inward, np.where(
+                    unit < 0.5, -1.0, 1.0) * INWARD_START, np.asarray(y)))
+                loss, aux = evaluate(problem, y, a)
+                evaluations += n
+                loss = np.where(np.asarray(aux["status"]) == 0, loss, FAILED_LOSS)
+                best.see(y, aux, total_it)
             state = _init(solver, y, loss, aux)
         active = lane_stop == ""
         no_accept = np.zeros(n, int)
@@ -586,6 +668,7 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
             aux_np = stepped
             y_np, done, success, accepted = (np.asarray(y), np.asarray(done),
                                              np.asarray(success), np.asarray(accepted))
+            best.see(y_np, aux_np, total_it, lanes=active)
             _append(history, aux_np, aux_np["loss"], problem)
             total_it += 1
             iterations += active
@@ -658,6 +741,16 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
             rerun = ("converged", "bound", "iteration limit", "stalled")
             lane_stop = np.array(["" if s in rerun else s for s in lane_stop], dtype=object)
     stop = list(lane_stop)
+    # never worse than a point seen: where the final iterate misses a limit, or has less
+    # power than the best feasible point the lane evaluated (its start, or an iterate of
+    # an earlier round or before a restart), that point is the lane's result
+    y = np.asarray(y)
+    final_ok = best.feasible(aux_np)
+    worse = (best.at >= 0) & (~final_ok | (np.asarray(aux_np["objective"]) < best.objective))
+    if worse.any():
+        y = np.where(worse[:, None], best.u, y)
+        aux_np = {kk: np.where(worse.reshape((-1,) + (1,) * (v.ndim - 1)),
+                               best.aux.get(kk, np.nan), v) for kk, v in aux_np.items()}
     # the result: the roughness check at each lane's final point
     a = (args[0], args[1], args[2], jnp.asarray(lam), jnp.asarray(mu))
     ok, why, _ = roughness_check(problem, np.asarray(y), aux_np["grad_objective_u"],
@@ -675,9 +768,43 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
                           for j, t in enumerate(problem.tuned)])
             if np.any((s < BOUND_MARGIN) | (s > 1 - BOUND_MARGIN)):
                 stop[i] = "bound"
+    y, aux_np, snapped = _onto_bounds(problem, y, aux_np, a, best)
+    evaluations += snapped
     return _Run(history={kk: np.stack(v) for kk, v in history.items()}, y=np.asarray(y),
                 aux=aux_np, stop=stop, trustworthy=trustworthy, reasons=reasons,
-                iterations=iterations, lam=lam, evaluations=evaluations, probes=probes)
+                iterations=iterations, lam=lam, evaluations=evaluations, probes=probes,
+                best_seen=np.where(worse, best.at, -1))
+
+
+def _onto_bounds(problem: Problem, y, aux, args, best: _BestFeasible):
+    """Each lane's keys within BOUND_MARGIN of a bound put exactly on it (u =
+    +-ON_BOUND_U; the sigmoid only ever comes START_MARGIN near a bound, so a spin bound
+    of 40 000 rpm was reported as 39 999.9), evaluated there, and kept where the lane is
+    no worse for it: status ok, the objective not lower, and every limit met that was.
+    Returns (y, aux, lane evaluations spent)."""
+    y = np.asarray(y)
+    unit = np.stack([t.unit_coordinate(np.asarray(aux["x"])[:, j])
+                     for j, t in enumerate(problem.tuned)], axis=1)
+    near = (unit < BOUND_MARGIN) | (unit > 1 - BOUND_MARGIN)
+    on = np.abs(y) >= ON_BOUND_U
+    move = near & ~on
+    if not move.any():
+        return y, aux, 0
+    u = np.where(move, np.where(unit < 0.5, -ON_BOUND_U, ON_BOUND_U), y)
+    with jax.enable_x64(True):
+        loss, new = evaluate(problem, jnp.asarray(u), args)
+    new = {kk: np.asarray(v) for kk, v in new.items()}
+    new["loss"] = np.asarray(loss)
+    obj, obj0 = new["objective"], np.asarray(aux["objective"])
+    keep = (new["status"] == 0) & np.isfinite(obj) & (obj >= obj0) & move.any(axis=1)
+    was = best.feasible(aux)
+    keep &= best.feasible(new) | ~was
+    for lim in problem.limits:  # a limit met before stays met
+        keep &= lim.met(new[f"limit_{lim.metric}"]) | ~lim.met(aux[f"limit_{lim.metric}"])
+    y = np.where(keep[:, None], u, y)
+    aux = {kk: np.where(keep.reshape((-1,) + (1,) * (v.ndim - 1)), new.get(kk, np.nan), v)
+           for kk, v in aux.items()}
+    return y, aux, len(y)
 
 
 def _append(history, aux, loss, problem):
@@ -731,7 +858,17 @@ class TuneResult:
     evaluations: int = 0
     probes: int = 0
     wall_time: float = 0.0
-    cube_best: np.ndarray | None = None  # with a cube: its best cell per group [W]
+    # with a cube: its best cell per group [W] (with limits: the best feasible one, NaN
+    # where none is)
+    cube_best: np.ndarray | None = None
+    # per group: the iteration whose point is the result, where the final iterate missed a
+    # limit or had less power than a feasible point seen before (-1: the final iterate)
+    best_seen: np.ndarray | None = None
+    # per group: True where the result is the cube's best (feasible) cell, which the
+    # optimisation did not beat
+    from_cube: np.ndarray | None = None
+    # how the exprk4 step was chosen when simulation.substeps = 0 (automatic): one line
+    step_note: str = ""
 
     @property
     def config(self) -> Config:
@@ -743,6 +880,82 @@ class TuneResult:
         v = self.values[key]
         return float(v[0]) if self.per is None else v
 
+    def wave_text(self, g: int = 0) -> str:
+        """The wave of group ``g`` as it was stated, beside what the model reads:
+        'omega 3.142 rad/s (T = 2 s), H = 0.3 m' or 'omega 4.76 rad/s, a = 0.1 m'; for a
+        schedule the ``per`` key itself left out (its line starts with it)."""
+        w = self.configs[g].wave
+        per = self.per[0] if self.per is not None else None
+        parts = []
+        if per not in ("wave.omega", "wave.period"):
+            parts.append(f"omega {w.omega:.4g} rad/s" + (f" (T = {w.period:g} s)"
+                                                         if w.period is not None else ""))
+        elif per == "wave.period":
+            parts.append(f"omega {w.omega:.4g} rad/s")
+        if per not in ("wave.amplitude", "wave.height"):
+            parts.append(f"H = {w.height:g} m" if w.height is not None
+                         else f"a = {w.amplitude:g} m")
+        elif per == "wave.height":
+            parts.append(f"a = {w.amplitude:g} m")
+        return ", ".join(parts)
+
+    def values_text(self, g: int = 0) -> str:
+        """The tuned values of group ``g``, a key on a bound named so: 'pto.damping 10 (at
+        its upper bound 10), flywheel.spin_rpm 2.5e+04'."""
+        out = []
+        for t in self.tuned:
+            x = float(self.values[t.key][g])
+            where = t.describe_bound(x)
+            out.append(f"{t.key} {x:.5g}" + (f" ({where})" if where else ""))
+        return ", ".join(out)
+
+    def limits_text(self, g: int = 0) -> str:
+        """The limits at group ``g``'s result as measured: 'peak_power 11.03 W misses <= 10
+        W' for one that failed, 'peak_power 9.99 W (<= 10 W met)' else; '' without limits."""
+        from .solve import METRIC_UNITS
+
+        out = []
+        for lim in self.limits:
+            v = float(self.limit_values[lim.metric][g])
+            unit = METRIC_UNITS.get(lim.metric, "")
+            op = "<=" if lim.upper else ">="
+            met = bool(lim.met(v))
+            how = " to 1 %" if met and lim.violation(v) > 0 else ""
+            out.append(f"{lim.metric} {v:.4g} {unit} " + (f"({op} {lim.value:g} met{how})"
+                                                            if met else
+                                                            f"misses {op} {lim.value:g}"))
+        return ", ".join(out)
+
+    def group_line(self, g: int) -> str:
+        """One line for group ``g`` of a schedule (or the point): the per value and wave as
+        stated, the tuned values (bounds named), the objective, the limits, the stop."""
+        head = ""
+        if self.per is not None:
+            key, vals = self.per
+            from .config import key_info
+
+            unit = key_info(key)["unit"]
+            head = f"{key} = {vals[g]:g}{' ' + unit if unit else ''} ({self.wave_text(g)}): "
+        lim = self.limits_text(g)
+        seen = ""
+        if self.from_cube is not None and self.from_cube[g]:
+            seen = " (the cube's best feasible cell: the optimisation did not beat it)"
+        elif self.best_seen is not None and self.best_seen[g] >= 0:
+            seen = f" (the best feasible point seen, iteration {int(self.best_seen[g])})"
+        flag = "" if self.limits_met[g] else " [LIMIT NOT MET]"
+        return (f"{head}{self.values_text(g)}: {self.objective_name} {self.objective[g]:.5g} W"
+                + (f", {lim}" if lim else "") + f", {self.stop_reason[g]}{seen}{flag}")
+
+    def lines(self) -> list[str]:
+        """The summary line, and for a schedule one :meth:`group_line` per value (what
+        ``gyrowave tune`` prints)."""
+        out = [self.summary_line()]
+        if self.per is not None:
+            out += ["  " + self.group_line(g) for g in range(len(self.per[1]))]
+        if self.step_note:
+            out.append(self.step_note)
+        return out
+
     def summary_line(self) -> str:
         keys = ", ".join(t.key for t in self.tuned)
         bad = [] if all(self.limits_met) else ["LIMITS NOT MET"]
@@ -750,21 +963,31 @@ class TuneResult:
             bad.append("UNTRUSTWORTHY")
         flag = f" [{'; '.join(bad)}]" if bad else ""
         if self.per is None:
-            vals = ", ".join(f"{t.key} {self.values[t.key][0]:.5g}" for t in self.tuned)
             # the absorption limit bounds the mean power, not the rms: the share is the mean's
             mean = (f"mean_power {self.mean_power[0]:.5g} W: "
                     if self.objective_name != "mean_power" else "")
-            return (f"tuned {vals}: {self.objective_name} {self.objective[0]:.5g} W "
+            lim = self.limits_text(0)
+            seen = ""
+            if self.best_seen is not None and self.best_seen[0] >= 0:
+                seen = f" (the best feasible point seen, iteration {int(self.best_seen[0])})"
+            return (f"tuned {self.values_text(0)} at {self.wave_text(0)}: "
+                    f"{self.objective_name} {self.objective[0]:.5g} W "
                     f"({mean}{self.mean_power[0] / self.power_bound[0]:.1%} of the absorption "
-                    f"limit), "
-                    f"{self.stop_reason[0]} after {int(self.iterations[0])} iterations, "
+                    f"limit)" + (f", {lim}" if lim else "") + ", "
+                    f"{self.stop_reason[0]} after {int(self.iterations[0])} iterations{seen}, "
                     f"{self.wall_time:.1f} s{flag}")
         reasons = {r: self.stop_reason.count(r) for r in dict.fromkeys(self.stop_reason)}
+        missed = ""
+        if not all(self.limits_met):
+            key, vals = self.per
+            missed = "; limits missed at " + ", ".join(
+                f"{key} = {vals[g]:g} ({self.limits_text(g)})"
+                for g in np.flatnonzero(~np.asarray(self.limits_met, bool)))
         return (f"schedule over {self.per[0]} ({len(self.per[1])} values), tuned {keys}: "
                 f"{self.objective_name} {np.nanmin(self.objective):.4g} to "
                 f"{np.nanmax(self.objective):.4g} W, "
                 + ", ".join(f"{v} {r}" for r, v in reasons.items())
-                + f", {self.wall_time:.1f} s{flag}")
+                + f", {self.wall_time:.1f} s{missed}{flag}")
 
     def to_hdf5(self, path: str | Path) -> None:
         """Write TUNE.h5 (:mod:`gyrowave.tuner_record`)."""
@@ -829,7 +1052,7 @@ def tune(config: Config | str | Path | None = None,
 
     Float64 throughout (enabled for the call). Raises :class:`ConfigError` on bad input.
     """
-    from .edge import check_cells
+    from .edge import check_cells, choose_step
     from .hydro.table import load_table
     from .solve import SolverSettings
 
@@ -871,10 +1094,12 @@ def tune(config: Config | str | Path | None = None,
 
         plan = plan_from_cube(source, config if not isinstance(config, Config) else None,
                               plain, tune, per, objective, ts, base=config
-                              if isinstance(config, Config) else None)
+                              if isinstance(config, Config) else None, limits=lims)
         cfg, tuned, per_axis, starts, per_values = (plan.cfg, plan.tuned, plan.per,
                                                     plan.starts, plan.per_values)
-        cube_best, best_cell = plan.cube_best, plan.best_cell
+        cube_best = plan.cube_best
+        per_field = (CONFIG_FIELDS[RESOLVED_KEY.get(per_axis, per_axis)]
+                     if per_axis is not None else None)
     else:
         if per is not None:
             raise ConfigError(f"--per {per}: needs --from CUBE.h5 (the axis comes from a cube)")
@@ -887,7 +1112,8 @@ def tune(config: Config | str | Path | None = None,
                                   f"{t.key}={t.lo:g}:{t.hi:g}; set a start inside with "
                                   f"--set {t.key}=VALUE")
             start.append(v)
-        per_axis, per_values, cube_best, best_cell = None, None, None, None
+        per_axis, per_values, cube_best, plan = None, None, None, None
+        per_field = None
         starts = np.asarray(start, dtype=float)[None, None, :]  # (group, start, key)
     del origin
 
@@ -903,13 +1129,18 @@ def tune(config: Config | str | Path | None = None,
 
     edge_values = {t.field: np.tile(corners[j], n_groups) for j, t in enumerate(tuned)}
     if per_axis is not None:
-        edge_values[CONFIG_FIELDS[per_axis]] = np.repeat(per_values, corners.shape[1])
-    check_cells(broadcast_params(base, edge_values), table, solver_settings,
-                cfg.simulation.coupling)
+        edge_values[per_field] = np.repeat(plan.per_resolved, corners.shape[1])
+    corner_cells = broadcast_params(base, edge_values)
+    # automatic substeps (simulation.substeps = 0): those the box's fastest corner needs,
+    # and no fewer than the cube was computed with (its cells are then the tuner's lanes)
+    solver_settings, step_note = choose_step(
+        corner_cells, table, solver_settings, cfg,
+        at_least=plan.cube_substeps if plan is not None else 0)
+    check_cells(corner_cells, table, solver_settings, cfg.simulation.coupling)
 
     lane_values = {t.field: starts[:, :, j].reshape(-1) for j, t in enumerate(tuned)}
     if per_axis is not None:
-        lane_values[CONFIG_FIELDS[per_axis]] = np.repeat(per_values, n_starts)
+        lane_values[per_field] = np.repeat(plan.per_resolved, n_starts)
     sps = broadcast_params(base, lane_values)
     scale = _power_scale(sps, table)
     y0 = np.stack([t.to_internal(starts[:, :, j].reshape(-1)) for j, t in enumerate(tuned)],
@@ -923,8 +1154,9 @@ def tune(config: Config | str | Path | None = None,
                       ts, str(source) if source is not None else None,
                       time.perf_counter() - t_start)
     result.cube_best = cube_best
-    if cube_best is not None and not lims:
-        _keep_best_cell(result, cube_best, best_cell)
+    result.step_note = step_note
+    if plan is not None:
+        _keep_best_cell(result, plan)
     return result
 
 
@@ -950,22 +1182,29 @@ def warm_up(config: Config | None, tune: Mapping[str, tuple[float, float]] | Seq
         evaluate(problem, np.zeros((lanes, len(tuned))), args)
 
 
-def _keep_best_cell(result: TuneResult, cube_best, best_cell) -> None:
-    """Where the cube's best cell beats what the optimisation reached (a start on a bound
-    sits START_MARGIN inside it, never on it), the cell is the answer: it lies inside the
-    bounds, and its metrics are the lane's, as the cube and gyrowave simulate compute them."""
-    worse = ~(result.objective >= cube_best)
+def _keep_best_cell(result: TuneResult, plan) -> None:
+    """Where the cube's best feasible cell beats what the optimisation reached (a start on
+    a bound sits START_MARGIN inside it; with limits, a result that misses one), the cell is
+    the answer: it lies inside the bounds, meets the limits as the cube measured them, and
+    its metrics are the lane's, as the cube and gyrowave simulate compute them. ``plan``:
+    the :class:`gyrowave.tuner_source.Plan` of the run."""
+    cube_best, best_cell = plan.cube_best, plan.best_cell
+    feasible = np.isfinite(cube_best) & np.asarray(plan.best_feasible, bool)
+    met = np.asarray(result.limits_met, bool)
+    worse = feasible & (~met | ~(result.objective >= cube_best))
+    result.from_cube = worse
     for g in np.flatnonzero(worse):
         for j, t in enumerate(result.tuned):
             result.values[t.key][g] = best_cell[g, j]
         result.objective[g] = cube_best[g]
         result.configs[g] = result.configs[g].replace(
             **{t.key: float(best_cell[g, j]) for j, t in enumerate(result.tuned)})
+        for m in result.limit_values:
+            result.limit_values[m][g] = plan.best_limits[m][g]
+        result.limits_met[g] = True
+        result.best_seen[g] = -1
     if worse.any():
-        if result.objective_name == "mean_power":
-            result.mean_power = np.where(worse, cube_best, result.mean_power)
-        else:
-            result.mean_power = np.where(worse, _mean_power_at(result.configs), result.mean_power)
+        result.mean_power = np.where(worse, plan.best_mean_power, result.mean_power)
 
 
 def _collect(run: _Run, problem, cfg, tuned, lims, objective, per_axis, per_values, starts,
@@ -976,7 +1215,7 @@ def _collect(run: _Run, problem, cfg, tuned, lims, objective, per_axis, per_valu
     met = np.ones(obj.shape, bool)
     for lim in lims:
         v = aux[f"limit_{lim.metric}"].reshape(n_groups, n_starts)
-        met &= lim.violation(v) <= 0.01  # "as gyrowave simulate measures it, to 1 %"
+        met &= lim.met(v)  # "as gyrowave simulate measures it, to 1 %"
     stop = np.asarray(run.stop, dtype=object).reshape(n_groups, n_starts)
     trust = run.trustworthy.reshape(n_groups, n_starts)
     # the best start per group: ok first, then limits met, then trustworthy, then power
@@ -1007,6 +1246,7 @@ def _collect(run: _Run, problem, cfg, tuned, lims, objective, per_axis, per_valu
                                                      for s in stop_best]),
         stop_reason=stop_best, trustworthy=trust[g, best],
         reason=[run.reasons[i] for i in lane], iterations=run.iterations[lane],
+        best_seen=run.best_seen[lane] if run.best_seen is not None else np.full(n_groups, -1),
         best_start=best, starts=starts, history=history, configs=configs, settings=ts,
         source=source, evaluations=run.evaluations, probes=run.probes, wall_time=wall)
 

@@ -3,13 +3,18 @@
 The cube's resolved config (attribute ``config``) is the base. A CONFIG file given beside it
 (its ``[sweep]`` and ``[tune]`` sections aside) and ``--set`` values are accepted where they
 agree with it and refused where they contradict it, naming the key; a value of a cube axis
-that is one of the axis's values selects that slice of the cube. Every cube axis must then
-be tuned, the ``--per`` axis, or sliced.
+that is one of the axis's values selects that slice of the cube; an axis of one value is
+that value (a slice without being named). Every other cube axis must then be tuned, or the
+``--per`` axis: a resolved key (``wave.omega``) or a stated one (``wave.period`` T [s],
+``wave.height`` H [m]), whose values the model reads as 2 pi / T and H / 2.
 
 Starts: per value of the ``per`` axis (or once), the cube's distinct local maxima of the
 objective over the tuned axes (cells not below any neighbour, diagonals included), best
 first, up to ``tune.starts``; where there are fewer, the next best cells not adjacent to a
-chosen one. Cells outside the tuned bounds are not candidates.
+chosen one. Candidates are the cells inside the tuned bounds whose status is ok and, with
+limits, that meet every limit as the cube measured it (to 1 %, as the tuner's result is
+judged): the best feasible cells. A ``per`` value without a feasible cell starts from the
+cells that miss the limits least.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ import numpy as np
 
 from .config import STATED, Config, ConfigError, config_from_toml, load_config, read_toml
 from .config import _flatten as flatten_doc
-from .tuner import Tuned, TuneSettings, parse_tune
+from .tuner import LIMIT_MET, Tuned, TuneSettings, parse_tune
 
 
 @dataclasses.dataclass
@@ -32,8 +37,20 @@ class Plan:
     per: str | None
     per_values: np.ndarray | None
     starts: np.ndarray  # (group, start, key)
-    cube_best: np.ndarray  # (group,) the best cell's objective within the bounds [W]
+    # (group,) the best feasible cell's objective in the bounds [W] (NaN: none feasible)
+    cube_best: np.ndarray
     best_cell: np.ndarray  # (group, key) its tuned values
+    # (group,) the field values the model reads for the per axis (wave.period T [s] ->
+    # omega = 2 pi / T [rad/s]); None without per
+    per_resolved: np.ndarray | None = None
+    # (group,) whether the best cell meets every limit (True without limits)
+    best_feasible: np.ndarray | None = None
+    # metric -> (group,) the best cell's measured limit metrics (with limits)
+    best_limits: dict | None = None
+    # the best cell's mean power (group,) [W]
+    best_mean_power: np.ndarray | None = None
+    # the exprk4 substeps the cube's cells were computed with (0: unknown or adaptive)
+    cube_substeps: int = 0
 
 
 def _given_values(config, overrides, base: Config | None) -> dict:
@@ -53,9 +70,13 @@ def _given_values(config, overrides, base: Config | None) -> dict:
 
 
 def plan_from_cube(source, config, overrides, tune_items, per, objective,
-                   ts: TuneSettings, base: Config | None = None) -> Plan:
-    """The base config, tuned keys and starts for ``--from source`` (raises ConfigError)."""
+                   ts: TuneSettings, base: Config | None = None, limits=()) -> Plan:
+    """The base config, tuned keys and starts for ``--from source`` (raises ConfigError).
+    ``limits``: :class:`gyrowave.tuner.Limit` objects; the starts are the best cells that
+    meet them."""
     from . import cube
+    from .model import CONFIG_FIELDS
+    from .solve import STATUS_OK
 
     path = Path(source)
     try:
@@ -91,33 +112,45 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
                 and float(value) == float(flat_cube[key])):
             raise ConfigError(f"{key} = {value!r} contradicts the cube {path}, made with "
                               f"{key} = {flat_cube[key]!r}; drop it or sweep a new cube")
+    for key in axes:  # an axis of one value is that value
+        if len(axes[key]) == 1 and key not in slices and key != per and key not in tuned_keys:
+            slices[key] = float(axes[key][0])
     cfg = cube_cfg.replace(**slices) if slices else cube_cfg
     tuned = parse_tune(tune_items, cfg)
     if per is not None and per not in axes:
         raise ConfigError(f"--per {per}: not an axis of {path}; axes: {', '.join(axes)}")
-    if per in STATED:
-        raise ConfigError(f"--per {per}: a schedule is over the key the model reads, "
-                          f"{STATED[per][0]}; sweep a cube over {STATED[per][0]} and tune "
-                          f"--per {STATED[per][0]}")
     if per is not None and per in {t.key for t in tuned}:
         raise ConfigError(f"--per {per}: a tuned key cannot also be the schedule axis")
+    if per is not None and per not in STATED and per not in CONFIG_FIELDS:
+        raise ConfigError(f"--per {per}: not a key the model reads per lane; accepted: "
+                          f"{', '.join([*CONFIG_FIELDS, *STATED])}")
     for key in axes:
         if key not in slices and key != per and key not in {t.key for t in tuned}:
             raise ConfigError(f"cube axis {key} is neither tuned, nor --per, nor fixed: "
                               f"use --per {key}, or --set {key}=VALUE (one of its values)")
-    values = np.asarray(c["data"][objective], dtype=float)
-    values = np.where(c["data"]["status"] == 0, values, np.nan)
+    ok = c["data"]["status"] == STATUS_OK
+    values = np.where(ok, np.asarray(c["data"][objective], dtype=float), np.nan)
     keys = list(axes)
     # slice, then order the dimensions (per, tuned axes in --tune order)
     index = tuple(int(np.flatnonzero(axes[k] == slices[k])[0]) if k in slices else slice(None)
                   for k in keys)
-    values = values[index]
-    keys = [k for k in keys if k not in slices]
+    kept = [k for k in keys if k not in slices]
     tuned_axes = [t for t in tuned if t.key in axes]
-    order = ([keys.index(per)] if per else []) + [keys.index(t.key) for t in tuned_axes]
-    values = np.transpose(values, order)
-    if per is None:
-        values = values[None]
+    order = ([kept.index(per)] if per else []) + [kept.index(t.key) for t in tuned_axes]
+
+    def arrange(a):  # a cube dataset as (group, tuned axes...)
+        a = np.transpose(np.asarray(a)[index], order)
+        return a[None] if per is None else a
+
+    values = arrange(values)
+    # the worst relative miss of a limit per cell (<= 0.01: met, as the tuner's result is)
+    miss = np.zeros(values.shape)
+    measured = {}
+    for lim in limits:
+        measured[lim.metric] = arrange(np.where(ok, np.asarray(c["data"][lim.metric],
+                                                               dtype=float), np.nan))
+        miss = np.maximum(miss, np.nan_to_num(lim.violation(measured[lim.metric]), nan=np.inf))
+    mean = arrange(np.where(ok, np.asarray(c["data"]["mean_power"], dtype=float), np.nan))
     n_groups = values.shape[0]
     grid = [np.asarray(axes[t.key], dtype=float) for t in tuned_axes]
     inside = np.ones(values.shape[1:], bool)
@@ -135,20 +168,31 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
                                   f"--tune {t.key}={t.lo:g}:{t.hi:g}")
             fixed[t.key] = v
     masked = []
+    feasible = np.zeros(n_groups, bool)
     for gi in range(n_groups):
         v = np.where(inside, values[gi], np.nan)
         if not np.isfinite(v).any():
             raise ConfigError(f"--from {path}: no computed cell inside the tuned bounds"
                               + (f" at {per} = {axes[per][gi]:g}" if per else ""))
-        masked.append(v)
+        met = miss[gi] <= LIMIT_MET
+        feasible[gi] = bool(np.any(met & np.isfinite(v)))
+        # the best feasible cells; where none is, those that miss the limits least
+        masked.append(np.where(met, v, np.nan) if feasible[gi] else
+                      np.where(np.isfinite(v), -miss[gi], np.nan))
     # as many starts as the group with the most distinct local maxima has (<= tune.starts):
     # every lane costs a solve per iteration, so no group pays for starts no group needs
     n_starts = max(min(ts.starts, _count_maxima(v)) for v in masked)
     starts = np.zeros((n_groups, n_starts, len(tuned)))
     best = np.zeros(n_groups)
+    best_limits = {m: np.zeros(n_groups) for m in measured}
+    best_mean = np.zeros(n_groups)
     for gi, v in enumerate(masked):
         cells = _starting_cells(v, n_starts)
-        best[gi] = np.nanmax(v)  # cells[0] is the best cell
+        # cells[0] is the best (feasible) cell
+        best[gi] = values[gi][cells[0]] if feasible[gi] else np.nan
+        best_mean[gi] = mean[gi][cells[0]]
+        for m, a in measured.items():
+            best_limits[m][gi] = a[gi][cells[0]]
         for si, cell in enumerate(cells):
             for j, t in enumerate(tuned):
                 if t.key in fixed:
@@ -156,9 +200,20 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
                 else:
                     d = tuned_axes.index(t)
                     starts[gi, si, j] = grid[d][cell[d]]
-    return Plan(cfg=cfg, tuned=tuned, per=per,
-                per_values=None if per is None else np.asarray(axes[per], dtype=float),
-                starts=starts, cube_best=best, best_cell=starts[:, 0, :].copy())
+    per_values = None if per is None else np.asarray(axes[per], dtype=float)
+    return Plan(cfg=cfg, tuned=tuned, per=per, per_values=per_values,
+                starts=starts, cube_best=best, best_cell=starts[:, 0, :].copy(),
+                per_resolved=None if per is None else resolved_values(per, per_values),
+                best_feasible=feasible, best_limits=best_limits, best_mean_power=best_mean,
+                cube_substeps=int(c["attrs"].get("solver_substeps", 0))
+                if c["attrs"].get("solver_solver", "exprk4") == "exprk4" else 0)
+
+
+def resolved_values(key: str, values) -> np.ndarray:
+    """The values the model reads for ``key``'s ``values``: a stated key's resolved ones
+    (``wave.period`` T [s] -> 2 pi / T [rad/s], ``wave.height`` H [m] -> H / 2 [m])."""
+    values = np.asarray(values, dtype=float)
+    return STATED[key][1](values) if key in STATED else values
 
 
 def _local_maxima(v: np.ndarray) -> np.ndarray:
