@@ -238,7 +238,8 @@ class Limit:
     value: float
 
     def __str__(self) -> str:
-        return f"{self.metric}{'<=' if self.upper else '>='}{self.value:g}"
+        # every digit: the record's limits attribute is read back from this text
+        return f"{self.metric}{'<=' if self.upper else '>='}{_exact(self.value)}"
 
     @property
     def scale(self) -> float:
@@ -921,9 +922,9 @@ class TuneResult:
             op = "<=" if lim.upper else ">="
             met = bool(lim.met(v))
             how = " to 1 %" if met and lim.violation(v) > 0 else ""
-            out.append(f"{lim.metric} {v:.4g} {unit} " + (f"({op} {lim.value:g} met{how})"
-                                                            if met else
-                                                            f"misses {op} {lim.value:g}"))
+            value = _exact(lim.value)
+            out.append(f"{lim.metric} {v:.4g} {unit} " + (f"({op} {value} met{how})" if met
+                                                            else f"misses {op} {value}"))
         return ", ".join(out)
 
     def group_line(self, g: int) -> str:

@@ -580,3 +580,97 @@ def test_adaptive_solver_gradient_forward_mode():
     fp, fm = (simulate(None, [*sets, f"pto.damping={1.0 + s}"]).summary["mean_power"]
               for s in (h, -h))
     assert g == pytest.approx((fp - fm) / (2 * h), rel=1e-5)
+
+
+# ---------------------------------------------------------------- issue 16: limits, bounds,
+# stated waves
+
+
+def _cube_arrays(path, *keys):
+    """cube datasets with failed cells (status not ok) as NaN, as numpy arrays."""
+    from gyrowave import cube
+    from gyrowave.solve import STATUS_OK
+
+    c = cube.read(path)
+    ok = c["data"]["status"] == STATUS_OK
+    return c, [np.where(ok, np.asarray(c["data"][k], dtype=float), np.nan) for k in keys]
+
+
+def test_limit_never_worse_than_the_best_feasible_cell(cube3):
+    """Issue 16 point 3. A peak-power limit that the cube's best cell at 4.76 rad/s misses
+    (half its peak) while other cells there meet it: the tuner, given few iterations, must
+    still return at every frequency a point that meets the limit (as gyrowave simulate
+    measures it) with at least the best feasible cell's power -- it used to start from the
+    infeasible best cell and end on it, or on a bound, missing the limit. A key on a bound
+    is reported exactly on it and named; each frequency's line says what the limit reads;
+    the schedule figure draws the limit and the best *feasible* cell."""
+    from conftest import TUNE_BOUNDS
+
+    from gyrowave.plots.tuning import schedule
+    from gyrowave.run import simulate
+    from gyrowave.tuner import BOUND_MARGIN
+
+    c, (mean, peak) = _cube_arrays(cube3, "mean_power", "peak_power")
+    best = np.unravel_index(np.nanargmax(mean[1]), mean[1].shape)
+    limit = float(0.5 * peak[1][best])
+    feasible = np.where(peak <= limit * 1.01, mean, np.nan)  # "met to 1 %"
+    assert np.all(np.isfinite(feasible).any(axis=(1, 2)))  # a feasible cell everywhere
+    assert np.nanmax(feasible[1]) < mean[1][best]  # the best cell is not one
+    result = tune(None, tune=TUNE_BOUNDS, source=cube3, per="wave.omega",
+                  limits=[f"peak_power<={limit!r}"],
+                  settings={"iterations": 3, "limit_rounds": 2})
+    best_feasible = np.nanmax(feasible, axis=(1, 2))
+    np.testing.assert_array_equal(result.cube_best, best_feasible)
+    assert all(result.limits_met), result.lines()
+    assert np.all(result.objective >= best_feasible), (result.objective, best_feasible)
+    lines = result.lines()
+    on_bound = 0
+    for g, cfg in enumerate(result.configs):
+        run = simulate(cfg).summary
+        assert run["peak_power"] <= 1.01 * limit, (g, run["peak_power"], limit)
+        assert run["mean_power"] == pytest.approx(result.mean_power[g], rel=1e-9)
+        assert run["peak_power"] == pytest.approx(result.limit_values["peak_power"][g],
+                                                  rel=1e-9)
+        line = lines[1 + g]
+        assert line.lstrip().startswith(f"wave.omega = {c['axes']['wave.omega'][g]:g} rad/s")
+        assert f"peak_power {run['peak_power']:.4g} W (<= {limit!r} met" in line
+        for t in result.tuned:
+            x = float(result.values[t.key][g])
+            assert t.lo <= x <= t.hi
+            s = float(t.unit_coordinate(x))
+            if s < BOUND_MARGIN or s > 1 - BOUND_MARGIN:  # reported on the bound, exactly
+                bound = t.lo if s < 0.5 else t.hi
+                assert x == bound, (t.key, x)
+                side = "lower" if s < 0.5 else "upper"
+                assert f"{t.key} {x:.5g} (at its {side} bound {bound:g})" in line
+                on_bound += 1
+            else:
+                assert f"{t.key} {x:.5g}" in line
+                assert f"{t.key} {x:.5g} (at its" not in line
+    assert on_bound  # the unlimited frequency's spin sits on 40 000 rpm
+    fig = schedule(result)
+    power = fig.axes[len(result.tuned)]
+    labels = {ln.get_label(): ln for ln in power.get_lines()}
+    assert f"limit peak power <= {limit:.4g} W" in labels
+    assert np.all(np.asarray(labels[f"limit peak power <= {limit:.4g} W"].get_ydata()) == limit)
+    np.testing.assert_array_equal(labels["tuned peak power"].get_ydata(),
+                                  result.limit_values["peak_power"])
+    np.testing.assert_array_equal(labels["best feasible cube cell (mean power)"].get_ydata(),
+                                  best_feasible)
+
+
+def test_bounds_map_exactly():
+    """A key put on its bound (u = +-ON_BOUND_U) is the bound to the last bit, for log and
+    linear keys alike: exp(log LOW + 1 (log HIGH - log LOW)) and LOW + (HIGH - LOW) miss
+    HIGH by an ulp below it, where the clip did not catch them (40 000 rpm read 39 999.96
+    where a start on the bound sat START_MARGIN inside it)."""
+    from gyrowave.tuner import ON_BOUND_U, Tuned
+
+    bounds = [(0.1, 10.0, True), (0.3, 7.0, True), (1e-3, 10.0, True), (0.7, 3.1, False),
+              (5000.0, 40000.0, False), (0.1, 0.7, False)]
+    for lo, hi, log in bounds:
+        t = Tuned("pto.damping", "pto_damping", lo, hi, log)
+        assert float(t.to_physical(ON_BOUND_U)) == hi, (lo, hi)
+        assert float(t.to_physical(-ON_BOUND_U)) == lo, (lo, hi)
+        assert t.describe_bound(hi) == f"at its upper bound {hi:g}"
+        assert t.describe_bound(float(np.nextafter(hi, 0))) == ""

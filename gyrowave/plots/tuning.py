@@ -240,18 +240,34 @@ def schedule(record):
     One panel per tuned key: its optimum [key unit] at each value of the axis, the bounds
     dashed (an optimum on a line sits on a bound); a last panel: the tuned mean power [W]
     (and the tuned rms power when that was the objective), the cube's best cell and the
-    absorption limit |F5|^2 / (8 B55). Values that did not converge, are untrustworthy or
-    miss a limit are crossed.
+    absorption limit |F5|^2 / (8 B55). With limits (``--limit``) the cube's cell is its best
+    *feasible* one (meeting the limits as the cube measured them), and each limit is drawn:
+    a ``peak_power`` limit [W] on the power panel beside the tuned peak power, any other in
+    a panel of its own (the measured extremum at the result against the limit). Values that
+    did not converge, are untrustworthy or miss a limit are crossed.
 
     ``record``: a TUNE.h5 path or a :class:`gyrowave.TuneResult`.
     """
+    import json
+
     rec = load_record(record, schedule=True)
     a, data, tuned, per = rec["attrs"], rec["data"], rec["tuned"], rec["per"]
     xs = np.asarray(data[per], dtype=float)
     flagged = ~(np.asarray(data["converged"], bool) & np.asarray(data["trustworthy"], bool)
                 & np.asarray(data["limits_met"], bool))
-    n = len(tuned) + 1
-    fig, axes = style.figure(1, n, width=3.3 * n + 0.4, height=3.6)
+    limits = []  # (metric, op, value)
+    for text in json.loads(a.get("limits", "[]")):
+        op = "<=" if "<=" in text else ">="
+        metric, value = text.split(op)
+        limits.append((metric, op, float(value)))
+    other = [lim for lim in limits if lim[0] != "peak_power"]
+    n = len(tuned) + 1 + len(other)
+    rows = 1 if n <= 3 else 2
+    cols = -(-n // rows)
+    fig, grid = style.figure(rows, cols, width=3.3 * cols + 0.4, height=3.6 * rows)
+    axes = grid.reshape(1, -1)
+    for ax in axes[0, n:]:
+        ax.set_visible(False)
     logx = style.is_geometric(xs)
 
     def cross(ax, ys):
@@ -269,7 +285,7 @@ def schedule(record):
             ax.set_xscale("log")
         ax.set_title(f"optimal {key.split('.')[-1].replace('_', ' ')}", loc="left")
         ax.legend(loc="best", fontsize=7)
-    ax = axes[0, -1]
+    ax = axes[0, len(tuned)]
     ax.semilogy(xs, data["mean_power"], marker="o", ms=4, color=style.COLORS[0],
                 label="tuned mean power")
     if a["objective"] != "mean_power":
@@ -277,18 +293,37 @@ def schedule(record):
                     label=f"tuned {a['objective'].replace('_', ' ')}")
     if "cube_best" in data:
         ax.semilogy(xs, data["cube_best"], marker="s", ms=3, ls=":", color=style.COLORS[4],
-                    label=f"best cube cell ({a['objective'].replace('_', ' ')})")
+                    label=f"best {'feasible ' if limits else ''}cube cell "
+                          f"({a['objective'].replace('_', ' ')})")
     ax.semilogy(xs, data["power_bound"], ls="--", color="k", lw=1, label="absorption limit")
+    for metric, op, value in limits:
+        if metric == "peak_power":
+            ax.semilogy(xs, data["limit_peak_power"], marker="v", ms=4, ls="-",
+                        color=style.COLORS[3], label="tuned peak power")
+            ax.axhline(value, color=style.COLORS[3], ls="-.", lw=1.2,
+                       label=f"limit peak power {op} {value:.4g} W")
     cross(ax, data["mean_power"])
     ax.set(xlabel=style.label(per), ylabel="power [W]")
     if logx:
         ax.set_xscale("log")
     ax.set_title("power and the absorption limit", loc="left")
     ax.legend(loc="best", fontsize=7)
+    for j, (metric, op, value) in enumerate(other):
+        ax = axes[0, len(tuned) + 1 + j]
+        ax.plot(xs, data[f"limit_{metric}"], marker="o", ms=4, color=style.COLORS[0],
+                label=f"tuned {metric.replace('_', ' ')}")
+        ax.axhline(value, color=style.COLORS[3], ls="-.", lw=1.2,
+                   label=f"limit {op} {value:.4g}")
+        cross(ax, data[f"limit_{metric}"])
+        ax.set(xlabel=style.label(per), ylabel=f"{metric.replace('_', ' ')} [rad]")
+        if logx:
+            ax.set_xscale("log")
+        ax.set_title(f"limit on {metric.replace('_', ' ')}", loc="left")
+        ax.legend(loc="best", fontsize=7)
     fig.suptitle(f"Schedule over {per}: {a['objective'].replace('_', ' ')} tuned by "
                  f"{', '.join(tuned)}; {a['stop_reason']}"
                  + ("" if a["trustworthy"] else " [UNTRUSTWORTHY]"))
-    fig.gyrowave_data = dict(per=per, x=xs, flagged=flagged)
+    fig.gyrowave_data = dict(per=per, x=xs, flagged=flagged, limits=limits)
     return fig
 
 
