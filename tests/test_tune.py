@@ -674,3 +674,46 @@ def test_bounds_map_exactly():
         assert float(t.to_physical(-ON_BOUND_U)) == lo, (lo, hi)
         assert t.describe_bound(hi) == f"at its upper bound {hi:g}"
         assert t.describe_bound(float(np.nextafter(hi, 0))) == ""
+
+
+def test_schedule_over_stated_periods(tmp_path):
+    """Issue 16 point 4. A cube swept over wave.period, with wave.height an axis of one value
+    (fixed without --set), feeds a schedule --per wave.period: the model reads omega = 2 pi
+    / T, each line and the record state the wave as given (T beside omega, H), every tuned
+    power at least the cube's best cell at that period and equal to gyrowave simulate's at
+    the result. A point tune from a slice says T and H beside omega in its summary line."""
+    import gyrowave
+    from conftest import SHORT_RUN, TUNE_BOUNDS
+    from gyrowave.run import simulate
+    from gyrowave.tuner_record import read
+
+    path = tmp_path / "periods.h5"
+    periods = [2.0, 1.32]
+    gyrowave.sweep(axes={"wave.period": periods, "wave.height": [0.3],
+                         "pto.damping": [0.3, 3.0], "flywheel.spin_rpm": [20000.0, 40000.0]},
+                   out=path, overrides=SHORT_RUN, progress=False)
+    _, (mean,) = _cube_arrays(path, "mean_power")
+    best = np.nanmax(mean, axis=(1, 2, 3))
+    result = tune(None, tune=TUNE_BOUNDS, source=path, per="wave.period",
+                  settings={"iterations": 2, "starts": 1})
+    assert result.per[0] == "wave.period"
+    np.testing.assert_array_equal(result.per[1], periods)
+    lines = result.lines()
+    for g, period in enumerate(periods):
+        w = result.configs[g].wave
+        assert (w.period, w.height) == (period, 0.3)
+        assert w.omega == 2 * math.pi / period and w.amplitude == 0.15
+        assert lines[1 + g].lstrip().startswith(
+            f"wave.period = {period:g} s (omega {2 * math.pi / period:.4g} rad/s, H = 0.3 m): ")
+        assert result.mean_power[g] >= best[g]
+        assert simulate(result.configs[g]).summary["mean_power"] == pytest.approx(
+            result.mean_power[g], rel=1e-9)
+    result.to_hdf5(tmp_path / "s.h5")
+    rec = read(tmp_path / "s.h5")
+    np.testing.assert_array_equal(rec["data"]["wave.period"], periods)
+    with h5py.File(tmp_path / "s.h5") as f:
+        assert f["wave.period"].attrs["units"] == "s"
+        assert list(f["mean_power"].dims[0].keys()) == ["wave.period"]
+    point = tune(None, ["wave.period=2"], tune=TUNE_BOUNDS, source=path,
+                 settings={"iterations": 1, "starts": 1})
+    assert f" at omega {math.pi:.4g} rad/s (T = 2 s), H = 0.3 m: " in point.summary_line()
