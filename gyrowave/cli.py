@@ -71,8 +71,13 @@ def _cmd_simulate(args) -> int:
     enable_compile_cache()
     result = simulate(cfg)
     result.to_hdf5(args.out)
-    first, *rest = result.lines()
-    print("\n".join([f"{first} -> {args.out}", *rest]))
+    print(f"{result.summary_line()} -> {args.out}")
+    from .solve import SolverSettings
+
+    default = SolverSettings.from_config(cfg).substeps
+    if result.solver.fixed_step and result.solver.substeps != default:
+        print(f"simulation.substeps = 0 (automatic): {result.solver.substeps} exprk4 "
+              f"substeps per output step for this cell (default {default})")
     return 0 if result.ok else EXIT_FAILED
 
 

@@ -186,7 +186,8 @@ class SimulationConfig:
     max_steps: int = _key(2_000_000, "", "maximum number of integration steps", lo=1)
     substeps: int = _key(0, "", "exprk4 integration steps per output step; 0: automatic, "
                          "h <= 1/60 s (conservative) or 1/240 s (published): 3 or 12 at "
-                         "dt 0.05", lo=0)
+                         "dt 0.05, more where the fastest cell of the run, sweep or tuned "
+                         "box needs them (at most 64, said in one line)", lo=0)
 
 
 @dataclass(frozen=True)

@@ -219,6 +219,9 @@ def needed_substeps(cells: SystemParams, table: HydroTable, dt: float,
 
     def add(values, limit: float, what: str) -> None:
         v = np.broadcast_to(np.asarray(values, dtype=float), shape)
+        # a cell with no finite frequency (J = 0, omega outside the table) sets nothing:
+        # check_cells refuses it with its own message
+        v = np.where(np.isfinite(v), v, 0.0)
         i = int(np.argmax(v)) if v.size else 0
         fastest = float(v.flat[i]) if v.size else 0.0
         need.append((max(1, math.ceil(fastest * dt / limit)),

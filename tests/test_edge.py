@@ -183,24 +183,33 @@ def test_resolution_boundary_through_simulate_and_plan_sweep(table, tmp_path):
     """At omega = 5.7 rad/s the guard accepts 71 500 rpm and refuses 72 000 (README: "about
     72 000 rpm"; 72 500 and 73 000 with the table shipped before the converged one, whose
     A55 was 5 % high), the closed-form boundary lying between; simulate and plan_sweep draw
-    the same line."""
+    the same line: with simulation.substeps = 3 given, a refusal; with 0 (automatic, issue
+    16) 3 substeps up to the line and 4 beyond it, said in one line."""
     limit = _resolution_limit_rpm(table, 5.7)
     assert 71500 < limit < 72000, limit
     base = {**SHORT, "wave.omega": 5.7}
-    assert gyrowave.simulate(None, {**base, "flywheel.spin_rpm": 71500.0}).ok
+    three = ["simulation.substeps=3"]
+    assert gyrowave.simulate(None, {**base, "flywheel.spin_rpm": 71500.0}).solver.substeps == 3
     with pytest.raises(ConfigError, match=r"simulation.substeps = 3: the coupled "
                                           r"precession-pitch frequency reaches 66.\d rad/s"):
-        gyrowave.simulate(None, {**base, "flywheel.spin_rpm": 72000.0})
+        gyrowave.simulate(None, {**base, "flywheel.spin_rpm": 72000.0,
+                                 "simulation.substeps": 3})
+    assert gyrowave.simulate(None, {**base, "flywheel.spin_rpm": 72000.0}).solver.substeps == 4
     p = _sweep_file(tmp_path, '"flywheel.spin_rpm" = [40000.0, 71500.0]')
     cfg, spec = load_sweep(p, ["wave.omega=5.7", *SHORT_SET])
-    plan_sweep(cfg, spec)
+    plan = plan_sweep(cfg, spec)
+    assert plan.settings.substeps == 3 and plan.step_note == ""
     p = _sweep_file(tmp_path, '"flywheel.spin_rpm" = [40000.0, 71500.0, 72000.0]')
-    cfg, spec = load_sweep(p, ["wave.omega=5.7", *SHORT_SET])
+    cfg, spec = load_sweep(p, ["wave.omega=5.7", *SHORT_SET, *three])
     with pytest.raises(ConfigError, match=r"reaches 66.\d rad/s at cell \(flywheel.spin_rpm = "
                                           r"72000\).*set simulation.substeps >= 4"):
         plan_sweep(cfg, spec)
-    # the advised setting is accepted
+    # the advised setting is accepted, and automatic substeps pick it
     plan_sweep(*load_sweep(p, ["wave.omega=5.7", "simulation.substeps=4", *SHORT_SET]))
+    plan = plan_sweep(*load_sweep(p, ["wave.omega=5.7", *SHORT_SET]))
+    assert plan.settings.substeps == 4
+    assert plan.step_note.startswith("simulation.substeps = 0 (automatic): 4 exprk4 substeps")
+    assert "at (flywheel.spin_rpm = 72000)" in plan.step_note
 
 
 def test_wave_amplitude_must_leave_the_hull_submerged(tmp_path):

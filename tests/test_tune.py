@@ -682,8 +682,9 @@ def test_schedule_over_stated_periods(tmp_path):
     / T, each line and the record state the wave as given (T beside omega, H), every tuned
     power at least the cube's best cell at that period and equal to gyrowave simulate's at
     the result. A point tune from a slice says T and H beside omega in its summary line."""
-    import gyrowave
     from conftest import SHORT_RUN, TUNE_BOUNDS
+
+    import gyrowave
     from gyrowave.run import simulate
     from gyrowave.tuner_record import read
 
