@@ -184,6 +184,10 @@ def test_energy_balance_closes_at_the_default_step(table, cell):
 
 
 def test_a_step_too_coarse_for_the_gyroscopic_oscillation_is_refused(table):
+    """An explicit simulation.substeps = 3 at 80 000 rpm is refused naming the value that
+    would do; automatic substeps (0) pick that value (issue 16)."""
+    from gyrowave.edge import prepare
+
     cfg = load_config(None, ["flywheel.spin_rpm=80000"])
     freq = float(derived(system_params(cfg), table)["coupled"])
     need = math.ceil(freq * 0.05 / MAX_PHASE_PER_STEP)
@@ -191,8 +195,10 @@ def test_a_step_too_coarse_for_the_gyroscopic_oscillation_is_refused(table):
     with pytest.raises(ConfigError, match=rf"simulation.substeps = 3: the coupled precession-pitch "
                                           rf"frequency "
                                           rf"reaches {freq:.3g} rad/s.*set simulation.substeps "
-                                          rf">= {need}, or simulation.solver = 'tsit5'"):
-        gyrowave.simulate(cfg)
+                                          rf">= {need} \(0 chooses it\), or simulation.solver "
+                                          rf"= 'tsit5'"):
+        gyrowave.simulate(cfg.replace(**{"simulation.substeps": 3}))
+    assert prepare(cfg, table).settings.substeps == need
     check_resolution(derived(system_params(cfg), table), 0.05, need, "conservative")
     with pytest.raises(ConfigError, match="simulation.substeps"):
         check_resolution(derived(system_params(cfg), table), 0.05, need - 1, "conservative")
