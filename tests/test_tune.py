@@ -657,6 +657,16 @@ def test_limit_never_worse_than_the_best_feasible_cell(cube3):
                                   result.limit_values["peak_power"])
     np.testing.assert_array_equal(labels["best feasible cube cell (mean power)"].get_ydata(),
                                   best_feasible)
+    # a value that misses the limit is named, with what the limit read there
+    import dataclasses
+
+    over = 1.5 * limit
+    missed = dataclasses.replace(result, limits_met=np.array([True, False]),
+                                 limit_values={"peak_power": np.array([0.5 * limit, over])})
+    assert (f"; limits missed at wave.omega = 4.76 (peak_power {over:.4g} W misses <= "
+            f"{limit!r}) [LIMITS NOT MET]") in missed.summary_line()
+    assert missed.lines()[2].endswith("[LIMIT NOT MET]")
+    assert "[LIMIT NOT MET]" not in missed.lines()[1]
 
 
 def test_bounds_map_exactly():
