@@ -581,3 +581,151 @@ def test_adaptive_solver_gradient_forward_mode():
     fp, fm = (simulate(None, [*sets, f"pto.damping={1.0 + s}"]).summary["mean_power"]
               for s in (h, -h))
     assert g == pytest.approx((fp - fm) / (2 * h), rel=1e-5)
+
+
+# ---------------------------------------------------------------- issue 16: limits, bounds,
+# stated waves
+
+
+def _cube_arrays(path, *keys):
+    """cube datasets with failed cells (status not ok) as NaN, as numpy arrays."""
+    from gyrowave import cube
+    from gyrowave.solve import STATUS_OK
+
+    c = cube.read(path)
+    ok = c["data"]["status"] == STATUS_OK
+    return c, [np.where(ok, np.asarray(c["data"][k], dtype=float), np.nan) for k in keys]
+
+
+def test_limit_never_worse_than_the_best_feasible_cell(cube3):
+    """Issue 16 point 3. A peak-power limit that the cube's best cell at 4.76 rad/s misses
+    (half its peak) while other cells there meet it: the tuner, given few iterations, must
+    still return at every frequency a point that meets the limit (as gyrowave simulate
+    measures it) with at least the best feasible cell's power -- it used to start from the
+    infeasible best cell and end on it, or on a bound, missing the limit. A key on a bound
+    is reported exactly on it and named; each frequency's line says what the limit reads;
+    the schedule figure draws the limit and the best *feasible* cell."""
+    from conftest import TUNE_BOUNDS
+
+    from gyrowave.plots.tuning import schedule
+    from gyrowave.run import simulate
+    from gyrowave.tuner import BOUND_MARGIN
+
+    c, (mean, peak) = _cube_arrays(cube3, "mean_power", "peak_power")
+    best = np.unravel_index(np.nanargmax(mean[1]), mean[1].shape)
+    limit = float(0.5 * peak[1][best])
+    feasible = np.where(peak <= limit * 1.01, mean, np.nan)  # "met to 1 %"
+    assert np.all(np.isfinite(feasible).any(axis=(1, 2)))  # a feasible cell everywhere
+    assert np.nanmax(feasible[1]) < mean[1][best]  # the best cell is not one
+    result = tune(None, tune=TUNE_BOUNDS, source=cube3, per="wave.omega",
+                  limits=[f"peak_power<={limit!r}"],
+                  settings={"iterations": 3, "limit_rounds": 2})
+    best_feasible = np.nanmax(feasible, axis=(1, 2))
+    np.testing.assert_array_equal(result.cube_best, best_feasible)
+    assert all(result.limits_met), result.lines()
+    assert np.all(result.objective >= best_feasible), (result.objective, best_feasible)
+    lines = result.lines()
+    on_bound = 0
+    for g, cfg in enumerate(result.configs):
+        run = simulate(cfg).summary
+        assert run["peak_power"] <= 1.01 * limit, (g, run["peak_power"], limit)
+        assert run["mean_power"] == pytest.approx(result.mean_power[g], rel=1e-9)
+        assert run["peak_power"] == pytest.approx(result.limit_values["peak_power"][g],
+                                                  rel=1e-9)
+        line = lines[1 + g]
+        assert line.lstrip().startswith(f"wave.omega = {c['axes']['wave.omega'][g]:g} rad/s")
+        assert f"peak_power {run['peak_power']:.4g} W (<= {limit!r} met" in line
+        for t in result.tuned:
+            x = float(result.values[t.key][g])
+            assert t.lo <= x <= t.hi
+            s = float(t.unit_coordinate(x))
+            if s < BOUND_MARGIN or s > 1 - BOUND_MARGIN:  # reported on the bound, exactly
+                bound = t.lo if s < 0.5 else t.hi
+                assert x == bound, (t.key, x)
+                side = "lower" if s < 0.5 else "upper"
+                assert f"{t.key} {x:.5g} (at its {side} bound {bound:g})" in line
+                on_bound += 1
+            else:
+                assert f"{t.key} {x:.5g}" in line
+                assert f"{t.key} {x:.5g} (at its" not in line
+    assert on_bound  # the unlimited frequency's spin sits on 40 000 rpm
+    fig = schedule(result)
+    power = fig.axes[len(result.tuned)]
+    labels = {ln.get_label(): ln for ln in power.get_lines()}
+    assert f"limit peak power <= {limit:.4g} W" in labels
+    assert np.all(np.asarray(labels[f"limit peak power <= {limit:.4g} W"].get_ydata()) == limit)
+    np.testing.assert_array_equal(labels["tuned peak power"].get_ydata(),
+                                  result.limit_values["peak_power"])
+    np.testing.assert_array_equal(labels["best feasible cube cell (mean power)"].get_ydata(),
+                                  best_feasible)
+    # a value that misses the limit is named, with what the limit read there
+    import dataclasses
+
+    over = 1.5 * limit
+    missed = dataclasses.replace(result, limits_met=np.array([True, False]),
+                                 limit_values={"peak_power": np.array([0.5 * limit, over])})
+    assert (f"; limits missed at wave.omega = 4.76 (peak_power {over:.4g} W misses <= "
+            f"{limit!r}) [LIMITS NOT MET]") in missed.summary_line()
+    assert missed.lines()[2].endswith("[LIMIT NOT MET]")
+    assert "[LIMIT NOT MET]" not in missed.lines()[1]
+
+
+def test_bounds_map_exactly():
+    """A key put on its bound (u = +-ON_BOUND_U) is the bound to the last bit, for log and
+    linear keys alike: exp(log LOW + 1 (log HIGH - log LOW)) and LOW + (HIGH - LOW) miss
+    HIGH by an ulp below it, where the clip did not catch them (40 000 rpm read 39 999.96
+    where a start on the bound sat START_MARGIN inside it)."""
+    from gyrowave.tuner import ON_BOUND_U, Tuned
+
+    bounds = [(0.1, 10.0, True), (0.3, 7.0, True), (1e-3, 10.0, True), (0.7, 3.1, False),
+              (5000.0, 40000.0, False), (0.1, 0.7, False)]
+    for lo, hi, log in bounds:
+        t = Tuned("pto.damping", "pto_damping", lo, hi, log)
+        assert float(t.to_physical(ON_BOUND_U)) == hi, (lo, hi)
+        assert float(t.to_physical(-ON_BOUND_U)) == lo, (lo, hi)
+        assert t.describe_bound(hi) == f"at its upper bound {hi:g}"
+        assert t.describe_bound(float(np.nextafter(hi, 0))) == ""
+
+
+def test_schedule_over_stated_periods(tmp_path):
+    """Issue 16 point 4. A cube swept over wave.period, with wave.height an axis of one value
+    (fixed without --set), feeds a schedule --per wave.period: the model reads omega = 2 pi
+    / T, each line and the record state the wave as given (T beside omega, H), every tuned
+    power at least the cube's best cell at that period and equal to gyrowave simulate's at
+    the result. A point tune from a slice says T and H beside omega in its summary line."""
+    from conftest import SHORT_RUN, TUNE_BOUNDS
+
+    import gyrowave
+    from gyrowave.run import simulate
+    from gyrowave.tuner_record import read
+
+    path = tmp_path / "periods.h5"
+    periods = [2.0, 1.32]
+    gyrowave.sweep(axes={"wave.period": periods, "wave.height": [0.3],
+                         "pto.damping": [0.3, 3.0], "flywheel.spin_rpm": [20000.0, 40000.0]},
+                   out=path, overrides=SHORT_RUN, progress=False)
+    _, (mean,) = _cube_arrays(path, "mean_power")
+    best = np.nanmax(mean, axis=(1, 2, 3))
+    result = tune(None, tune=TUNE_BOUNDS, source=path, per="wave.period",
+                  settings={"iterations": 2, "starts": 1})
+    assert result.per[0] == "wave.period"
+    np.testing.assert_array_equal(result.per[1], periods)
+    lines = result.lines()
+    for g, period in enumerate(periods):
+        w = result.configs[g].wave
+        assert (w.period, w.height) == (period, 0.3)
+        assert w.omega == 2 * math.pi / period and w.amplitude == 0.15
+        assert lines[1 + g].lstrip().startswith(
+            f"wave.period = {period:g} s (omega {2 * math.pi / period:.4g} rad/s, H = 0.3 m): ")
+        assert result.mean_power[g] >= best[g]
+        assert simulate(result.configs[g]).summary["mean_power"] == pytest.approx(
+            result.mean_power[g], rel=1e-9)
+    result.to_hdf5(tmp_path / "s.h5")
+    rec = read(tmp_path / "s.h5")
+    np.testing.assert_array_equal(rec["data"]["wave.period"], periods)
+    with h5py.File(tmp_path / "s.h5") as f:
+        assert f["wave.period"].attrs["units"] == "s"
+        assert list(f["mean_power"].dims[0].keys()) == ["wave.period"]
+    point = tune(None, ["wave.period=2"], tune=TUNE_BOUNDS, source=path,
+                 settings={"iterations": 1, "starts": 1})
+    assert f" at omega {math.pi:.4g} rad/s (T = 2 s), H = 0.3 m: " in point.summary_line()
