@@ -45,7 +45,7 @@ def test_tune_spin_bound_100000_rpm_automatic(table):
     # the tuned point at the picked step: the tuner's lane is simulate's, explicit n
     cfg = result.config
     exact = simulate(cfg.replace(**{"simulation.substeps": n})).summary["mean_power"]
-    assert exact == pytest.approx(result.mean_power[0], rel=1e-9)
+    assert exact == pytest.approx(result.mean_power, rel=1e-9)  # a point tune: scalars
     # accuracy at the pick, at the fastest corner: against a 4x finer step
     coarse = simulate(corner).summary["mean_power"]
     fine = simulate(corner.replace(**{"simulation.substeps": 4 * n})).summary["mean_power"]
