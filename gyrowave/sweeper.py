@@ -54,7 +54,7 @@ import numpy as np
 from . import __version__, cube
 from .batch import broadcast_params, padded_lanes, precompile, solve_batch
 from .config import Config, ConfigError
-from .edge import check_cells, check_wave
+from .edge import check_cells, check_wave, choose_step
 from .grid import SweepSpec
 from .hydro.table import COLUMNS, HydroTable, load_table
 from .model import SystemParams, system_params
@@ -113,6 +113,7 @@ class Plan:
     block: int  # cells per ordering block (a multiple of chunk_size)
     coupling: str  # simulation.coupling (the edge check needs it)
     order_sha256: str = ""
+    step_note: str = ""  # what automatic substeps picked (edge.choose_step), or ''
     _cache: dict = dataclasses.field(default_factory=dict, repr=False)
 
     @property
@@ -217,7 +218,19 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
         chunk = cap // padded_lanes(1) * padded_lanes(1)
     n = spec.n_cells
     block = max(chunk, ORDER_BLOCK_CELLS // chunk * chunk)
-    plan = Plan(spec, table, settings, base, chunk, block, cfg.simulation.coupling)
+    if cfg.simulation.substeps == 0 and settings.fixed_step:
+        # automatic substeps: those the fastest cell of the whole grid needs (block by block)
+        picks = []
+        for b in range(-(-n // block)):
+            start, stop = b * block, min((b + 1) * block, n)
+            sps = broadcast_params(base, spec.cell_fields(np.arange(start, stop)),
+                                   n=stop - start)
+            picks.append(choose_step(sps, table, settings, cfg))
+        settings, step_note = max(picks, key=lambda p: p[0].substeps)
+    else:
+        step_note = ""
+    plan = Plan(spec, table, settings, base, chunk, block, cfg.simulation.coupling,
+                step_note=step_note)
     # the cross-cell edge check, and the order, block by block
     h = hashlib.sha256(plan.order_rule.encode())
     for b in range(-(-n // block)):
@@ -413,19 +426,29 @@ def run_sweep(cfg: Config, spec: SweepSpec, out: str | Path, *, resume: bool = F
         if spec.series_every:
             n_t = len(SolverSettings.from_config(cfg).ts[::spec.series_every])
         cube.check_space(out, spec, n_t)
-    plan = plan_sweep(cfg, spec, table)
-    if resume:
-        if not out.exists():
-            raise ConfigError(f"--resume: {out} does not exist; run without --resume first")
-        cube.check_resumable(out, cfg, spec, plan.provenance())
-        pending = [int(i) for i in cube.pending_chunks(out)]
-    else:
-        if out.exists() and not overwrite:
-            raise ConfigError(f"{out} exists; pass --resume to complete it or --overwrite to "
-                              "replace it")
-        cube.create(out, cfg, spec, plan.settings, plan.n_chunks, plan.table.source,
-                    plan.series_times, plan.provenance())
-        pending = list(range(plan.n_chunks))
+    # the one writer: a cube another process writes is refused here ("in use by another
+    # process"); the lock passes to the CubeWriter, which releases it when it closes
+    lock = cube.WriteLock(out) if out.exists() and (resume or overwrite) else None
+    try:
+        plan = plan_sweep(cfg, spec, table)
+        if resume:
+            if not out.exists():
+                raise ConfigError(f"--resume: {out} does not exist; run without --resume "
+                                  "first")
+            cube.clear_stale_flags(out)  # a killed writer's flag (no live writer: the lock)
+            cube.check_resumable(out, cfg, spec, plan.provenance())
+            pending = [int(i) for i in cube.pending_chunks(out)]
+        else:
+            if out.exists() and not overwrite:
+                raise ConfigError(f"{out} exists; pass --resume to complete it or --overwrite "
+                                  "to replace it")
+            cube.create(out, cfg, spec, plan.settings, plan.n_chunks, plan.table.source,
+                        plan.series_times, plan.provenance())
+            pending = list(range(plan.n_chunks))
+    except BaseException:
+        if lock is not None:
+            lock.release()
+        raise
     # every chunk but the last holds chunk_size cells
     last = plan.n_chunks - 1
     todo = sum(plan.chunk_size for i in pending if i != last) + (
@@ -434,7 +457,7 @@ def run_sweep(cfg: Config, spec: SweepSpec, out: str | Path, *, resume: bool = F
     t0 = time.perf_counter()
     first_chunk_s = 0.0
     computed = [0, 0]  # cells, chunks
-    with cube.CubeWriter(out, spec) as writer:
+    with cube.CubeWriter(out, spec, lock=lock) as writer:
         prior = _prior(writer)
 
         def commit(i: int, result: dict) -> None:
@@ -476,7 +499,10 @@ def run_sweep(cfg: Config, spec: SweepSpec, out: str | Path, *, resume: bool = F
         wall = time.perf_counter() - t0
         _record(writer, prior, plan, executor, wall, stats["compile_s"], computed[0],
                 first_chunk_s)
-    return summarize(out, wall=wall, computed=computed[0])
+    summary = summarize(out, wall=wall, computed=computed[0])
+    if plan.step_note:
+        summary["step_note"] = plan.step_note
+    return summary
 
 
 def _record(writer, prior, plan, executor, wall, compile_s, cells, first_chunk_s) -> None:
@@ -515,9 +541,7 @@ def summarize(path: str | Path, wall: float | None = None, computed: int | None 
                    not_computed=counts.get(cube.NOT_COMPUTED, 0), wall_s=wall,
                    computed=computed, not_settled=not_settled)
     if best[1] is not None:
-        import h5py
-
-        with h5py.File(path, "r") as f:
+        with cube.open_h5(path) as f:
             keys = [k for k, _ in json.loads(f.attrs["sweep"])["axes"]]
             summary["best"] = dict(mean_power=best[0],
                                    power_bound=float(f["power_bound"][best[1]]),
@@ -545,4 +569,130 @@ def summary_line(summary: dict, out: str | Path) -> str:
         where = ", ".join(f"{k}={v:g}" for k, v in b["at"].items())
         parts.append(f"best mean power {b['mean_power']:.4g} W at {where} "
                      f"(absorption limit there {b['power_bound']:.4g} W)")
+    if summary.get("step_note"):
+        parts.append(summary["step_note"])
     return "; ".join(parts) + f" -> {out}"
+
+
+def _samples_per_lane(spec: SweepSpec, settings: SolverSettings) -> int:
+    """Saved samples a lane holds while it integrates (as :func:`plan_sweep` counts them)."""
+    if spec.series_every:
+        return settings.n_out
+    if settings.fixed_step:
+        return 4  # reduced while integrating: stage values and coefficients only
+    return settings.n_out - settings.window_start
+
+
+def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, *,
+                   resume: bool = False, workers: int | None = None,
+                   table: HydroTable | None = None, calibrate: bool = True) -> dict:
+    """What a sweep will cost, without writing anything (``gyrowave sweep --dry-run``).
+
+    Returns a dict: ``cells``, ``todo_cells`` (all, or those a ``resume`` of ``out`` still
+    computes), ``chunks``, ``todo_chunks``, ``chunk_size`` (cells), ``lanes_per_call``,
+    ``threads``, ``states`` (the model's state components: 9, 11 with ``auv.roll``),
+    ``samples`` (per lane), ``call_bytes`` (working memory of one call: lanes x samples x
+    states x 8 B x 4 working copies), ``memory_bytes`` (``threads`` calls at once plus the
+    results in flight), ``cube_bytes`` (the datasets of the finished cube on disk), and with
+    ``calibrate`` the measurement: ``compile_s`` (compiling the sweep's program now, 0 if
+    this process has it), ``round_s`` (one round: ``threads`` chunks of real cells from the
+    middle of the processing order computed at once, one a thread, as the sweep runs them,
+    timed after compiling), ``calibration_chunks``, ``commit_s`` (committing one such chunk,
+    timed in memory: :func:`gyrowave.cube.commit_seconds`), ``wall_s`` (the estimate:
+    ``planning_s`` (planning the grid, measured now, with JAX's import if it came first) +
+    ``compile_s`` + ceil(``todo_chunks`` / ``threads``) x ``round_s`` + ``todo_chunks`` x
+    ``commit_s``, the commits counted as if they did not overlap the computing) [s].
+    """
+    from .model import N_STATE
+
+    t_plan = time.perf_counter()
+    plan = plan_sweep(cfg, spec, table)
+    planning_s = time.perf_counter() - t_plan
+    settings = plan.settings
+    n_t = 0 if plan.series_times is None else len(plan.series_times)
+    todo_chunks = plan.n_chunks
+    todo_cells = spec.n_cells
+    if resume and out is not None and Path(out).exists():
+        pending = cube.pending_chunks(out)
+        last = plan.n_chunks - 1
+        todo_chunks = len(pending)
+        todo_cells = sum(plan.chunk_size for i in pending if i != last) + (
+            spec.n_cells - last * plan.chunk_size if last in pending else 0)
+    threads = max(1, min(workers or available_cpus(), max(todo_chunks, 1)))
+    states = N_STATE + (2 if plan.base.roll else 0)  # BYTES_PER_SAMPLE assumes 9
+    samples = _samples_per_lane(spec, settings)
+    call_bytes = plan.lanes_per_call * samples * states * 8 * 4
+    result_bytes = plan.chunk_size * (8 * len(METRICS) + 16 + 8 * 2 * n_t)
+    est = dict(cells=spec.n_cells, todo_cells=todo_cells, chunks=plan.n_chunks,
+               todo_chunks=todo_chunks, chunk_size=plan.chunk_size,
+               lanes_per_call=plan.lanes_per_call, threads=threads, states=states,
+               samples=samples, call_bytes=call_bytes,
+               memory_bytes=threads * call_bytes
+               + IN_FLIGHT_PER_THREAD * threads * result_bytes,
+               cube_bytes=cube.cube_bytes(spec, n_t), fixed_step=settings.fixed_step,
+               planning_s=planning_s)
+    if calibrate and todo_chunks:
+        # a chunk from the middle of the first block: under an adaptive solver the cells
+        # are in descending cost order there, so it is a typical one, not the costliest
+        first = min(plan.n_chunks, -(-plan.block // plan.chunk_size)) // 2
+        chunks = [min(first + j, plan.n_chunks - 1) for j in range(threads)]
+        est["compile_s"] = precompile(broadcast_params(plan.base, plan.lanes(chunks[0])),
+                                      plan.table, settings,
+                                      with_series=bool(spec.series_every))
+
+        def work(i):
+            return compute_chunk(plan.base, plan.table, settings, plan.lanes(i),
+                                 spec.series_every)
+
+        # one chunk per thread at once, as the sweep runs them: the time of a round
+        t0 = time.perf_counter()
+        with ThreadPoolExecutor(threads) as pool:
+            results = list(pool.map(work, chunks))
+        est["round_s"] = time.perf_counter() - t0
+        est["calibration_chunks"] = chunks
+        n = len(plan.cells(chunks[0]))
+        est["commit_s"] = cube.commit_seconds(
+            {k: np.asarray(results[0][k])[:n] for k in (*METRICS, *cube.INT_OUTPUTS)})
+        est["wall_s"] = (planning_s + est["compile_s"]
+                         + -(-todo_chunks // threads) * est["round_s"]
+                         + todo_chunks * est["commit_s"])
+    return est
+
+
+def _size(n: float) -> str:
+    for unit, f in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= f:
+            return f"{n / f:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+def estimate_lines(est: dict, spec: SweepSpec, out: str | Path | None = None) -> list[str]:
+    """The dry run's report, one fact a line, units and how each number was found."""
+    axes = " x ".join(f"{len(v)} ({k})" for k, v in spec.axes)
+    lines = [f"cells: {est['cells']} = {axes}"
+             + (f"; {est['todo_cells']} still to compute" if est["todo_cells"] !=
+                est["cells"] else ""),
+             f"chunks: {est['todo_chunks']} of {est['chunk_size']} cells to run (calls of "
+             f"{est['lanes_per_call']} lanes), on {est['threads']} thread(s)",
+             f"memory: about {_size(est['memory_bytes'])} ({est['threads']} call(s) at once "
+             f"x {_size(est['call_bytes'])}: {est['lanes_per_call']} lanes x "
+             f"{est['samples']} samples x {est['states']} states x 8 B x 4 working copies, "
+             "plus the results in flight)",
+             f"cube on disk: {_size(est['cube_bytes'])} once every cell is written"
+             + (f" ({out})" if out else "")]
+    if "wall_s" in est:
+        rounds = -(-est["todo_chunks"] // est["threads"])
+        how = ("every cell costs the same (fixed step)" if est["fixed_step"] else
+               "adaptive steps: cells differ, a chunk from the middle of the cost order")
+        lines.append(
+            f"wall time: about {est['wall_s'] + est.get('startup_s', 0.0):.3g} s (an "
+            "estimate: "
+            + (f"starting {est['startup_s']:.3g} s + " if "startup_s" in est else "")
+            + f"planning {est['planning_s']:.3g} s + compiling "
+            f"{est['compile_s']:.3g} s, measured now; + {rounds} round(s) x "
+            f"{est['round_s']:.3g} s, a round of {est['threads']} chunk(s) of "
+            f"{est['chunk_size']} real cells, one a thread, timed after compiling on this "
+            f"machine now; + {est['todo_chunks']} commit(s) x {est['commit_s'] * 1e3:.3g} ms, "
+            f"timed in memory; {how})")
+    lines.append("nothing written (dry run)")
+    return lines

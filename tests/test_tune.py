@@ -59,13 +59,13 @@ def _tune_linear(omega, k, table):
 
 
 def _check_linear(result, rpm, bg, bound):
-    assert result.stop_reason == ["converged"], result.reason
+    assert result.stop_reason == "converged", result.reason
     # small waves indeed: the precession stays within a few degrees of upright
     run = __import__("gyrowave").simulate(result.config).summary
     assert run["precession_max"] - math.pi / 2 < 0.07
-    assert result.trustworthy[0]
+    assert result.trustworthy
     # >= 98 % of the limit; above 100 % by at most the finite window's ripple (0.5 %)
-    assert 0.98 * bound <= result.mean_power[0] <= 1.005 * bound
+    assert 0.98 * bound <= result.mean_power <= 1.005 * bound
     assert abs(result["pto.damping"] / bg - 1) < 0.03
     assert abs(result["flywheel.spin_rpm"] / rpm - 1) < 0.03
 
@@ -85,7 +85,7 @@ def linear_free(table):
 def test_linear_theory_one_case(linear_free):
     result, rpm, bg, bound, _, _ = linear_free
     _check_linear(result, rpm, bg, bound)
-    assert result.iterations[0] > 3  # it had to travel
+    assert result.iterations > 3  # it had to travel
 
 
 def test_warm_up_compiles_what_the_tune_calls(table):
@@ -102,7 +102,7 @@ def test_warm_up_compiles_what_the_tune_calls(table):
     assert cached() == before + 1
     result = tune(cfg, tune=LINEAR_BOUNDS, settings={"iterations": 2})
     assert cached() == before + 1
-    assert np.isfinite(result.mean_power[0])
+    assert np.isfinite(result.mean_power)
 
 
 @pytest.mark.slow
@@ -150,9 +150,10 @@ def test_limits_and_settings_refused():
     with pytest.raises(ConfigError, match="tune.iterations"):
         TuneSettings.from_mapping({"iterations": 2.5})
     assert TuneSettings.from_mapping({"iterations": 7}).iterations == 7
-    with pytest.raises(ConfigError, match="outside --tune"):
+    # from Python the messages name the keyword arguments (the CLI's: tests/test_api.py)
+    with pytest.raises(ConfigError, match=r"outside tune\['pto.damping'\] = \(1, 10\)"):
         tune(None, tune=["pto.damping=1:10"])  # the default 0.3 N m s lies outside
-    with pytest.raises(ConfigError, match="--limit peak_power: given 2 times"):
+    with pytest.raises(ConfigError, match=r"limits \(peak_power\): given 2 times"):
         tune(None, tune=["pto.damping=0.1:10"], limits=["peak_power<=200", "peak_power>=1"])
 
 
@@ -253,9 +254,9 @@ def test_rms_and_mean_optima_part_when_nonlinear(table):
     runs = {}
     for objective in ("mean_power", "rms_power"):
         r = tune(start, tune=LINEAR_BOUNDS, objective=objective, settings={"iterations": 60})
-        assert r.stop_reason == ["converged"] and r.trustworthy[0], r.reason
+        assert r.stop_reason == "converged" and r.trustworthy, r.reason
         runs[objective] = (r, simulate(r.config).summary)
-        assert r.objective[0] == pytest.approx(runs[objective][1][objective], rel=1e-12)
+        assert r.objective == pytest.approx(runs[objective][1][objective], rel=1e-12)
     (rm, sm), (rr, sr) = runs["mean_power"], runs["rms_power"]
     assert sm["precession_max"] - math.pi / 2 > 0.5  # nonlinear indeed
     assert abs(sm["rms_power"] / sm["mean_power"] / math.sqrt(1.5) - 1) > 0.01
@@ -429,7 +430,7 @@ def test_from_cube_refuses_contradictions(tmp_path):
         tune(None, ["wave.omega=4.0"], **kw)
     with pytest.raises(ConfigError, match="cube axis wave.omega is neither tuned"):
         tune(None, ["wave.amplitude=0.1"], **kw)  # agrees; but omega is left open
-    with pytest.raises(ConfigError, match="--per pto.inertia: not an axis"):
+    with pytest.raises(ConfigError, match="per='pto.inertia': not an axis"):
         tune(None, per="pto.inertia", **kw)
     # agreeing: the cube's own file, its [sweep] section ignored; a slice of omega. Gets
     # past every check to the cells, which this empty cube has not computed.
@@ -446,11 +447,11 @@ def test_from_cube_beats_best_cell_confirmed_by_simulate(small_cube):
     c = cube.read(path)
     best_cell = np.nanmax(c["data"]["mean_power"][1])  # omega = 4.76 slice
     result = tune(toml, ["wave.omega=4.76"], tune=CUBE_BOUNDS, source=path)
-    assert result.cube_best[0] == best_cell
-    assert result.mean_power[0] >= best_cell
+    assert result.cube_best == best_cell
+    assert result.mean_power >= best_cell
     run = simulate(result.config)
-    assert run.summary["mean_power"] == pytest.approx(result.mean_power[0], rel=1e-12)
-    assert result.converged[0], result.stop_reason
+    assert run.summary["mean_power"] == pytest.approx(result.mean_power, rel=1e-12)
+    assert result.converged, result.stop_reason
 
 
 @pytest.mark.slow
@@ -486,7 +487,7 @@ def test_limits_binding_and_not(linear_free):
     limit = 0.6 * unlimited["peak_power"]
     bound = tune(cfg, tune=LINEAR_BOUNDS, limits=[f"peak_power<={limit}"],
                  settings={"iterations": 60})
-    assert bound.limits_met[0] and bound.converged[0], bound.stop_reason
+    assert bound.limits_met and bound.converged, bound.stop_reason
     run = simulate(bound.config).summary
     assert run["peak_power"] <= 1.01 * limit
     assert run["peak_power"] >= 0.95 * limit  # it binds: the optimum sits at the limit
@@ -495,8 +496,8 @@ def test_limits_binding_and_not(linear_free):
     # rad below it, and a pitch limit of 1 rad, are far away
     loose = tune(cfg, tune=LINEAR_BOUNDS, limits=["pitch_amplitude<=1.0", "precession_min>=0.5"],
                  settings={"iterations": 60})
-    assert loose.limit_values["pitch_amplitude"][0] < 0.1
-    assert loose.limit_values["precession_min"][0] > 1.5
+    assert loose.limit_values["pitch_amplitude"] < 0.1
+    assert loose.limit_values["precession_min"] > 1.5
     for key in LINEAR_BOUNDS:
         assert loose[key] == pytest.approx(free[key], rel=1e-6)
 
@@ -522,14 +523,14 @@ def test_lower_limit_binds(linear_free):
     for start, stop_reason in ((cfg, "converged"), (on_bound, "bound")):
         if start is on_bound:
             free = tune(start, tune=LINEAR_BOUNDS, settings={"iterations": 60})
-            assert free.stop_reason == ["bound"] and free["flywheel.spin_rpm"] > 39990
+            assert free.stop_reason == "bound" and free["flywheel.spin_rpm"] > 39990
             unlimited = simulate(free.config).summary
             assert math.pi / 2 - unlimited["precession_min"] > 1.5 * x  # the stop cuts in
         bound = tune(start, tune=LINEAR_BOUNDS, limits=[f"precession_min>={stop!r}"],
                      settings={"iterations": 60})
-        assert bound.limits_met[0] and bound.stop_reason == [stop_reason], bound.stop_reason
+        assert bound.limits_met and bound.stop_reason == stop_reason, bound.stop_reason
         run = simulate(bound.config).summary
-        assert bound.limit_values["precession_min"][0] == run["precession_min"]
+        assert bound.limit_values["precession_min"] == run["precession_min"]
         assert stop <= run["precession_min"] <= stop + 0.01 * x
         assert run["mean_power"] < 0.99 * unlimited["mean_power"]
 
@@ -550,19 +551,19 @@ def test_roughness_check_fires_on_a_rough_case():
                          "pto.damping=0.06", "flywheel.spin_rpm=35000"],
                   tune=bounds, limits=["pitch_amplitude<=0.01"],
                   settings={"iterations": 2, "check_every": 1})
-    assert not result.trustworthy[0]
-    assert result.stop_reason == ["untrustworthy gradient"]
-    assert "noisy" in result.reason[0] or "disagrees" in result.reason[0]
+    assert not result.trustworthy
+    assert result.stop_reason == "untrustworthy gradient"
+    assert "noisy" in result.reason or "disagrees" in result.reason
     assert "UNTRUSTWORTHY" in result.summary_line()
-    h, stopped = result.history, result.iterations[0] - 1  # the row where it stopped
+    h, stopped = result.history, result.iterations - 1  # the row where it stopped
     assert h["objective"].shape[0] > stopped + 2  # rounds without a step followed
     for key, (lo, hi) in bounds.items():
         assert lo <= result[key] <= hi
         np.testing.assert_array_equal(h[key][stopped:, 0, 0], result[key])
-    np.testing.assert_array_equal(h["objective"][stopped:, 0, 0], result.objective[0])
-    assert result.objective[0] > 0
-    assert result.limit_values["pitch_amplitude"][0] > 0.1
-    assert not result.limits_met[0] and "LIMITS NOT MET" in result.summary_line()
+    np.testing.assert_array_equal(h["objective"][stopped:, 0, 0], result.objective)
+    assert result.objective > 0
+    assert result.limit_values["pitch_amplitude"] > 0.1
+    assert not result.limits_met and "LIMITS NOT MET" in result.summary_line()
 
 
 @pytest.mark.slow
@@ -580,3 +581,151 @@ def test_adaptive_solver_gradient_forward_mode():
     fp, fm = (simulate(None, [*sets, f"pto.damping={1.0 + s}"]).summary["mean_power"]
               for s in (h, -h))
     assert g == pytest.approx((fp - fm) / (2 * h), rel=1e-5)
+
+
+# ---------------------------------------------------------------- issue 16: limits, bounds,
+# stated waves
+
+
+def _cube_arrays(path, *keys):
+    """cube datasets with failed cells (status not ok) as NaN, as numpy arrays."""
+    from gyrowave import cube
+    from gyrowave.solve import STATUS_OK
+
+    c = cube.read(path)
+    ok = c["data"]["status"] == STATUS_OK
+    return c, [np.where(ok, np.asarray(c["data"][k], dtype=float), np.nan) for k in keys]
+
+
+def test_limit_never_worse_than_the_best_feasible_cell(cube3):
+    """Issue 16 point 3. A peak-power limit that the cube's best cell at 4.76 rad/s misses
+    (half its peak) while other cells there meet it: the tuner, given few iterations, must
+    still return at every frequency a point that meets the limit (as gyrowave simulate
+    measures it) with at least the best feasible cell's power -- it used to start from the
+    infeasible best cell and end on it, or on a bound, missing the limit. A key on a bound
+    is reported exactly on it and named; each frequency's line says what the limit reads;
+    the schedule figure draws the limit and the best *feasible* cell."""
+    from conftest import TUNE_BOUNDS
+
+    from gyrowave.plots.tuning import schedule
+    from gyrowave.run import simulate
+    from gyrowave.tuner import BOUND_MARGIN
+
+    c, (mean, peak) = _cube_arrays(cube3, "mean_power", "peak_power")
+    best = np.unravel_index(np.nanargmax(mean[1]), mean[1].shape)
+    limit = float(0.5 * peak[1][best])
+    feasible = np.where(peak <= limit * 1.01, mean, np.nan)  # "met to 1 %"
+    assert np.all(np.isfinite(feasible).any(axis=(1, 2)))  # a feasible cell everywhere
+    assert np.nanmax(feasible[1]) < mean[1][best]  # the best cell is not one
+    result = tune(None, tune=TUNE_BOUNDS, source=cube3, per="wave.omega",
+                  limits=[f"peak_power<={limit!r}"],
+                  settings={"iterations": 3, "limit_rounds": 2})
+    best_feasible = np.nanmax(feasible, axis=(1, 2))
+    np.testing.assert_array_equal(result.cube_best, best_feasible)
+    assert all(result.limits_met), result.lines()
+    assert np.all(result.objective >= best_feasible), (result.objective, best_feasible)
+    lines = result.lines()
+    on_bound = 0
+    for g, cfg in enumerate(result.configs):
+        run = simulate(cfg).summary
+        assert run["peak_power"] <= 1.01 * limit, (g, run["peak_power"], limit)
+        assert run["mean_power"] == pytest.approx(result.mean_power[g], rel=1e-9)
+        assert run["peak_power"] == pytest.approx(result.limit_values["peak_power"][g],
+                                                  rel=1e-9)
+        line = lines[1 + g]
+        assert line.lstrip().startswith(f"wave.omega = {c['axes']['wave.omega'][g]:g} rad/s")
+        assert f"peak_power {run['peak_power']:.4g} W (<= {limit!r} met" in line
+        for t in result.tuned:
+            x = float(result.values[t.key][g])
+            assert t.lo <= x <= t.hi
+            s = float(t.unit_coordinate(x))
+            if s < BOUND_MARGIN or s > 1 - BOUND_MARGIN:  # reported on the bound, exactly
+                bound = t.lo if s < 0.5 else t.hi
+                assert x == bound, (t.key, x)
+                side = "lower" if s < 0.5 else "upper"
+                assert f"{t.key} {x:.5g} (at its {side} bound {bound:g})" in line
+                on_bound += 1
+            else:
+                assert f"{t.key} {x:.5g}" in line
+                assert f"{t.key} {x:.5g} (at its" not in line
+    assert on_bound  # the unlimited frequency's spin sits on 40 000 rpm
+    fig = schedule(result)
+    power = fig.axes[len(result.tuned)]
+    labels = {ln.get_label(): ln for ln in power.get_lines()}
+    assert f"limit peak power <= {limit:.4g} W" in labels
+    assert np.all(np.asarray(labels[f"limit peak power <= {limit:.4g} W"].get_ydata()) == limit)
+    np.testing.assert_array_equal(labels["tuned peak power"].get_ydata(),
+                                  result.limit_values["peak_power"])
+    np.testing.assert_array_equal(labels["best feasible cube cell (mean power)"].get_ydata(),
+                                  best_feasible)
+    # a value that misses the limit is named, with what the limit read there
+    import dataclasses
+
+    over = 1.5 * limit
+    missed = dataclasses.replace(result, limits_met=np.array([True, False]),
+                                 limit_values={"peak_power": np.array([0.5 * limit, over])})
+    assert (f"; limits missed at wave.omega = 4.76 (peak_power {over:.4g} W misses <= "
+            f"{limit!r}) [LIMITS NOT MET]") in missed.summary_line()
+    assert missed.lines()[2].endswith("[LIMIT NOT MET]")
+    assert "[LIMIT NOT MET]" not in missed.lines()[1]
+
+
+def test_bounds_map_exactly():
+    """A key put on its bound (u = +-ON_BOUND_U) is the bound to the last bit, for log and
+    linear keys alike: exp(log LOW + 1 (log HIGH - log LOW)) and LOW + (HIGH - LOW) miss
+    HIGH by an ulp below it, where the clip did not catch them (40 000 rpm read 39 999.96
+    where a start on the bound sat START_MARGIN inside it)."""
+    from gyrowave.tuner import ON_BOUND_U, Tuned
+
+    bounds = [(0.1, 10.0, True), (0.3, 7.0, True), (1e-3, 10.0, True), (0.7, 3.1, False),
+              (5000.0, 40000.0, False), (0.1, 0.7, False)]
+    for lo, hi, log in bounds:
+        t = Tuned("pto.damping", "pto_damping", lo, hi, log)
+        assert float(t.to_physical(ON_BOUND_U)) == hi, (lo, hi)
+        assert float(t.to_physical(-ON_BOUND_U)) == lo, (lo, hi)
+        assert t.describe_bound(hi) == f"at its upper bound {hi:g}"
+        assert t.describe_bound(float(np.nextafter(hi, 0))) == ""
+
+
+def test_schedule_over_stated_periods(tmp_path):
+    """Issue 16 point 4. A cube swept over wave.period, with wave.height an axis of one value
+    (fixed without --set), feeds a schedule --per wave.period: the model reads omega = 2 pi
+    / T, each line and the record state the wave as given (T beside omega, H), every tuned
+    power at least the cube's best cell at that period and equal to gyrowave simulate's at
+    the result. A point tune from a slice says T and H beside omega in its summary line."""
+    from conftest import SHORT_RUN, TUNE_BOUNDS
+
+    import gyrowave
+    from gyrowave.run import simulate
+    from gyrowave.tuner_record import read
+
+    path = tmp_path / "periods.h5"
+    periods = [2.0, 1.32]
+    gyrowave.sweep(axes={"wave.period": periods, "wave.height": [0.3],
+                         "pto.damping": [0.3, 3.0], "flywheel.spin_rpm": [20000.0, 40000.0]},
+                   out=path, overrides=SHORT_RUN, progress=False)
+    _, (mean,) = _cube_arrays(path, "mean_power")
+    best = np.nanmax(mean, axis=(1, 2, 3))
+    result = tune(None, tune=TUNE_BOUNDS, source=path, per="wave.period",
+                  settings={"iterations": 2, "starts": 1})
+    assert result.per[0] == "wave.period"
+    np.testing.assert_array_equal(result.per[1], periods)
+    lines = result.lines()
+    for g, period in enumerate(periods):
+        w = result.configs[g].wave
+        assert (w.period, w.height) == (period, 0.3)
+        assert w.omega == 2 * math.pi / period and w.amplitude == 0.15
+        assert lines[1 + g].lstrip().startswith(
+            f"wave.period = {period:g} s (omega {2 * math.pi / period:.4g} rad/s, H = 0.3 m): ")
+        assert result.mean_power[g] >= best[g]
+        assert simulate(result.configs[g]).summary["mean_power"] == pytest.approx(
+            result.mean_power[g], rel=1e-9)
+    result.to_hdf5(tmp_path / "s.h5")
+    rec = read(tmp_path / "s.h5")
+    np.testing.assert_array_equal(rec["data"]["wave.period"], periods)
+    with h5py.File(tmp_path / "s.h5") as f:
+        assert f["wave.period"].attrs["units"] == "s"
+        assert list(f["mean_power"].dims[0].keys()) == ["wave.period"]
+    point = tune(None, ["wave.period=2"], tune=TUNE_BOUNDS, source=path,
+                 settings={"iterations": 1, "starts": 1})
+    assert f" at omega {math.pi:.4g} rad/s (T = 2 s), H = 0.3 m: " in point.summary_line()
