@@ -354,12 +354,15 @@ def test_excitation_moment_against_the_regular_wave_and_the_table(table):
     exc = rc.excitation_coefficients(table, grid)
     t = np.linspace(0.0, 17.0, 41)
     got = np.asarray(rc.excitation_moment(r, exc, t))
-    # independent: numpy's interpolation of the table's complex X5 (module docstring of
-    # gyrowave.hydro.table), then the regular-wave moment of each component, summed
+    # independent: scipy's not-a-knot spline of the table's complex X5 (the interpolant of
+    # gyrowave.hydro.table's module docstring), then the regular-wave moment of each
+    # component, summed
+    from scipy.interpolate import CubicSpline
+
     cols = table.to_columns()
     x5 = cols["excitation_amplitude"] * np.exp(1j * cols["excitation_phase"])
-    x5_k = (np.interp(grid.omega, cols["omega"], x5.real)
-            + 1j * np.interp(grid.omega, cols["omega"], x5.imag))
+    x5_k = (CubicSpline(cols["omega"], x5.real)(grid.omega)
+            + 1j * CubicSpline(cols["omega"], x5.imag)(grid.omega))
     a, phi = np.asarray(r.amplitude), np.asarray(r.phase)
     want = np.zeros_like(t)
     for k in range(grid.components):
