@@ -162,7 +162,11 @@ def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
                                "pto.damping": plane["pto.damping"],
                                "flywheel.spin_rpm": [COUPLING_RPM]})
         cubes = {"conservative": cons_plane, **{k: open_cube(v) for k, v in planes.items()}}
-        figures.append(draw.submit(_draw, plots.coupling, out / "coupling.png", cubes))
+        full = float(cons["mean_power"].sel({"flywheel.spin_rpm": COUPLING_RPM}).max())
+        note = (f"every other ω and B_g of {cube_path.name}'s {COUPLING_RPM:g} rpm plane: its "
+                f"best cell, {full:.3g} W, lies between these cells")
+        figures.append(draw.submit(_draw, plots.coupling, out / "coupling.png", cubes,
+                                   note=note))
 
     sched = scheduled.result()
     warmed.result()  # done before the schedule began; raises what it raised, if anything

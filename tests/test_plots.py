@@ -46,15 +46,31 @@ def test_power_map_draws_the_cube(cube3):
     assert len(stars) == 1
     assert stars[0].get_xdata()[0] == ds["wave.omega"].values[i[0]]
     assert stars[0].get_ydata()[0] == ds["pto.damping"].values[i[1]]
-    # cells whose window has not settled (|transient_share| > 1 %) are dotted, one dot each
+    # cells whose window has not settled (|transient_share| > 1 %) are hatched, each cell
+    # once, its rectangle spanning the cell; the legend names the mark and its count
     order = ("flywheel.spin_rpm", "pto.damping", "wave.omega")
     share = ds["transient_share"].transpose(*order).values
     mean = ds["mean_power"].transpose(*order).values
     with np.errstate(invalid="ignore"):
         expected = np.isfinite(mean) & (np.abs(share) > 0.01)
     np.testing.assert_array_equal(fig.gyrowave_data["not_settled"], expected)
-    dots = sum(len(ln.get_xdata()) for ax in axes for ln in ax.lines if ln.get_marker() == ".")
-    assert dots == expected.sum()
+    for k in range(2):
+        hatched = [c for c in axes[k].collections if hasattr(c, "gyrowave_cells")]
+        marked = np.zeros(expected[k].shape, bool)
+        for c in hatched:
+            assert c.get_hatch() == plots.maps.CELL_MARKS["not_settled"]["hatch"]
+            marked[c.gyrowave_cells] = True
+            for path, (j, i) in zip(c.get_paths(), zip(*c.gyrowave_cells, strict=True),
+                                    strict=True):
+                box = path.get_extents(c.get_transform() - axes[k].transData)
+                assert box.x0 < ds["wave.omega"].values[i] < box.x1
+                assert box.y0 < ds["pto.damping"].values[j] < box.y1
+        np.testing.assert_array_equal(marked, expected[k])
+    texts = [t.get_text() for lg in (*fig.legends, *(a.get_legend() for a in axes))
+             if lg is not None for t in lg.get_texts()]
+    if expected.any():
+        assert f"not settled (|transient share| > 1%): {expected.sum()} of {expected.size} " \
+               "cells" in texts, texts
     # the last panel: best power per omega and the absorption limit
     best, bound = axes[2].lines[0], axes[2].lines[1]
     np.testing.assert_array_equal(best.get_ydata(),
@@ -151,7 +167,7 @@ def test_coupling_draws_each_reading_on_one_grid(tmp_path):
         expected = cubes[name]["mean_power"].transpose("pto.damping", "wave.omega").values
         np.testing.assert_array_equal(np.asarray(mesh.get_array()).reshape(2, 2), expected)
     share = next(m for ax in fig.axes for m in _meshes(ax)
-                 if ax.get_title("left").startswith("energy the published"))
+                 if ax.get_title("left").startswith("published (eq. 9)\ncreated"))
     np.testing.assert_array_equal(np.asarray(share.get_array()).reshape(2, 2),
                                   cubes["published"]["energy_residual"].transpose(
                                       "pto.damping", "wave.omega").values)
@@ -397,3 +413,202 @@ def test_axis_labels_carry_units():
     assert style.label("wave.omega") == "wave frequency ω [rad/s]"  # the reader's name
     assert style.label("auv.length") == f"auv.length [{key_info('auv.length')['unit']}]"
     assert key_info("auv.length")["unit"] == "m"
+
+
+# --- layout: every figure the package draws is readable -----------------------------------
+
+READER_PX = 800  # a notebook cell's width; the README shows figures at ~900 px
+MIN_TEXT_PX = 7.0  # the smallest text, at READER_PX, in pixels (its font size)
+MAX_ASPECT = 3.0
+TOL_PX = 1.0  # boxes touching within a pixel do not overlap
+
+
+def _drawn_ticklabels(axis):
+    """The tick labels the axis draws (those of ticks inside its view), with text."""
+    labels = []
+    for tick in axis._update_ticks():
+        labels += [t for t in (tick.label1, tick.label2) if t.get_visible() and t.get_text()]
+    return labels
+
+
+def _text_boxes(fig, renderer):
+    """(name, display bbox, font size [pt]) of every text the figure draws: titles, axis
+    labels, offset texts, drawn tick labels, annotations, colorbar labels (colorbars are
+    axes) and legends (each legend one box)."""
+    boxes = []
+
+    def add(name, artist):
+        if not artist.get_visible() or (hasattr(artist, "get_text")
+                                         and not artist.get_text().strip()):
+            return
+        bb = artist.get_window_extent(renderer)
+        if bb.width > 0 and bb.height > 0:
+            size = (artist.get_fontsize() if hasattr(artist, "get_fontsize")
+                    else min(t.get_fontsize() for t in artist.get_texts()))
+            boxes.append((name, bb, size))
+
+    for t in fig.texts:  # the suptitle among them
+        add(f"figure text {t.get_text()!r}", t)
+    for legend in fig.legends:
+        add("figure legend", legend)
+    for i, ax in enumerate(fig.axes):
+        if not ax.get_visible():
+            continue
+        for t in (ax.title, ax._left_title, ax._right_title):
+            add(f"axes {i} title {t.get_text()!r}", t)
+        for axis, w in ((ax.xaxis, "x"), (ax.yaxis, "y")):
+            add(f"axes {i} {w} label {axis.label.get_text()!r}", axis.label)
+            add(f"axes {i} {w} offset text {axis.offsetText.get_text()!r}", axis.offsetText)
+            for t in _drawn_ticklabels(axis):
+                add(f"axes {i} {w} tick {t.get_text()!r}", t)
+        for t in ax.texts:
+            add(f"axes {i} text {t.get_text()!r}", t)
+        if ax.get_legend() is not None:
+            add(f"axes {i} legend", ax.get_legend())
+    return boxes
+
+
+def _legend_on_data(fig, renderer):
+    """Legends that cover a line's points or segments inside their axes."""
+    found = []
+    for i, ax in enumerate(fig.axes):
+        legend = ax.get_legend()
+        if legend is None or not ax.get_visible():
+            continue
+        box, frame = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
+        for line in ax.lines:
+            if not line.get_visible():
+                continue
+            path = line.get_transform().transform_path(line.get_path())
+            v = path.vertices
+            inside = ((v[:, 0] > box.x0) & (v[:, 0] < box.x1) & (v[:, 1] > box.y0)
+                      & (v[:, 1] < box.y1) & (v[:, 0] >= frame.x0) & (v[:, 0] <= frame.x1)
+                      & (v[:, 1] >= frame.y0) & (v[:, 1] <= frame.y1))
+            hit = bool(inside.any())
+            if not hit and line.get_linestyle() not in ("None", "", " "):
+                hit = path.intersects_bbox(box, filled=False)
+            if hit:
+                found.append(f"axes {i} legend covers the line {line.get_label()!r}")
+    return found
+
+
+def layout_problems(fig) -> list[str]:
+    """What makes ``fig`` unreadable: two text boxes that overlap, text outside the figure,
+    a legend on a line, a figure wider than 3:1, text under MIN_TEXT_PX at READER_PX wide.
+    Drawn with Agg at the notebook's 100 dpi in gyrowave's style (an empty list: none)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from gyrowave.plots import style
+
+    with style.style():
+        fig.set_dpi(100)
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        width, height = fig.bbox.width, fig.bbox.height
+        problems = []
+        if width > MAX_ASPECT * height:
+            problems.append(f"figure {width:.0f} x {height:.0f} px is wider than 3:1")
+        boxes = _text_boxes(fig, renderer)
+        for name, bb, size in boxes:
+            if (bb.x0 < -TOL_PX or bb.y0 < -TOL_PX or bb.x1 > width + TOL_PX
+                    or bb.y1 > height + TOL_PX):
+                problems.append(f"{name} leaves the figure")
+        smallest = min(size for _, _, size in boxes)
+        px = smallest / 72 * fig.dpi * READER_PX / width
+        if px < MIN_TEXT_PX:
+            problems.append(f"{smallest:g} pt text is {px:.1f} px high at {READER_PX} px wide"
+                            f" ({width / fig.dpi:.1f} in)")
+        for k, (n1, b1, _) in enumerate(boxes):
+            for n2, b2, _ in boxes[k + 1:]:
+                if (min(b1.x1, b2.x1) - max(b1.x0, b2.x0) > TOL_PX
+                        and min(b1.y1, b2.y1) - max(b1.y0, b2.y0) > TOL_PX):
+                    problems.append(f"{n1} overlaps {n2}")
+        return problems + _legend_on_data(fig, renderer)
+
+
+def test_layout_check_finds_what_it_looks_for():
+    """The checker itself: each defect it names, on a figure made to have it."""
+    from gyrowave.plots import style
+
+    fig, axes = style.figure(1, 2, width=4.0, height=3.0)
+    assert layout_problems(fig) == []
+    axes[0, 0].set_title("a title far too long for its panel, running over the next one")
+    axes[0, 1].set_title("the next one", loc="left")
+    axes[0, 0].plot([0, 1], [0, 1], label="diagonal")
+    axes[0, 0].legend(loc="center")
+    problems = layout_problems(fig)
+    assert any("overlaps" in p and "the next one" in p for p in problems), problems
+    assert any("legend covers the line 'diagonal'" in p for p in problems), problems
+    fig, _ = style.figure(1, 1, width=3.0, height=2.0)
+    fig.suptitle("a suptitle that is much wider than the little figure it names")
+    assert any("leaves the figure" in p for p in layout_problems(fig))
+    fig, _ = style.figure(1, 6, width=19.0, height=3.5)
+    problems = layout_problems(fig)
+    assert any("wider than 3:1" in p for p in problems), problems
+    assert any("px high at 800 px wide" in p for p in problems), problems
+
+
+@pytest.fixture(scope="module")
+def reading_cubes():
+    """Every reading swept on one small grid (3 x 3 cells, short runs, 40 000 rpm)."""
+    grid = {"wave.omega": [3.0, 4.0, 4.76], "pto.damping": {"start": 0.3, "stop": 3.0,
+                                                              "num": 3, "spacing": "log"}}
+    return {c: gyrowave.sweep(None, grid, overrides={**SHORT, "simulation.coupling": c,
+                                                     "flywheel.spin_rpm": 40000.0},
+                              progress=False)
+            for c in key_info("simulation.coupling")["choices"]}
+
+
+def _eight_spins(cube3):
+    """cube3 on the paper grid's eight spins (nearest values repeated): its panel count."""
+    ds = gyrowave.open_cube(cube3)
+    return ds.reindex({"flywheel.spin_rpm": np.linspace(5000.0, 40000.0, 8)},
+                      method="nearest")
+
+
+def _figures(name, request):
+    """The figures of CLI figure ``name`` drawn as the README, the demo and the notebooks
+    draw them, on the test fixtures' small inputs."""
+    get = request.getfixturevalue
+    if name == "hydro":
+        return [plots.hydro()]
+    if name == "verification":
+        return [plots.verification(overrides=SHORT, omegas=[2.0, 4.76, 7.0])]
+    if name == "convergence":
+        return [plots.convergence(overrides=SHORT, substeps=(2, 3, 12), rtols=(1e-6, 1e-10),
+                                  solvers=("exprk4", "tsit5"))]
+    if name == "precession":
+        return [plots.precession(overrides=SHORT, spins=[10000.0, 20000.0, 30000.0])]
+    if name == "response":
+        run = get("run_file")
+        three = {style_name: run for style_name in ("energy-consistent", "published (eq. 9)",
+                                                    "literal reading of eq. 9")}
+        return [plots.response([run]), plots.response(three), plots.response(overrides=SHORT)]
+    if name == "power-map":
+        cube3 = get("cube3")
+        one = gyrowave.open_cube(cube3).isel({"flywheel.spin_rpm": 1}, drop=True)
+        return [plots.power_map(cube3), plots.power_map(one, "rms_power"),
+                plots.power_map(_eight_spins(cube3))]
+    if name == "low-frequency":
+        return [plots.low_frequency(overrides=SHORT, dampings=(0.1, 1.0),
+                                    spectrum_dampings=[0.1, 1.0, 3.0])]
+    if name == "coupling":
+        return [plots.coupling(get("reading_cubes"))]
+    if name == "tune":
+        records = get("tune_records")
+        return [plots.tune(records["point"], get("cube3")),
+                plots.tune(records["point"], get("cube3"), keys=("pto.damping",))]
+    if name == "schedule":
+        return [plots.schedule(get("tune_records")["schedule"])]
+    raise AssertionError(f"no layout case for the figure {name!r}: add one")
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow)
+                                  if n == "convergence" else n for n in plots.FIGURES])
+def test_every_figure_is_readable(name, request):
+    """No two text boxes overlap, no text leaves the figure, no legend sits on a line, no
+    figure is wider than 3:1, and its smallest text is >= 7 px at a notebook's 800 px."""
+    for fig in _figures(name, request):
+        problems = layout_problems(fig)
+        assert problems == [], f"{name}: " + "\n".join(problems)

@@ -68,12 +68,108 @@ def _cmap(name):
     return cm.with_extremes(bad="0.78", under=cm(0.0))
 
 
+def draw_cells(ax, xs, ys, values, **kw):
+    """``values`` (len(ys), len(xs)) as cells centred on ``xs``, ``ys``, each axis log where
+    :func:`style.scale_axis` says so (the one helper of every map). Returns the QuadMesh."""
+    logx = style.scale_axis(ax, "x", xs)
+    logy = style.scale_axis(ax, "y", ys)
+    mesh = ax.pcolormesh(style.cell_edges(xs, logx), style.cell_edges(ys, logy),
+                         np.ma.masked_invalid(values), shading="flat", **kw)
+    ax.grid(False)
+    return mesh
+
+
+# How flagged cells are marked on a map, by flag: a hatch over the cell (light, so the
+# colour under it still reads) and the legend's words. A new flag (a cell status) adds an
+# entry with its own hatch; :func:`_cell_flags` computes the masks.
+CELL_MARKS = {
+    "not_settled": dict(hatch="//////", color="0.15", alpha=0.55),
+}
+
+
+def _cell_flags(sel, order, values, panels) -> dict:
+    """Flag -> (mask shaped like ``values``, legend label) of the cells each flag marks."""
+    flags = {}
+    if "transient_share" in sel:  # section 4: the window has not settled
+        from ..solve import TRANSIENT_FLAG
+
+        share = sel["transient_share"].transpose(*order).values
+        share = share if panels else share[None]
+        with np.errstate(invalid="ignore"):
+            mask = np.isfinite(values) & (np.abs(share) > TRANSIENT_FLAG)
+        flags["not_settled"] = (mask, f"not settled (|transient share| > {TRANSIENT_FLAG:.0%})")
+    return flags
+
+
+def mark_cells(ax, xs, ys, mask, hatch: str, color, alpha: float = 1.0):
+    """Hatch the cells of ``mask`` (len(ys), len(xs)) on a map drawn by :func:`draw_cells`:
+    one rectangle per cell, no outline, so adjacent cells read as one hatched region.
+    Returns the PatchCollection (None when no cell is marked)."""
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    if not np.any(mask):
+        return None
+    xe = style.cell_edges(xs, ax.get_xscale() == "log")
+    ye = style.cell_edges(ys, ax.get_yscale() == "log")
+    jy, jx = np.nonzero(mask)
+    cells = [Rectangle((xe[i], ye[j]), xe[i + 1] - xe[i], ye[j + 1] - ye[j])
+             for j, i in zip(jy, jx, strict=True)]
+    patches = PatchCollection(cells, facecolor="none", edgecolor="none", hatch=hatch,
+                              linewidth=0.0, zorder=2)
+    patches.set_hatchcolor(color)
+    patches.set_hatch_linewidth(0.5)
+    patches.set_alpha(alpha)
+    ax.add_collection(patches, autolim=False)
+    patches.gyrowave_cells = (jy, jx)
+    return patches
+
+
+def _mark_handle(style_kw, label):
+    from matplotlib.patches import Patch
+
+    h = Patch(facecolor="0.93", edgecolor="0.5", hatch=style_kw["hatch"], linewidth=0.5,
+              label=label)
+    h.set_hatchcolor(style_kw["color"])
+    return h
+
+
+def _map_legend_handles(contour: bool, star: bool, flags: dict) -> list:
+    import matplotlib.patheffects as pe
+    from matplotlib.lines import Line2D
+
+    handles = []
+    if star:
+        handles.append(Line2D([], [], marker="*", ms=10, mfc="w", mec="k", ls="",
+                              label="best cell"))
+    if contour:
+        handles.append(Line2D([], [], color="w", lw=1.2, label="10 % of the absorption limit",
+                              path_effects=[pe.withStroke(linewidth=2.4, foreground="0.35")]))
+    for name, (mask, label) in flags.items():
+        if mask.any():
+            handles.append(_mark_handle(CELL_MARKS[name],
+                                        f"{label}: {int(mask.sum())} of {mask.size} cells"))
+    return handles
+
+
+def _grid_shape(panels: int, max_cols: int = 3) -> tuple[int, int]:
+    """Rows and columns for ``panels`` panels, at most ``max_cols`` wide, the fewest empty
+    slots (a wider grid on a tie)."""
+    if panels <= max_cols:
+        return 1, panels
+    cols = min(range(max_cols, 1, -1), key=lambda c: (-panels) % c)
+    return -(-panels // cols), cols
+
+
 def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
               y: str | None = None, panels: str | None = None):
     """``metric`` (mean_power or rms_power, [W]) over two axes of any cube with two or more,
     one panel per value of a third; the best cell is starred; white lines: where the power
-    reaches 10 % of the absorption limit; failed cells grey. A last panel gives the best
-    power over y (and the panels) at each x against the absorption limit there.
+    reaches 10 % of the absorption limit; flagged cells hatched (:data:`CELL_MARKS`: not
+    settled, |transient_share| above the flag), each mark named in the legend with its
+    count; failed cells grey. A last panel gives the best power over y (and the panels) at
+    each x against the absorption limit there. An axis is drawn log where its values are
+    positive and log-spaced or span more than a decade (:func:`style.scale_axis`).
 
     ``cube``: a path or an :func:`gyrowave.open_cube` Dataset. Returns a matplotlib Figure.
     """
@@ -90,19 +186,14 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     ratio = (sel["mean_power"] / sel["power_bound"]).transpose(*order)
     values = da.values if panels else da.values[None]
     ratios = ratio.values if panels else ratio.values[None]
-    unsettled = np.zeros(values.shape, bool)  # |transient_share| > 1 %: dotted (section 4)
-    if "transient_share" in sel:
-        from ..solve import TRANSIENT_FLAG
-
-        share = sel["transient_share"].transpose(*order).values
-        share = share if panels else share[None]
-        with np.errstate(invalid="ignore"):
-            unsettled = np.isfinite(values) & (np.abs(share) > TRANSIENT_FLAG)
+    flags = _cell_flags(sel, order, values, panels)
     pvals = sel[panels].values if panels else [None]
     n = len(pvals)
-    cols = min(4, n + 1)
-    rows = -(-(n + 1) // cols)
-    fig, axes = style.figure(rows, cols, width=3.0 * cols + 0.8, height=2.7 * rows + 0.6)
+    rows, cols = _grid_shape(n + 1)
+    spare = rows * cols - (n + 1)  # empty slots: the first holds the legend
+    width = 3.0 * cols + 0.9 if cols > 1 else 4.6
+    fig, axes = style.figure(rows, cols, width=width,
+                             height=2.5 * rows + (1.0 if spare == 0 else 0.55) + 0.15)
     norm, cmap = _norm(values), _cmap(style.POWER_CMAP)
     xs, ys = sel[x].values, sel[y].values
     finite = np.isfinite(values)
@@ -110,31 +201,27 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
         if finite.any() else None
     mesh = None
     flat = list(axes.flat)
+    contoured = False
     for k, ax in enumerate(flat[:n]):
         if k:  # one x and y axis for every panel, labelled at the outer edges only
             ax.sharex(flat[0])
             ax.sharey(flat[0])
-        mesh = ax.pcolormesh(xs, ys, np.ma.masked_invalid(values[k]), norm=norm, cmap=cmap,
-                             shading="nearest")
-        ax.grid(False)
+        mesh = draw_cells(ax, xs, ys, values[k], norm=norm, cmap=cmap)
         r = ratios[k]
         if np.nanmax(np.where(np.isfinite(r), r, 0)) > 0.1 and min(r.shape) > 1:
             ax.contour(xs, ys, r, levels=[0.1], colors="w", linewidths=0.9)
-        if unsettled[k].any():
-            jy, jx = np.nonzero(unsettled[k])
-            ax.plot(xs[jx], ys[jy], ".", ms=1.5, color="0.15", alpha=0.6, ls="")
+            contoured = True
+        for name, (mask, _) in flags.items():
+            mark_cells(ax, xs, ys, mask[k], **CELL_MARKS[name])
         if best is not None and best[0] == k:
-            ax.plot(xs[best[2]], ys[best[1]], marker="*", ms=11, mfc="w", mec="k", ls="")
-        if style.is_geometric(ys):
-            ax.set_yscale("log")
-        if style.is_geometric(xs):
-            ax.set_xscale("log")
+            ax.plot(xs[best[2]], ys[best[1]], marker="*", ms=11, mfc="w", mec="k", ls="",
+                    label="best cell")
         title = ""
         if panels:
             name, _, unit = style.label(panels).partition(" [")
             title = f"{name} = {pvals[k]:g} {unit.rstrip(']')}".rstrip()
         ax.set_title(title, loc="left")
-        if k + cols >= n:  # no panel below
+        if k + cols >= n:  # no map panel below
             ax.set_xlabel(style.label(x))
         else:
             ax.tick_params(labelbottom=False)
@@ -149,28 +236,52 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
         (sel["power_bound"].transpose(*order).values if panels
          else sel["power_bound"].transpose(*order).values[None]), values.shape), np.nan),
         axis=(0, 1))
-    ax.semilogy(xs, best_x, "o-", ms=3, color=style.COLORS[0], label=f"best {metric}")
+    ax.semilogy(xs, best_x, "o-", ms=3, color=style.COLORS[0],
+                label=f"best {metric.replace('_', ' ')}")
     ax.semilogy(xs, bound_x, "--", color="k", lw=1, label="absorption limit")
+    style.scale_axis(ax, "x", xs)
     ax.set(xlabel=style.label(x), ylabel="power [W]")
     ax.set_title(f"best over {y.split('.')[-1]}" + (f" and {panels.split('.')[-1]}"
                                                     if panels else ""), loc="left")
-    ax.legend(loc="lower right")
-    for extra in flat[n + 1:]:
-        extra.set_visible(False)
+    _legend_off_lines(ax, best_x, bound_x)
+    handles = _map_legend_handles(contoured, best is not None, flags)
+    if spare:
+        for extra in flat[n + 2:]:
+            extra.set_visible(False)
+        slot = flat[n + 1]
+        slot.axis("off")
+        if handles:
+            slot.legend(handles=handles, loc="center left", frameon=False,
+                        title="on the maps", alignment="left")
+    elif handles:
+        fig.legend(handles=handles, loc="outside lower center", ncols=min(3, len(handles)),
+                   frameon=False)
     where = ""
     if best is not None:
         b = values[best]
-        where = (f"; best {b:.3g} W at {x} = {xs[best[2]]:.3g}, {y} = {ys[best[1]]:.3g}"
+        where = (f"best {b:.3g} W at {x} = {xs[best[2]]:.3g}, {y} = {ys[best[1]]:.3g}"
                  + (f", {panels} = {pvals[best[0]]:g}" if panels else ""))
     held = "".join(f", {d} = {float(sel[d].values):g}" for d in fixed)
     coupling = _coupling_of(ds)
     fig.suptitle(f"{metric.replace('_', ' ')}, {style.coupling_name(coupling)}"
-                 f" coupling{held}; white: 10 % of the absorption limit"
-                 + ("; dots: not settled (|transient share| > 1 %)" if unsettled.any() else "")
-                 + f"\n{where[2:]}")
+                 f" coupling{held}" + (f"\n{where}" if where else ""))
     fig.gyrowave_data = dict(x=x, y=y, panels=panels, fixed=fixed, values=values,
-                             not_settled=unsettled)
+                             **{name: mask for name, (mask, _) in flags.items()})
+    fig.gyrowave_data.setdefault("not_settled", np.zeros(values.shape, bool))
     return fig
+
+
+def _legend_off_lines(ax, *curves):
+    """A legend of ``ax``'s lines where they leave room: the top when the curves keep to
+    the lower half of a log axis, else below them, else a decade of headroom is added."""
+    lo = np.nanmin([np.nanmin(c) for c in curves])
+    hi = np.nanmax([np.nanmax(c) for c in curves])
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo > 0):
+        ax.legend(loc="best")
+        return
+    span = np.log10(hi / lo)
+    ax.set_ylim(lo / 10 ** (0.05 * span), hi * 10 ** (0.45 * span + 0.3))
+    ax.legend(loc="upper right")
 
 
 def _coupling_of(ds) -> str:
@@ -201,15 +312,37 @@ def coupling_cubes(config=None, overrides=None, couplings=None, **settings) -> d
                          **settings) for c in couplings}
 
 
-def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"):
-    """The readings of the gyroscopic coupling side by side on the same grid: ``metric`` [W]
-    for each (one colour scale), the share of the dissipated energy that a non-conservative
-    coupling creates (``energy_residual``), and the best power over B_g against ω beside the
-    absorption limit, which no passive absorber exceeds. Returns a matplotlib Figure.
+ROUNDOFF_MARGIN = 10.0  # created energy within this many integration errors is none
+
+
+def _integration_error(g, cons=None) -> float:
+    """The largest integration error [-] of a reading's plane: the solver's own audit
+    (``integration_error``, the energy balance with the coupling's work included), else the
+    energy-consistent reading's residual, which creates nothing by construction."""
+    for src, var in ((g, "integration_error"), (cons, "energy_residual")):
+        if src is not None and var in src:
+            v = np.abs(src[var].values)
+            if np.isfinite(v).any():
+                return float(np.nanmax(v))
+    return 0.0
+
+
+def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power", *,
+             note: str | None = None):
+    """The readings of the gyroscopic coupling on the same grid: ``metric`` [W] for each
+    (top row, one colour scale; each titled with the best cell of this grid), the share of
+    the dissipated energy that each non-conservative coupling creates (``energy_residual``,
+    one linear colour scale from zero; a reading whose share stays within ROUNDOFF_MARGIN
+    times the grid's largest integration error is titled as creating none, to round-off),
+    and the best power over B_g against ω beside the absorption limit, which no passive
+    absorber exceeds. Returns a matplotlib Figure.
 
     ``cubes``: coupling -> cube path or Dataset (2-D over ω x B_g, or sliced by the best
-    cell along further axes); None sweeps them (:func:`coupling_cubes`).
+    cell along further axes); None sweeps them (:func:`coupling_cubes`). ``note``: a line
+    under the title on where the grid comes from (the demo: a coarser plane of its grid).
     """
+    from matplotlib.colors import Normalize
+
     from ..config import ConfigError
 
     if cubes is None:
@@ -237,37 +370,56 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
             raise ConfigError(f"coupling: the {name} cube is on another grid; sweep every "
                               "reading on the same axes")
     others = [r for r in readings if r != "conservative"]
-    ncols = len(readings) + len(others) + 1
-    fig, axes = style.figure(1, ncols, width=3.2 * ncols + 0.6, height=3.5)
+    ncols = max(len(readings), len(others) + 1)
+    fig = style.bare_figure(width=3.1 * ncols + 0.9, height=6.9)
+    top, bottom = fig.subfigures(2, 1, height_ratios=(1.0, 1.08))
+    with style.style():
+        maps = top.subplots(1, len(readings), squeeze=False, sharex=True, sharey=True)[0]
+        lower = bottom.subplots(1, len(others) + 1, squeeze=False)[0]
     norm = _norm(np.concatenate([g[metric].values.ravel() for g, _, _ in grids.values()]))
     cmap = _cmap(style.POWER_CMAP)
     mesh = None
     for k, name in enumerate(readings):
         g, x, y = grids[name]
-        ax = axes[0, k]
-        mesh = ax.pcolormesh(g[x].values, g[y].values, np.ma.masked_invalid(g[metric].values),
-                             norm=norm, cmap=cmap, shading="nearest")
-        ax.grid(False)
-        if style.is_geometric(g[y].values):
-            ax.set_yscale("log")
-        ax.set(xlabel=style.label(x), ylabel=style.label(y))
-        ax.set_title(f"{style.coupling_name(name)}: max "
-                     f"{np.nanmax(g[metric].values):.3g} W", loc="left")
-    fig.colorbar(mesh, ax=axes[0, :len(readings)], label=style.label(metric), shrink=0.9,
-                 extend="min")
+        ax = maps[k]
+        mesh = draw_cells(ax, g[x].values, g[y].values, g[metric].values, norm=norm, cmap=cmap)
+        ax.set_xlabel(style.label(x))
+        if k:
+            ax.tick_params(labelleft=False)
+        else:
+            ax.set_ylabel(style.label(y))
+        ax.set_title(f"{style.coupling_name(name)}\nbest cell {np.nanmax(g[metric].values):.3g} W",
+                     loc="left")
+    top.colorbar(mesh, ax=maps, label=style.label(metric), shrink=0.9, extend="min")
+    cons = grids.get("conservative", (None,))[0]
+    shares = {name: grids[name][0]["energy_residual"].values for name in others}
+    finite = np.concatenate([v[np.isfinite(v)] for v in shares.values()] or [np.zeros(1)])
+    lo, hi = min(0.0, float(finite.min(initial=0.0))), max(0.0, float(finite.max(initial=0.0)))
+    share_norm = Normalize(lo, hi if hi > lo else lo + 1.0)  # the physical scale: from zero
+    m = None
     for j, name in enumerate(others):
         g, x, y = grids[name]
-        ax = axes[0, len(readings) + j]
-        share = g["energy_residual"].values
-        m = ax.pcolormesh(g[x].values, g[y].values, np.ma.masked_invalid(share),
-                          cmap=_cmap(style.RATIO_CMAP), shading="nearest")
-        ax.grid(False)
-        if style.is_geometric(g[y].values):
-            ax.set_yscale("log")
-        fig.colorbar(m, ax=ax, label="created / dissipated energy [-]")
-        ax.set(xlabel=style.label(x), ylabel=style.label(y))
-        ax.set_title(f"energy the {name} coupling creates", loc="left")
-    ax = axes[0, -1]
+        ax = lower[j]
+        if j:
+            ax.sharex(lower[0])
+            ax.sharey(lower[0])
+            ax.tick_params(labelleft=False)
+        else:
+            ax.set_ylabel(style.label(y))
+        share = shares[name]
+        m = draw_cells(ax, g[x].values, g[y].values, share, norm=share_norm,
+                       cmap=_cmap(style.RATIO_CMAP))
+        ax.set_xlabel(style.label(x))
+        size = float(np.nanmax(np.abs(share))) if np.isfinite(share).any() else 0.0
+        if size <= ROUNDOFF_MARGIN * _integration_error(g, cons):
+            ax.set_title(f"{style.coupling_name(name)}\ncreated: none (round-off, "
+                         f"{size:.0e})", loc="left")
+        else:
+            ax.set_title(f"{style.coupling_name(name)}\ncreated: up to {size:.2g} × "
+                         "dissipated", loc="left")
+    bottom.colorbar(m, ax=lower[:len(others)], label="created / dissipated energy [-]",
+                    shrink=0.9)
+    ax = lower[-1]
     for k, name in enumerate(readings):
         g, x, y = grids[name]
         ax.semilogy(g[x].values, np.nanmax(g[metric].values, axis=0),
@@ -277,9 +429,11 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
     g, x, y = grids[readings[0]]
     ax.semilogy(g[x].values, np.nanmax(g["power_bound"].values, axis=0), color="k", lw=1,
                 ls=":", label="absorption limit")
-    ax.set(xlabel=style.label(x), ylabel=f"best {style.label(metric)} over B_g")
-    ax.set_title("against the absorption limit", loc="left")
-    ax.legend(loc="lower right")
+    style.scale_axis(ax, "x", g[x].values)
+    ax.set(xlabel=style.label(x), ylabel=f"best {metric.replace('_', ' ')} over B_g [W]")
+    ax.set_title("best over B_g, beside\nthe absorption limit", loc="left")
+    fig.legend(handles=ax.get_lines(), loc="outside lower center", ncols=len(readings) + 1,
+               frameon=False, title="right panel: best over B_g", title_fontsize=8)
     c0 = next(iter(cubes.values()))
     spin = ""
     if "flywheel.spin_rpm" in g.coords:
@@ -288,6 +442,8 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
         from ..config import config_from_toml
 
         spin = f", {config_from_toml(c0.attrs['config']).flywheel.spin_rpm:g} rpm"
-    fig.suptitle(f"The readings of the gyroscopic coupling on one grid{spin}")
+    cells = f"{g.sizes[x]} ω × {g.sizes[y]} B_g cells"
+    fig.suptitle(f"The readings of the gyroscopic coupling on one grid of {cells}{spin}"
+                 + (f"\n{note}" if note else ""))
     fig.gyrowave_data = {name: g for name, (g, _, _) in grids.items()}
     return fig

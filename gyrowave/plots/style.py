@@ -114,6 +114,12 @@ def figure(nrows: int = 1, ncols: int = 1, *, width: float = 7.5, height: float 
     return fig, axes
 
 
+def bare_figure(width: float = 7.5, height: float = 4.0):
+    """A new Figure without axes (constrained layout, gyrowave's style), for subfigures."""
+    with style():
+        return GyrowaveFigure(figsize=(width, height), layout="constrained")
+
+
 def is_geometric(values) -> bool:
     """True if ``values`` are positive and log-spaced (then the axis is drawn on a log scale)."""
     v = np.asarray(values, dtype=float)
@@ -121,6 +127,57 @@ def is_geometric(values) -> bool:
         return False
     d = np.diff(np.log(v))
     return bool(np.allclose(d, d[0], rtol=1e-6))
+
+
+LOG_SPAN = 10.0  # an axis of positive values spanning more than this ratio is drawn log
+VALUE_TICKS = 6  # a log axis of at most this many values is ticked at its values
+
+
+def is_log_axis(values, spacing: str | None = None) -> bool:
+    """Whether an axis of ``values`` is drawn on a log scale: ``spacing`` "log" (a sweep
+    spec's) says yes and "linear" no; else yes when the values are positive and either
+    log-spaced or spanning more than a decade (a list [0.3, 1, 3, 10] too)."""
+    if spacing in ("log", "linear"):
+        return spacing == "log"
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size < 2 or np.any(v <= 0):
+        return False
+    return is_geometric(v) or bool(v.max() > LOG_SPAN * v.min())
+
+
+def scale_axis(ax, which: str, values, spacing: str | None = None) -> bool:
+    """Draw ``ax``'s ``which`` ("x" or "y") axis log where :func:`is_log_axis` says so, its
+    ticks labelled in plain numbers (0.3, 1, 10; at the values themselves when there are
+    at most VALUE_TICKS); the one helper of every map's axes. Returns whether it is log."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, LogLocator, NullFormatter
+
+    if not is_log_axis(values, spacing):
+        return False
+    axis = ax.xaxis if which == "x" else ax.yaxis
+    (ax.set_xscale if which == "x" else ax.set_yscale)("log")
+    v = np.unique(np.asarray(values, dtype=float))
+    if v.size <= VALUE_TICKS:
+        axis.set_major_locator(FixedLocator(v))
+    elif v.max() < 100 * v.min():  # under two decades: 1, 2, 5 of each
+        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:.3g}"))
+    axis.set_minor_formatter(NullFormatter())
+    return True
+
+
+def cell_edges(values, log: bool) -> np.ndarray:
+    """Edges of the cells centred on sorted ``values`` (n + 1): midpoints, geometric on a
+    log axis, so each cell spans half-way to its neighbours as the axis draws them."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 1:
+        return v[0] * np.array([0.9, 1.1]) if log or v[0] else np.array([-0.5, 0.5])
+    if log:
+        lv = np.log(v)
+        mid = 0.5 * (lv[1:] + lv[:-1])
+        return np.exp(np.concatenate([[2 * lv[0] - mid[0]], mid, [2 * lv[-1] - mid[-1]]]))
+    mid = 0.5 * (v[1:] + v[:-1])
+    return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
 
 
 def check_out(out: str | Path) -> Path:
