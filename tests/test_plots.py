@@ -468,8 +468,17 @@ def _text_boxes(fig, renderer):
     return boxes
 
 
+def _is_guide(line) -> bool:
+    """An unlabelled axhline / axvline (a reference mark such as 90°, not data)."""
+    import matplotlib.transforms as mtrans
+
+    return (line.get_label().startswith("_")
+            and isinstance(line.get_transform(), mtrans.BlendedGenericTransform))
+
+
 def _legend_on_data(fig, renderer):
-    """Legends that cover a line's points or segments inside their axes."""
+    """Legends that cover a line's points or segments inside their axes (unlabelled guide
+    lines across the whole axes excepted)."""
     found = []
     for i, ax in enumerate(fig.axes):
         legend = ax.get_legend()
@@ -477,7 +486,7 @@ def _legend_on_data(fig, renderer):
             continue
         box, frame = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
         for line in ax.lines:
-            if not line.get_visible():
+            if not line.get_visible() or _is_guide(line):
                 continue
             path = line.get_transform().transform_path(line.get_path())
             v = path.vertices

@@ -56,6 +56,8 @@ def convergence(config=None, overrides=None, *, substeps=(2, 3, 6, 12, 24),
                             [dev(by_solver[s]["mean_power"], j) for s in solvers], **kw)
         axes[1, 0].loglog(rtols, [dev(by_rtol[r]["mean_power"], j) for r in rtols], **kw)
     ylabel = "|mean power / reference − 1| [-]"
+    style.scale_axis(axes[0, 0], "x", [dt / n for n in substeps], "log")  # ticks at the steps
+    style.scale_axis(axes[1, 0], "x", rtols, "log")
     axes[0, 0].set(xlabel="exprk4 step h = dt / substeps [s]", ylabel=ylabel,
                    title="(a) step")
     axes[0, 1].set_xticks(range(len(solvers)), solvers)
@@ -63,7 +65,7 @@ def convergence(config=None, overrides=None, *, substeps=(2, 3, 6, 12, 24),
                    title="(b) integrator")
     axes[1, 0].set(xlabel="tsit5 relative tolerance rtol [-]", ylabel=ylabel,
                    title="(c) tolerance")
-    axes[0, 0].legend()
+    style.legend(axes[0, 0])
     ax = axes[1, 1]
     finest = by_rtol[min(rtols)]
     t = finest["t"]
@@ -71,7 +73,7 @@ def convergence(config=None, overrides=None, *, substeps=(2, 3, 6, 12, 24),
                           - finest["precession"][1]))
     name = style.coupling_name(cfg.simulation.coupling)
     ax.semilogy(t, np.maximum(d, 1e-12), color=style.COLORS[0],
-                label=f"{name}: exprk4 − tsit5 {min(rtols):g} (max {d.max():.1e}°)")
+                label=f"{name} (max {d.max():.1e}°)")
     diffs = {cfg.simulation.coupling: float(d.max())}
     pub = cfg.replace(**{"simulation.coupling": "published", "simulation.substeps": 0})
     one = {"flywheel.spin_rpm": np.array([NONLINEAR_RPM])}
@@ -81,15 +83,16 @@ def convergence(config=None, overrides=None, *, substeps=(2, 3, 6, 12, 24),
     dp = np.abs(np.degrees(a["precession"][0] - b["precession"][0]))
     diffs["published"] = float(dp.max())
     ax.semilogy(t, np.maximum(dp, 1e-12), color=style.COLORS[1], ls="--",
-                label=f"{style.coupling_name('published')}: same pair (max {dp.max():.1e}°)")
+                label=f"{style.coupling_name('published')} (max {dp.max():.1e}°)")
     ax.set(xlabel=style.label("t"), ylabel="precession difference [deg]",
-           title=f"(d) sensitivity at {NONLINEAR_RPM:g} rpm")
-    ax.legend(loc="lower right")
+           title=f"(d) exprk4 − tsit5 {min(rtols):g} at {NONLINEAR_RPM:g} rpm")
+    style.legend(ax)
     for a in axes.flat:
         a.set_title(a.get_title(), loc="left")
         a.set_title("")
     fig.suptitle(f"Numerical convergence at ω = {cfg.wave.omega:.3g} rad/s, "
                  f"B_g = {cfg.pto.damping:g} N m s ({cfg.simulation.coupling})")
+    style.clear_legends(fig)
     fig.gyrowave_data = dict(by_step={n: r["mean_power"] for n, r in by_step.items()},
                              by_solver={s: r["mean_power"] for s, r in by_solver.items()},
                              by_rtol={r: v["mean_power"] for r, v in by_rtol.items()},

@@ -47,7 +47,7 @@ def precession(config=None, overrides=None, *, spins=None, phase_spins=(20000.0,
         ax.axvline(y, color="0.6", lw=0.6, ls=":")
     ax.set(xlabel=style.label("precession"), ylabel=style.label("precession_rate"))
     _finish(ax, f"(a) phase plots (t ≥ {t0:g} s)")
-    ax.legend(loc="upper right")
+    style.legend(ax)
     ax = axes[0, 1]
     keep = freq <= 4 * cfg.wave.omega
     rows = np.isin(all_spins, spins)
@@ -67,6 +67,7 @@ def precession(config=None, overrides=None, *, spins=None, phase_spins=(20000.0,
     _finish(ax, "(b) frequency content (ticks: ω, 3ω)")
     fig.suptitle(f"Precession over spin rates, ω = {cfg.wave.omega:g} rad/s, B_g = "
                  f"{cfg.pto.damping:g} N m s ({style.coupling_name(cfg.simulation.coupling)})")
+    style.clear_legends(fig)
     fig.gyrowave_data = dict(spins=all_spins, precession=res["precession"], freq=freq,
                              amplitude=amp)
     return fig
@@ -143,7 +144,7 @@ def response(runs_in=None, config=None, overrides=None, *, periods: float = 4.0)
         bound = d["summary"].get("power_bound", np.nan)
         ax_p.axhline(mean, color="0.3", lw=0.8, ls="--", label=f"mean {mean:.3g} W")
         ax_p.set(ylabel=style.label("power"))
-        ax_p.legend(loc="upper right")
+        style.legend(ax_p)
         _finish(ax_b, f"{label}: last {periods:g} periods")
         _finish(ax_p, f"mean {mean:.3g} W, absorption limit {bound:.3g} W")
         t0 = c.simulation.average_from
@@ -165,9 +166,10 @@ def response(runs_in=None, config=None, overrides=None, *, periods: float = 4.0)
     spec_w.set_ylabel("power amplitude [W]")
     _finish(spec_p, "precession spectrum (dotted: ω, 3ω)")
     _finish(spec_w, "power spectrum (dotted: 2ω, 4ω)")
-    spec_p.legend(loc="upper right")
+    style.legend(spec_p)
     fig.suptitle(f"Precession and PTO power, ω = {first.wave.omega:.3g} rad/s, "
                  f"a = {first.wave.amplitude:g} m")
+    style.clear_legends(fig)
     fig.gyrowave_data = data
     return fig
 

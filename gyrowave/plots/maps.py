@@ -68,11 +68,13 @@ def _cmap(name):
     return cm.with_extremes(bad="0.78", under=cm(0.0))
 
 
-def draw_cells(ax, xs, ys, values, **kw):
+def draw_cells(ax, xs, ys, values, *, xspacing: str | None = None,
+               yspacing: str | None = None, **kw):
     """``values`` (len(ys), len(xs)) as cells centred on ``xs``, ``ys``, each axis log where
-    :func:`style.scale_axis` says so (the one helper of every map). Returns the QuadMesh."""
-    logx = style.scale_axis(ax, "x", xs)
-    logy = style.scale_axis(ax, "y", ys)
+    :func:`style.scale_axis` says so (``xspacing``/``yspacing``: a spec's "log" or
+    "linear"); the one helper of every map. Returns the QuadMesh."""
+    logx = style.scale_axis(ax, "x", xs, xspacing)
+    logy = style.scale_axis(ax, "y", ys, yspacing)
     mesh = ax.pcolormesh(style.cell_edges(xs, logx), style.cell_edges(ys, logy),
                          np.ma.masked_invalid(values), shading="flat", **kw)
     ax.grid(False)
@@ -192,8 +194,9 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     rows, cols = _grid_shape(n + 1)
     spare = rows * cols - (n + 1)  # empty slots: the first holds the legend
     width = 3.0 * cols + 0.9 if cols > 1 else 4.6
-    fig, axes = style.figure(rows, cols, width=width,
-                             height=2.5 * rows + (1.0 if spare == 0 else 0.55) + 0.15)
+    legend_cols = 3 if cols >= 3 else 1  # the legend under the maps where no slot is spare
+    height = 2.5 * rows + 0.7 + (0 if spare else 0.22 * -(-3 // legend_cols))
+    fig, axes = style.figure(rows, cols, width=width, height=height)
     norm, cmap = _norm(values), _cmap(style.POWER_CMAP)
     xs, ys = sel[x].values, sel[y].values
     finite = np.isfinite(values)
@@ -229,7 +232,7 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
             ax.set_ylabel(style.label(y))
         else:
             ax.tick_params(labelleft=False)
-    fig.colorbar(mesh, ax=flat[:n], label=style.label(metric), shrink=0.9, extend="min")
+    style.colorbar(fig, mesh, ax=flat[:n], label=style.label(metric), shrink=0.9, extend="min")
     ax = flat[n]
     best_x = np.nanmax(np.where(finite, values, np.nan), axis=(0, 1))
     bound_x = np.nanmax(np.where(np.isfinite(values), np.broadcast_to(
@@ -239,11 +242,11 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     ax.semilogy(xs, best_x, "o-", ms=3, color=style.COLORS[0],
                 label=f"best {metric.replace('_', ' ')}")
     ax.semilogy(xs, bound_x, "--", color="k", lw=1, label="absorption limit")
-    style.scale_axis(ax, "x", xs)
+    ax.sharex(flat[0])  # the maps' x axis (its scale and ticks)
     ax.set(xlabel=style.label(x), ylabel="power [W]")
-    ax.set_title(f"best over {y.split('.')[-1]}" + (f" and {panels.split('.')[-1]}"
+    ax.set_title(f"best over {y.split('.')[-1]}" + (f"\nand {panels.split('.')[-1]}"
                                                     if panels else ""), loc="left")
-    _legend_off_lines(ax, best_x, bound_x)
+    style.legend(ax)
     handles = _map_legend_handles(contoured, best is not None, flags)
     if spare:
         for extra in flat[n + 2:]:
@@ -254,8 +257,8 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
             slot.legend(handles=handles, loc="center left", frameon=False,
                         title="on the maps", alignment="left")
     elif handles:
-        fig.legend(handles=handles, loc="outside lower center", ncols=min(3, len(handles)),
-                   frameon=False)
+        fig.legend(handles=handles, loc="outside lower center",
+                   ncols=min(legend_cols, len(handles)), frameon=False)
     where = ""
     if best is not None:
         b = values[best]
@@ -263,25 +266,13 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
                  + (f", {panels} = {pvals[best[0]]:g}" if panels else ""))
     held = "".join(f", {d} = {float(sel[d].values):g}" for d in fixed)
     coupling = _coupling_of(ds)
-    fig.suptitle(f"{metric.replace('_', ' ')}, {style.coupling_name(coupling)}"
-                 f" coupling{held}" + (f"\n{where}" if where else ""))
+    style.suptitle(fig, f"{metric.replace('_', ' ')}, {style.coupling_name(coupling)}"
+                   f" coupling{held}" + (f"\n{where}" if where else ""))
+    style.clear_legends(fig)
     fig.gyrowave_data = dict(x=x, y=y, panels=panels, fixed=fixed, values=values,
                              **{name: mask for name, (mask, _) in flags.items()})
     fig.gyrowave_data.setdefault("not_settled", np.zeros(values.shape, bool))
     return fig
-
-
-def _legend_off_lines(ax, *curves):
-    """A legend of ``ax``'s lines where they leave room: the top when the curves keep to
-    the lower half of a log axis, else below them, else a decade of headroom is added."""
-    lo = np.nanmin([np.nanmin(c) for c in curves])
-    hi = np.nanmax([np.nanmax(c) for c in curves])
-    if not (np.isfinite(lo) and np.isfinite(hi) and lo > 0):
-        ax.legend(loc="best")
-        return
-    span = np.log10(hi / lo)
-    ax.set_ylim(lo / 10 ** (0.05 * span), hi * 10 ** (0.45 * span + 0.3))
-    ax.legend(loc="upper right")
 
 
 def _coupling_of(ds) -> str:
@@ -390,7 +381,7 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
             ax.set_ylabel(style.label(y))
         ax.set_title(f"{style.coupling_name(name)}\nbest cell {np.nanmax(g[metric].values):.3g} W",
                      loc="left")
-    top.colorbar(mesh, ax=maps, label=style.label(metric), shrink=0.9, extend="min")
+    style.colorbar(top, mesh, ax=maps, label=style.label(metric), shrink=0.9, extend="min")
     cons = grids.get("conservative", (None,))[0]
     shares = {name: grids[name][0]["energy_residual"].values for name in others}
     finite = np.concatenate([v[np.isfinite(v)] for v in shares.values()] or [np.zeros(1)])
@@ -417,7 +408,7 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
         else:
             ax.set_title(f"{style.coupling_name(name)}\ncreated: up to {size:.2g} × "
                          "dissipated", loc="left")
-    bottom.colorbar(m, ax=lower[:len(others)], label="created / dissipated energy [-]",
+    style.colorbar(bottom, m, ax=lower[:len(others)], label="created / dissipated energy [-]",
                     shrink=0.9)
     ax = lower[-1]
     for k, name in enumerate(readings):
@@ -443,7 +434,7 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
 
         spin = f", {config_from_toml(c0.attrs['config']).flywheel.spin_rpm:g} rpm"
     cells = f"{g.sizes[x]} ω × {g.sizes[y]} B_g cells"
-    fig.suptitle(f"The readings of the gyroscopic coupling on one grid of {cells}{spin}"
-                 + (f"\n{note}" if note else ""))
+    style.suptitle(fig, f"The readings of the gyroscopic coupling on one grid of {cells}"
+                   f"{spin}" + (f"\n{note}" if note else ""))
     fig.gyrowave_data = {name: g for name, (g, _, _) in grids.items()}
     return fig

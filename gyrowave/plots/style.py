@@ -114,6 +114,55 @@ def figure(nrows: int = 1, ncols: int = 1, *, width: float = 7.5, height: float 
     return fig, axes
 
 
+LEGEND_PAD = 0.06  # of the axes height, between a legend and the data under it
+
+
+def legend(ax, loc: str = "upper right", **kw):
+    """A legend in the top of ``ax`` that stays off the data: :func:`clear_legends` (at the
+    end of the figure) raises the top of the y-axis until no line reaches under it."""
+    lg = ax.legend(loc=loc, **kw)
+    ax.gyrowave_clear_legend = True
+    return lg
+
+
+def clear_legends(fig) -> None:
+    """Give every :func:`legend` of ``fig`` its headroom: one draw measures each legend's
+    height against its axes, and the axis top is raised so that the data's highest point
+    sits LEGEND_PAD below the legend (in log space on a log axis)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    axes = [a for a in fig.axes if getattr(a, "gyrowave_clear_legend", False)]
+    if not axes:
+        return
+    with style():
+        canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        for ax in axes:
+            frac = min(0.75, ax.get_legend().get_window_extent(renderer).height
+                       / max(ax.bbox.height, 1.0) + LEGEND_PAD)
+            lo, hi = ax.get_ylim()
+            if ax.get_yscale() == "log":
+                llo, lhi = np.log10(lo), np.log10(hi)
+                ax.set_ylim(lo, 10 ** (llo + (lhi - llo) / (1 - frac)))
+            else:
+                ax.set_ylim(lo, lo + (hi - lo) / (1 - frac))
+
+
+CHARS_PER_INCH = 10  # of a suptitle (10.8 pt DejaVu Sans), with a margin
+
+
+def suptitle(fig, text: str, width: float | None = None):
+    """``fig.suptitle(text)`` with each line wrapped to the figure's ``width`` [in] (its
+    own by default), so no title runs off a narrow figure."""
+    import textwrap
+
+    width = width or fig.get_figwidth()
+    lines = [w for line in text.split("\n")
+             for w in textwrap.wrap(line, max(20, int(width * CHARS_PER_INCH)))]
+    return fig.suptitle("\n".join(lines))
+
+
 def bare_figure(width: float = 7.5, height: float = 4.0):
     """A new Figure without axes (constrained layout, gyrowave's style), for subfigures."""
     with style():
@@ -164,6 +213,24 @@ def scale_axis(ax, which: str, values, spacing: str | None = None) -> bool:
     axis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:.3g}"))
     axis.set_minor_formatter(NullFormatter())
     return True
+
+
+def colorbar(parent, mappable, **kw):
+    """``parent.colorbar(mappable, **kw)`` (a Figure or SubFigure), a log scale ticked as
+    :func:`scale_axis` ticks (plain numbers, minor ticks unlabelled, 1-2-5 under two
+    decades, so no two labels collide)."""
+    from matplotlib.colors import LogNorm
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    cb = parent.colorbar(mappable, **kw)
+    norm = mappable.norm
+    if isinstance(norm, LogNorm) and norm.vmin and norm.vmax:
+        axis = cb.ax.yaxis if cb.orientation == "vertical" else cb.ax.xaxis
+        axis.set_minor_formatter(NullFormatter())
+        if norm.vmax < 100 * norm.vmin:
+            axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:.3g}"))
+    return cb
 
 
 def cell_edges(values, log: bool) -> np.ndarray:

@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.ticker import MaxNLocator
 
 from . import style
-from .maps import _cmap, _dataset, _norm
+from .maps import _cmap, _dataset, _norm, draw_cells
 
 GRID_NUM = 9  # computed background: cells per tuned key, over its bounds
 LINE_NUM = 17  # ... with one tuned key
@@ -191,11 +191,11 @@ def tune(record, cube=None, overrides=None, metric: str | None = None, *,
     x = keys[0]
     if len(keys) == 2:
         y = keys[1]
-        mesh = ax.pcolormesh(bg[x].values, bg[y].values, np.ma.masked_invalid(bg.values),
-                             norm=_norm(bg.values), cmap=_cmap(style.POWER_CMAP),
-                             shading="nearest")
-        ax.grid(False)
-        fig.colorbar(mesh, ax=ax, label=style.label(metric), extend="min")
+        mesh = draw_cells(ax, bg[x].values, bg[y].values, bg.values, norm=_norm(bg.values),
+                          cmap=_cmap(style.POWER_CMAP),
+                          **{f"{w}spacing": "log" if tuned[k][2] else None
+                             for w, k in (("x", x), ("y", y))})
+        style.colorbar(fig, mesh, ax=ax, label=style.label(metric), extend="min")
         ys = paths[y]
         result_y = a[y]
     else:

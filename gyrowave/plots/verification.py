@@ -52,7 +52,7 @@ def verification(config=None, overrides=None, *, omegas=None, example_omega=EXAM
     ana_amp = np.degrees(np.abs(f / (c - m * omegas**2 + 1j * b * omegas)))
     exact_amp = np.degrees(0.5 * np.ptp(exact[:, window], axis=1))  # transient included
 
-    fig, axes = style.figure(1, 3, width=10.5, height=3.4)
+    fig, axes = style.figure(1, 3, width=10.5, height=3.9)
     ax = axes[0, 0]
     k = int(np.argmin(np.abs(omegas - example_omega)))
     ax.plot(t, np.degrees(res["pitch"][k]), color=style.COLORS[0], label="numerical")
@@ -63,8 +63,8 @@ def verification(config=None, overrides=None, *, omegas=None, example_omega=EXAM
     ax.set_xlim(0, min(t[-1], s.ramp + 6 * 2 * np.pi / omegas[k]))
     ax.set(xlabel=style.label("t"), ylabel=style.label("pitch"))
     ax.set_title("(a) time history", loc="left")
-    ax.legend(loc="upper left", title=f"ω = {omegas[k]:.3g} rad/s, ramp {s.ramp:g} s",
-              framealpha=0.9)
+    style.legend(ax, loc="upper left", title=f"ω = {omegas[k]:.3g} rad/s, ramp {s.ramp:g} s",
+                 alignment="left")
     ax = axes[0, 1]
     ax.plot(omegas, num_amp, "o", ms=3.5, color=style.COLORS[0], label="numerical")
     ax.plot(omegas, exact_amp, "x", ms=5, color=style.COLORS[1],
@@ -72,16 +72,17 @@ def verification(config=None, overrides=None, *, omegas=None, example_omega=EXAM
     ax.plot(omegas, ana_amp, "-", color="0.45", lw=0.9, label="steady |F/(C−Mω²+iBω)|")
     ax.set(xlabel=style.label("wave.omega"), ylabel="pitch amplitude [deg]")
     ax.set_title("(b) frequency response", loc="left")
-    ax.legend()
+    style.legend(ax)
     ax = axes[0, 2]
     ax.semilogy(omegas, np.maximum(1 - r2, 1e-16), "o-", ms=3.5, color=style.COLORS[2])
     ax.axhline(1e-4, color="0.4", ls="--", lw=0.8, label="R² = 0.9999 (paper's criterion)")
     ax.set(xlabel=style.label("wave.omega"), ylabel="1 − R², numerical vs exact [-]")
     ax.set_title(f"(c) 1 − R² (max {np.max(1 - r2):.1e})", loc="left")
-    ax.legend(loc="center left")
+    style.legend(ax, loc="upper left")
     fig.suptitle(f"Pitch without gyroscope: numerical ({res['settings'].solver}, "
                  f"dt = {s.dt:g} s, {s.duration:g} s) against the exact solution; "
                  f"amplitudes over t ≥ {s.average_from:g} s")
+    style.clear_legends(fig)
     fig.gyrowave_data = dict(omegas=omegas, r2=r2, numerical_amplitude=num_amp,
                              analytic_amplitude=ana_amp, exact_amplitude=exact_amp)
     return fig
