@@ -621,3 +621,54 @@ def test_every_figure_is_readable(name, request):
     for fig in _figures(name, request):
         problems = layout_problems(fig)
         assert problems == [], f"{name}: " + "\n".join(problems)
+
+
+def test_an_axis_is_log_when_positive_and_over_a_decade_or_log_spaced(cube3):
+    from gyrowave.plots import style
+
+    assert style.is_log_axis([0.3, 1.0, 3.0, 10.0])  # a list over a decade: log
+    assert style.is_log_axis(np.geomspace(0.3, 2.5, 4))  # log-spaced within a decade: log
+    assert not style.is_log_axis(np.linspace(0.88, 5.7, 50))  # 6.5x, evenly spaced
+    assert not style.is_log_axis([5000.0, 40000.0, 20000.0])  # 8x
+    assert not style.is_log_axis([-1.0, 1.0, 30.0])  # not positive
+    assert style.is_log_axis([1.0, 2.0], "log") and not style.is_log_axis([0.1, 10.0], "linear")
+    # a cube whose damping is the list [0.3, 1, 3, 10]: the map's y axis is log, ticked at
+    # the values, and each cell spans from the geometric midpoints to its neighbours
+    ds = gyrowave.open_cube(cube3)
+    ds = ds.reindex({"pto.damping": [0.3, 1.0, 3.0, 10.0]}, method="nearest")
+    ds = ds.assign_coords({"pto.damping": [0.3, 1.0, 3.0, 10.0]})
+    fig = plots.power_map(ds)
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "log" and ax.get_xscale() == "linear"
+    np.testing.assert_allclose(ax.get_yticks(), [0.3, 1.0, 3.0, 10.0])
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["0.3", "1", "3", "10"]
+    (mesh,) = _meshes(ax)
+    edges = mesh.get_coordinates()[:, 0, 1]
+    np.testing.assert_allclose(edges[1:-1], np.sqrt([0.3 * 1.0, 1.0 * 3.0, 3.0 * 10.0]))
+    assert layout_problems(fig) == []
+
+
+def test_coupling_scales_created_energy_from_zero(reading_cubes):
+    """The created-energy panels share one colour scale from zero to the largest share; a
+    reading within 10x the largest integration error is titled as creating none."""
+    fig = plots.coupling(reading_cubes, note="a note on the grid")
+    assert "a note on the grid" in fig._suptitle.get_text()
+    assert "3 ω × 3 B_g cells" in fig._suptitle.get_text()
+    panels = {ax.get_title("left").split("\n")[0]: ax for ax in fig.axes
+              if "\ncreated:" in ax.get_title("left")}
+    assert set(panels) == {"published (eq. 9)", "literal reading of eq. 9"}
+    pub = reading_cubes["published"]["energy_residual"].values
+    lit = reading_cubes["literal"]["energy_residual"].values
+    norms = [_meshes(ax)[0].norm for ax in panels.values()]
+    for norm in norms:
+        assert (norm.vmin, norm.vmax) == (min(0.0, pub.min(), lit.min()),
+                                          max(pub.max(), lit.max()))
+    # the literal coupling works no energy: its residual is the solver's integration error
+    err = np.abs(reading_cubes["literal"]["integration_error"].values).max()
+    assert np.abs(lit).max() <= 10 * err
+    assert "created: none (round-off" in panels["literal reading of eq. 9"].get_title("left")
+    assert f"up to {np.abs(pub).max():.2g}" in panels["published (eq. 9)"].get_title("left")
+    # the panels' best cells are the cubes' maxima
+    for k, name in enumerate(reading_cubes):
+        best = float(reading_cubes[name]["mean_power"].max())
+        assert fig.axes[k].get_title("left").endswith(f"best cell {best:.3g} W")
