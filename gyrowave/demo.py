@@ -163,8 +163,8 @@ def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
                                "flywheel.spin_rpm": [COUPLING_RPM]})
         cubes = {"conservative": cons_plane, **{k: open_cube(v) for k, v in planes.items()}}
         full = float(cons["mean_power"].sel({"flywheel.spin_rpm": COUPLING_RPM}).max())
-        note = (f"every other ω and B_g of {cube_path.name}'s {COUPLING_RPM:g} rpm plane: its "
-                f"best cell, {full:.3g} W, lies between these cells")
+        note = (f"every other ω and B_g of {cube_path.name} at {COUPLING_RPM:g} rpm (its best "
+                f"cell there, {full:.3g} W, lies between these)")
         figures.append(draw.submit(_draw, plots.coupling, out / "coupling.png", cubes,
                                    note=note))
 

@@ -243,6 +243,11 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
                 label=f"best {metric.replace('_', ' ')}")
     ax.semilogy(xs, bound_x, "--", color="k", lw=1, label="absorption limit")
     ax.sharex(flat[0])  # the maps' x axis (its scale and ticks)
+    if n % cols == cols - 1 and cols > 1:  # the last column: its y axis on the right, so the
+        ax.yaxis.tick_right()  # columns of maps keep even gaps
+        ax.yaxis.set_label_position("right")
+        ax.spines["right"].set_visible(True)
+        ax.spines["left"].set_visible(False)
     ax.set(xlabel=style.label(x), ylabel="power [W]")
     ax.set_title(f"best over {y.split('.')[-1]}" + (f"\nand {panels.split('.')[-1]}"
                                                     if panels else ""), loc="left")
