@@ -69,7 +69,7 @@ def test_power_map_draws_the_cube(cube3):
     texts = [t.get_text() for lg in (*fig.legends, *(a.get_legend() for a in axes))
              if lg is not None for t in lg.get_texts()]
     if expected.any():
-        assert f"not settled (|transient share| > 1%): {expected.sum()} of {expected.size} " \
+        assert f"not settled (|transient share| > 1%):\n{expected.sum()} of {expected.size} " \
                "cells" in texts, texts
     # the last panel: best power per omega and the absorption limit
     best, bound = axes[2].lines[0], axes[2].lines[1]
@@ -456,7 +456,7 @@ def _text_boxes(fig, renderer):
             continue
         for t in (ax.title, ax._left_title, ax._right_title):
             add(f"axes {i} title {t.get_text()!r}", t)
-        for axis, w in ((ax.xaxis, "x"), (ax.yaxis, "y")):
+        for axis, w in ((ax.xaxis, "x"), (ax.yaxis, "y")) if ax.axison else ():
             add(f"axes {i} {w} label {axis.label.get_text()!r}", axis.label)
             add(f"axes {i} {w} offset text {axis.offsetText.get_text()!r}", axis.offsetText)
             for t in _drawn_ticklabels(axis):
@@ -528,6 +528,15 @@ def layout_problems(fig) -> list[str]:
         if px < MIN_TEXT_PX:
             problems.append(f"{smallest:g} pt text is {px:.1f} px high at {READER_PX} px wide"
                             f" ({width / fig.dpi:.1f} in)")
+        frames = [(i, ax.bbox) for i, ax in enumerate(fig.axes)
+                  if ax.get_visible() and ax.axison]
+        for name, bb, _ in boxes:  # a legend or a title over another panel (or colorbar)
+            if " legend" in name or " title " in name or name.startswith("figure "):
+                own = int(name.split()[1]) if name.startswith("axes ") else None
+                for i, frame in frames:
+                    if i != own and (min(bb.x1, frame.x1) - max(bb.x0, frame.x0) > TOL_PX
+                                     and min(bb.y1, frame.y1) - max(bb.y0, frame.y0) > TOL_PX):
+                        problems.append(f"{name} overlaps the frame of axes {i}")
         for k, (n1, b1, _) in enumerate(boxes):
             for n2, b2, _ in boxes[k + 1:]:
                 if (min(b1.x1, b2.x1) - max(b1.x0, b2.x0) > TOL_PX
@@ -549,6 +558,10 @@ def test_layout_check_finds_what_it_looks_for():
     problems = layout_problems(fig)
     assert any("overlaps" in p and "the next one" in p for p in problems), problems
     assert any("legend covers the line 'diagonal'" in p for p in problems), problems
+    fig, axes = style.figure(1, 2, width=6.0, height=3.0)
+    axes[0, 0].plot([0, 1], [0, 1], label="a line with a label long enough to reach over")
+    axes[0, 0].legend(loc="center left", bbox_to_anchor=(0.9, 0.5)).set_in_layout(False)
+    assert any("legend overlaps the frame of axes 1" in p for p in layout_problems(fig))
     fig, _ = style.figure(1, 1, width=3.0, height=2.0)
     fig.suptitle("a suptitle that is much wider than the little figure it names")
     assert any("leaves the figure" in p for p in layout_problems(fig))
@@ -597,8 +610,9 @@ def _figures(name, request):
     if name == "power-map":
         cube3 = get("cube3")
         one = gyrowave.open_cube(cube3).isel({"flywheel.spin_rpm": 1}, drop=True)
+        four = _eight_spins(cube3).isel({"flywheel.spin_rpm": [0, 2, 5, 7]})  # a spare slot
         return [plots.power_map(cube3), plots.power_map(one, "rms_power"),
-                plots.power_map(_eight_spins(cube3))]
+                plots.power_map(_eight_spins(cube3)), plots.power_map(four)]
     if name == "low-frequency":
         return [plots.low_frequency(overrides=SHORT, dampings=(0.1, 1.0),
                                     spectrum_dampings=[0.1, 1.0, 3.0])]

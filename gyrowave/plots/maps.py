@@ -150,7 +150,7 @@ def _map_legend_handles(contour: bool, star: bool, flags: dict) -> list:
     for name, (mask, label) in flags.items():
         if mask.any():
             handles.append(_mark_handle(CELL_MARKS[name],
-                                        f"{label}: {int(mask.sum())} of {mask.size} cells"))
+                                        f"{label}:\n{int(mask.sum())} of {mask.size} cells"))
     return handles
 
 
@@ -192,10 +192,9 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     pvals = sel[panels].values if panels else [None]
     n = len(pvals)
     rows, cols = _grid_shape(n + 1)
-    spare = rows * cols - (n + 1)  # empty slots: the first holds the legend
     width = 3.0 * cols + 0.9 if cols > 1 else 4.6
-    legend_cols = 3 if cols >= 3 else 1  # the legend under the maps where no slot is spare
-    height = 2.5 * rows + 0.7 + (0 if spare else 0.22 * -(-3 // legend_cols))
+    legend_cols = 3 if cols >= 3 else 1  # the legend of the marks, under the maps
+    height = 2.5 * rows + 0.7 + 0.3 * -(-3 // legend_cols)
     fig, axes = style.figure(rows, cols, width=width, height=height)
     norm, cmap = _norm(values), _cmap(style.POWER_CMAP)
     xs, ys = sel[x].values, sel[y].values
@@ -233,6 +232,12 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
         else:
             ax.tick_params(labelleft=False)
     style.colorbar(fig, mesh, ax=flat[:n], label=style.label(metric), shrink=0.9, extend="min")
+    if rows * cols > n + 1:  # no empty slot: the last panel spans the rest of its row
+        grid = flat[n].get_gridspec()
+        for extra in flat[n:]:
+            extra.remove()
+        with style.style():
+            flat[n] = fig.add_subplot(grid[rows - 1, n % cols:])
     ax = flat[n]
     best_x = np.nanmax(np.where(finite, values, np.nan), axis=(0, 1))
     bound_x = np.nanmax(np.where(np.isfinite(values), np.broadcast_to(
@@ -243,8 +248,8 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
                 label=f"best {metric.replace('_', ' ')}")
     ax.semilogy(xs, bound_x, "--", color="k", lw=1, label="absorption limit")
     ax.sharex(flat[0])  # the maps' x axis (its scale and ticks)
-    if n % cols == cols - 1 and cols > 1:  # the last column: its y axis on the right, so the
-        ax.yaxis.tick_right()  # columns of maps keep even gaps
+    if cols > 1:  # it ends in the last column: its y axis on the right, so the columns of
+        ax.yaxis.tick_right()  # maps keep even gaps
         ax.yaxis.set_label_position("right")
         ax.spines["right"].set_visible(True)
         ax.spines["left"].set_visible(False)
@@ -253,15 +258,7 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
                                                     if panels else ""), loc="left")
     style.legend(ax)
     handles = _map_legend_handles(contoured, best is not None, flags)
-    if spare:
-        for extra in flat[n + 2:]:
-            extra.set_visible(False)
-        slot = flat[n + 1]
-        slot.axis("off")
-        if handles:
-            slot.legend(handles=handles, loc="center left", frameon=False,
-                        title="on the maps", alignment="left")
-    elif handles:
+    if handles:
         fig.legend(handles=handles, loc="outside lower center",
                    ncols=min(legend_cols, len(handles)), frameon=False)
     where = ""
