@@ -3,14 +3,16 @@
     gyrowave demo [--out DIR] [--quiet]
     gyrowave simulate [CONFIG] [--set SECTION.KEY=VALUE ...] --out RUN.h5
     gyrowave sweep CONFIG [--set ...] --out CUBE.h5 [--resume] [--executor local|dask]
-                   [--scheduler ADDRESS | --workers N] [--quiet]
+                   [--scheduler ADDRESS | --workers N] [--quiet] [--dry-run]
     gyrowave tune [CONFIG] [--set ...] --tune KEY=LOW:HIGH [--tune ...] [--from CUBE.h5]
                   [--per AXIS] [--limit METRIC<=VALUE ...] [--objective mean_power|rms_power]
                   --out TUNE.h5 [--overwrite]
     gyrowave hydro compute [CONFIG] [--set ...] --out HYDRO.nc [--omegas LO:HI:N] [--overwrite]
     gyrowave hydro export [CONFIG] [--set ...] --out TABLE.csv [--overwrite]
+    gyrowave mission [CONFIG] [--set ...] [--from FILE.h5] [--out MISSION.json] [--overwrite]
     gyrowave plot FIGURE [INPUT.h5 ...] [--set ...] --out FIG.png|.svg|.pdf
                   (tune: TUNE.h5 [CUBE.h5]; schedule: TUNE.h5 of tune --per)
+    gyrowave summary FILE.h5 [--per AXIS] [--csv OUT.csv]
 
 Bad input (a :class:`~gyrowave.config.ConfigError`) or a file-system error prints one line
 ``gyrowave: error: ...`` naming the key or the path and what is accepted, and exits with
@@ -23,13 +25,17 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 import traceback
 from pathlib import Path
+
+_T0 = time.perf_counter()  # the command's start (--dry-run counts its start-up from here)
 
 # Equinox's runtime checks become NaN (a failed cell) instead of host callbacks, which JAX's
 # persistent compilation cache refuses to store. Must precede the first equinox import.
 os.environ.setdefault("EQX_ON_ERROR", "nan")
 
+from .compile_cache import enable_compile_cache  # noqa: E402  (also the API's)
 from .config import ConfigError, load_config, read_toml  # noqa: E402
 
 EXIT_FAILED = 1  # the command ran, but a result failed (simulate: status != 0)
@@ -75,21 +81,6 @@ def _cmd_simulate(args) -> int:
     return 0 if result.ok else EXIT_FAILED
 
 
-def enable_compile_cache() -> None:
-    """JAX's persistent compilation cache, so a repeated run skips compilation.
-
-    Location: ``$GYROWAVE_CACHE_DIR`` (default ``~/.cache/gyrowave/jax``); set it to
-    ``off`` to disable.
-    """
-    where = os.environ.get("GYROWAVE_CACHE_DIR", str(Path.home() / ".cache/gyrowave/jax"))
-    if where.lower() == "off":
-        return
-    import jax
-
-    jax.config.update("jax_compilation_cache_dir", where)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
-
-
 def _cmd_sweep(args) -> int:
     from .grid import load_sweep
     from .sweeper import SweepInterrupted, run_sweep, summary_line
@@ -103,6 +94,19 @@ def _cmd_sweep(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers {args.workers}: expected an integer >= 1")
     enable_compile_cache()
+    if args.dry_run:  # the cost, measured on this machine; nothing written
+        from .sweeper import estimate_lines, estimate_sweep
+
+        startup_s = time.perf_counter() - _T0  # imports and reading the config so far
+        est = estimate_sweep(cfg, spec, args.out, resume=args.resume, workers=args.workers)
+        est["startup_s"] = startup_s
+        print(f"gyrowave sweep {args.config} --dry-run:")
+        for line in estimate_lines(est, spec, args.out):
+            print(f"  {line}")
+        return 0
+    if args.out is None:
+        raise ConfigError("--out CUBE.h5: required (the cube to write); only --dry-run "
+                          "runs without it")
     again = " ".join(["gyrowave sweep", args.config, *(f"--set '{o}'" for o in args.overrides),
                       "--out", args.out, "--resume"]
                      + ([f"--executor {args.executor}"] if args.executor != "local" else []))
@@ -134,7 +138,27 @@ def _cmd_tune(args) -> int:
                   per=args.per, limits=args.limit, objective=args.objective)
     result.to_hdf5(args.out)
     print(f"{result.summary_line()} -> {args.out}")
-    return 0 if all(result.limits_met) and all(s != "failed" for s in result.stop_reason) else 1
+    g = result.grouped()  # a point tune's scalars as one group
+    return 0 if all(g.limits_met) and all(s != "failed" for s in g.stop_reason) else 1
+
+
+def _cmd_mission(args) -> int:
+    from .budget import mission
+
+    out = _check_output(args.out, args.overwrite) if args.out else None
+    if args.source is not None and args.config is not None:
+        other = [s for s in read_toml(args.config) if s not in ("mission", "sweep", "tune")]
+        if other:
+            print(f"gyrowave: note: with --from the case is {args.source}'s; the "
+                  f"[{'], ['.join(other)}] of {args.config} are not read (its [mission] is)",
+                  file=sys.stderr)
+    result = mission(args.config, args.overrides, source=args.source,
+                     on_simulate=enable_compile_cache)
+    print(result.table())
+    if out is not None:
+        result.to_json(out)
+        print(f"-> {out}")
+    return 0
 
 
 def _cmd_demo(args) -> int:
@@ -274,6 +298,19 @@ def _cmd_plot(args) -> int:
     return 0
 
 
+def _cmd_summary(args) -> int:
+    from .report import build
+
+    if args.csv is not None:
+        _check_output(args.csv, args.overwrite)
+    table = build(args.file, args.per, per_flag="--per")
+    print(table)
+    if args.csv is not None:
+        table.to_csv(args.csv)
+        print(f"-> {args.csv}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="gyrowave",
@@ -296,7 +333,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("sweep", help="a grid of cells to an HDF5 cube ([sweep.axes] in CONFIG)")
     _config_args(p, config_required=True)
-    p.add_argument("--out", required=True, help="cube to write (HDF5)")
+    p.add_argument("--out", default=None, help="cube to write (HDF5; required but with "
+                   "--dry-run)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print cells, chunks, memory, cube size and an estimated wall time "
+                        "(a short calibration on this machine), and write nothing")
     p.add_argument("--resume", action="store_true",
                    help="complete an interrupted cube (same config), computing only missing cells")
     p.add_argument("--overwrite", action="store_true", help="replace an existing cube")
@@ -327,6 +368,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="tune record to write (HDF5)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.set_defaults(func=_cmd_tune)
+
+    p = sub.add_parser("mission", help="the energy budget of a harvested power: recharge "
+                       "time, specific power, flywheel energy, mission extension "
+                       "([mission] in CONFIG)")
+    _config_args(p)
+    p.add_argument("--from", dest="source", metavar="FILE.h5",
+                   help="the power of a run file, a cube's best cell (status OK) or a tune "
+                        "or schedule record (default: mission.harvested_power, else the "
+                        "config simulated)")
+    p.add_argument("--out", default=None, metavar="MISSION.json",
+                   help="also write the budget as JSON (values, units, source)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.set_defaults(func=_cmd_mission)
 
     hydro = sub.add_parser("hydro", help="hydrodynamic coefficients (Capytaine)")
     hsub = hydro.add_subparsers(dest="hydro_command", required=True)
@@ -365,14 +419,34 @@ def build_parser() -> argparse.ArgumentParser:
                         "objective; the paper's Fig. 11 is rms)")
     p.add_argument("--out", required=True, help="figure to write: .png, .svg or .pdf")
     p.set_defaults(func=_cmd_plot)
+
+    p = sub.add_parser("summary", help="a table with units of a run file, cube or tune "
+                       "record: the best cell (per --per value), the metrics, the limit and "
+                       "bound status",
+                       description="Prints a table with units: for a run file its cell, "
+                       "metrics and status; for a sweep cube the best cell (highest "
+                       "mean_power of status ok), overall or per value of --per, with every "
+                       "metric, its share of the absorption limit, the status counts and the "
+                       "grid edge it sits on; for a tune record each group's tuned values, "
+                       "objective, limits (measured, met) and the keys on a bound.")
+    p.add_argument("file", metavar="FILE.h5", help="a run file, sweep cube or tune record")
+    p.add_argument("--per", metavar="AXIS", help="a cube axis: the best cell per value of it "
+                   "(a tune record: its own --per axis)")
+    p.add_argument("--csv", metavar="OUT.csv", help="also write the table as CSV (header "
+                   "'name [unit]', full precision)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --csv file")
+    p.set_defaults(func=_cmd_summary)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from .spelling import command_line
+
     try:
-        return args.func(args)
+        with command_line():  # errors name this command's flags
+            return args.func(args)
     except ConfigError as e:
         print(f"gyrowave: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
