@@ -56,12 +56,13 @@ def precession(config=None, overrides=None, *, spins=None, phase_spins=(20000.0,
     lo = max(positive.min(), positive.max() * 1e-4) if positive.size else 1e-6
     import matplotlib.colors as mcolors
 
-    mesh = ax.pcolormesh(freq[keep], all_spins[rows], data, shading="nearest",
-                         cmap=style.RATIO_CMAP,
-                         norm=mcolors.LogNorm(vmin=lo, vmax=max(lo * 10, data.max())))
+    from .maps import draw_cells
+
+    mesh = draw_cells(ax, freq[keep], all_spins[rows], data, cmap=style.RATIO_CMAP,
+                      norm=mcolors.LogNorm(vmin=lo, vmax=max(lo * 10, data.max())))
     for h in (1, 3):  # short ticks at the top, so the marks hide no data
         ax.axvline(h * cfg.wave.omega, ymin=0.94, color="w", lw=1.5)
-    fig.colorbar(mesh, ax=ax, label="precession amplitude [deg]")
+    style.colorbar(fig, mesh, ax=ax, label="precession amplitude [deg]")
     ax.set(xlabel=style.label("frequency"), ylabel=style.label("flywheel.spin_rpm"))
     ax.grid(False)
     _finish(ax, "(b) frequency content (ticks: ω, 3ω)")
@@ -188,6 +189,7 @@ def low_frequency(config=None, overrides=None, *, dampings=(1.0, 0.2),
     import matplotlib.colors as mcolors
 
     from ..config import key_info
+    from .maps import draw_cells
 
     accepted = key_info("simulation.coupling")["choices"]
     couplings = [c for c in couplings if c in accepted]
@@ -223,13 +225,10 @@ def low_frequency(config=None, overrides=None, *, dampings=(1.0, 0.2),
         pos = data[data > 0]
         lo = max(pos.min(), pos.max() * 1e-4) if pos.size else 1e-6
         ax = axes[r, nd]
-        mesh = ax.pcolormesh(f[keep], lanes[rows], data, shading="nearest",
-                             cmap=style.RATIO_CMAP,
-                             norm=mcolors.LogNorm(vmin=lo, vmax=max(lo * 10, data.max())))
-        ax.set_yscale("log")
-        ax.grid(False)
+        mesh = draw_cells(ax, f[keep], lanes[rows], data, cmap=style.RATIO_CMAP, yspacing="log",
+                          norm=mcolors.LogNorm(vmin=lo, vmax=max(lo * 10, data.max())))
         ax.set_ylabel(style.label("pto.damping"))
-        fig.colorbar(mesh, ax=ax, label="β amplitude [deg]")
+        style.colorbar(fig, mesh, ax=ax, label="β amplitude [deg]")
         _finish(ax, "precession spectrum")
         if r == len(couplings) - 1:
             ax.set_xlabel(style.label("frequency"))
