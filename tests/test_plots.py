@@ -680,7 +680,8 @@ def test_coupling_scales_created_energy_from_zero(reading_cubes):
     # the literal coupling works no energy: its residual is the solver's integration error
     err = np.abs(reading_cubes["literal"]["integration_error"].values).max()
     assert np.abs(lit).max() <= 10 * err
-    assert "created: none (round-off" in panels["literal reading of eq. 9"].get_title("left")
+    assert panels["literal reading of eq. 9"].get_title("left").endswith(
+        f"created: none (≤ {np.abs(lit).max():.0e}, round-off)")
     assert f"up to {np.abs(pub).max():.2g}" in panels["published (eq. 9)"].get_title("left")
     # the panels' best cells are the cubes' maxima
     for k, name in enumerate(reading_cubes):

@@ -405,8 +405,8 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
         ax.set_xlabel(style.label(x))
         size = float(np.nanmax(np.abs(share))) if np.isfinite(share).any() else 0.0
         if size <= ROUNDOFF_MARGIN * _integration_error(g, cons):
-            ax.set_title(f"{style.coupling_name(name)}\ncreated: none (round-off, "
-                         f"{size:.0e})", loc="left")
+            ax.set_title(f"{style.coupling_name(name)}\ncreated: none (≤ {size:.0e}, "
+                         "round-off)", loc="left")
         else:
             ax.set_title(f"{style.coupling_name(name)}\ncreated: up to {size:.2g} × "
                          "dissipated", loc="left")
