@@ -78,6 +78,12 @@ def _cmd_simulate(args) -> int:
     result = simulate(cfg)
     result.to_hdf5(args.out)
     print(f"{result.summary_line()} -> {args.out}")
+    from .solve import SolverSettings
+
+    default = SolverSettings.from_config(cfg).substeps
+    if result.solver.fixed_step and result.solver.substeps != default:
+        print(f"simulation.substeps = 0 (automatic): {result.solver.substeps} exprk4 "
+              f"substeps per output step for this cell (default {default})")
     return 0 if result.ok else EXIT_FAILED
 
 
@@ -137,8 +143,9 @@ def _cmd_tune(args) -> int:
     result = tune(args.config, args.overrides, tune=args.tune, source=args.source,
                   per=args.per, limits=args.limit, objective=args.objective)
     result.to_hdf5(args.out)
-    print(f"{result.summary_line()} -> {args.out}")
     g = result.grouped()  # a point tune's scalars as one group
+    first, *rest = g.lines()
+    print("\n".join([f"{first} -> {args.out}", *rest]))
     return 0 if all(g.limits_met) and all(s != "failed" for s in g.stop_reason) else 1
 
 
