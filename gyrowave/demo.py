@@ -181,7 +181,11 @@ def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
                                "pto.damping": plane["pto.damping"],
                                "flywheel.spin_rpm": [COUPLING_RPM]})
         cubes = {"conservative": cons_plane, **{k: open_cube(v) for k, v in planes.items()}}
-        figures.append(draw.submit(_draw, plots.coupling, out / "coupling.png", cubes))
+        full = float(cons["mean_power"].sel({"flywheel.spin_rpm": COUPLING_RPM}).max())
+        note = (f"every other ω and B_g of {cube_path.name} at {COUPLING_RPM:g} rpm (its best "
+                f"cell there, {full:.3g} W, lies between these)")
+        figures.append(draw.submit(_draw, plots.coupling, out / "coupling.png", cubes,
+                                   note=note))
 
     _phase(progress, 3)
     sched = scheduled.result()
