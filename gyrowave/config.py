@@ -187,6 +187,10 @@ class SimulationConfig:
     substeps: int = _key(0, "", "exprk4 integration steps per output step; 0: automatic, "
                          "h <= 1/60 s (conservative) or 1/240 s (published): 3 or 12 at "
                          "dt 0.05", lo=0)
+    start: str = _key("rest", "", "initial state: 'rest' (at rest, the forcing ramped over "
+                      "simulation.ramp) or 'steady' (the linear steady state of pitch and "
+                      "precession at the cell's omega, the forcing at full amplitude from "
+                      "t = 0: simulation.ramp is not applied)", choices=("rest", "steady"))
 
 
 @dataclass(frozen=True)

@@ -136,8 +136,9 @@ def auto_substeps(dt: float, coupling: str) -> int:
     return max(1, math.ceil(dt / DEFAULT_STEP[coupling] - 1e-9))
 
 
-def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_start: int,
-              keep_series: bool = False, passive: tuple[int, ...] | None = None):
+def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_start,
+              keep_series: bool = False, passive: tuple[int, ...] | None = None,
+              marks: tuple = (), y_init=None):
     """One trajectory on the output grid t_i = i dt, i < n_out, reduced over its window.
 
     Returns ``(window, ys)``: ``window`` is the :func:`gyrowave.solve.summarize_window` of
@@ -151,14 +152,21 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     asks for: those, and the window's running extrema and sums, then carry no tangent
     (``lax.stop_gradient``), so forward-mode derivatives of the rest cost less. Values
     are unchanged.
+
+    ``window_start`` may be traced (a per-lane index: the whole-period window of
+    :func:`gyrowave.solve.window_times` starts at a different output step in every lane).
+    ``marks``: times [s] (traced allowed, 0 <= t <= (n_out - 1) dt) at which the exact
+    state is wanted: the state at the output step j = floor(t / dt) is kept while
+    integrating and advanced after the loop by ``substeps`` steps of (t - j dt) / substeps
+    (no longer than the loop's, so as accurate), so the quadratures there are integrals to
+    the time itself, not to an output sample; returned as ``window["marks"]`` (len(marks),
+    n_state), observed. ``y_init``: the state at t = 0 (default
+    :func:`gyrowave.model.initial_state`, at rest).
     """
     h = dt / substeps
     n_state = initial_state(mp).shape[0]  # static: 9, or 11 with free roll
     ea, eb = _explicit_tableau()
     lam = damping_rate(mp)
-    z = -h * lam
-    sa, sb = tableau(z)  # coefficients of the stiff component, one set per trajectory
-    e_node = {c: jnp.exp(c * z) for c in set(NODES) | {1.0}}
 
     def rhs(t, y):
         f = vector_field(t, jnp.stack(y), mp)
@@ -167,35 +175,49 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
         return [jax.lax.stop_gradient(o) if m in (passive or ()) else o
                 for m, o in enumerate(out)]
 
-    def times_h(row):  # h a_j, once per trajectory; None for a zero explicit weight
-        return tuple(None if isinstance(w, float) and w == 0.0 else h * w for w in row)
+    def make_step(h):
+        # one step of length h [s] (traced allowed): the stiff coefficients depend on it
+        z = -h * lam
+        sa, sb = tableau(z)  # coefficients of the stiff component, one set per trajectory
+        e_node = {c: jnp.exp(c * z) for c in set(NODES) | {1.0}}
 
-    hea, hsa = [times_h(r) for r in ea], [times_h(r) for r in sa]
-    heb, hsb = times_h(eb), times_h(sb)
+        def times_h(row):  # h a_j, once per trajectory; None for a zero explicit weight
+            return tuple(None if isinstance(w, float) and w == 0.0 else h * w for w in row)
 
-    def combine(y, ci, coeff_e, coeff_s, ns):
-        # e^{c z} y + sum_j (h a_j) N_j, componentwise (only BETA_DOT is exponential)
-        out = []
-        for m in range(n_state):
-            stiff = m == BETA_DOT
-            acc = e_node[ci] * y[m] if stiff else y[m]
-            for j, n_j in enumerate(ns):
-                w = coeff_s[j] if stiff else coeff_e[j]
-                if w is not None:
-                    acc = acc + w * n_j[m]
-            out.append(acc)
-        return tuple(out)
+        hea, hsa = [times_h(r) for r in ea], [times_h(r) for r in sa]
+        heb, hsb = times_h(eb), times_h(sb)
 
-    def step(y, t):
-        ns = []
-        for i, ci in enumerate(NODES):
-            u = y if i == 0 else combine(y, ci, hea[i], hsa[i], ns)
-            ns.append(rhs(t + ci * h, u))
-        return combine(y, 1.0, heb, hsb, ns)
+        def combine(y, ci, coeff_e, coeff_s, ns):
+            # e^{c z} y + sum_j (h a_j) N_j, componentwise (only BETA_DOT is exponential)
+            out = []
+            for m in range(n_state):
+                stiff = m == BETA_DOT
+                acc = e_node[ci] * y[m] if stiff else y[m]
+                for j, n_j in enumerate(ns):
+                    w = coeff_s[j] if stiff else coeff_e[j]
+                    if w is not None:
+                        acc = acc + w * n_j[m]
+                out.append(acc)
+            return tuple(out)
+
+        def step(y, t):
+            ns = []
+            for i, ci in enumerate(NODES):
+                u = y if i == 0 else combine(y, ci, hea[i], hsa[i], ns)
+                ns.append(rhs(t + ci * h, u))
+            return combine(y, 1.0, heb, hsb, ns)
+
+        return step
+
+    step = make_step(h)
+    # the output step j_k at or before each mark, and what is left to it [s]
+    mark_step = [jnp.clip(jnp.floor(t / dt), 0, n_out - 1).astype(jnp.int32) for t in marks]
 
     def advance(carry, i):  # from output time i to i + 1; one loop, so one compiled step
-        y, y_start, acc = carry
+        y, y_start, acc, snaps = carry
         y = jax.lax.fori_loop(0, substeps, lambda k, y: step(y, (i * substeps + k) * h), y)
+        snaps = tuple(tuple(jnp.where(i + 1 == j, a, b) for a, b in zip(y, snap))
+                      for j, snap in zip(mark_step, snaps))
         sample = observed(jnp.stack(y), mp)
         inside = i + 1 >= window_start
         t_out = (i + 1) * dt
@@ -206,17 +228,31 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
         if passive is not None:  # nobody differentiates the running extrema and sums
             acc = jax.lax.stop_gradient(acc)
         y_start = jnp.where(i + 1 == window_start, sample, y_start)
-        return (y, y_start, acc), (sample if keep_series else None)
+        return (y, y_start, acc, snaps), (sample if keep_series else None)
 
-    s0 = observed(initial_state(mp), mp)
-    y0 = tuple(s0[m] for m in range(n_state))
+    state0 = initial_state(mp) if y_init is None else y_init
+    s0 = observed(state0, mp)
+    y0 = tuple(state0[m] for m in range(n_state))
     acc0 = {k: quantity(s0, mp) for k, (quantity, _) in WINDOW_EXTREMA.items()}
-    if window_start > 0:  # nothing seen yet: the identity of each reduction
-        acc0 = {k: jnp.full_like(v, jnp.inf if WINDOW_EXTREMA[k][1] is jnp.minimum else -jnp.inf)
-                for k, v in acc0.items()}
+    # before the window (window_start > 0): nothing seen yet, the identity of each reduction
+    acc0 = {k: jnp.where(window_start == 0, v, jnp.full_like(
+                v, jnp.inf if WINDOW_EXTREMA[k][1] is jnp.minimum else -jnp.inf))
+            for k, v in acc0.items()}
     sums0 = {k: quantity(0.0, s0, mp) for k, quantity in WINDOW_SUMS.items()}
-    acc0.update({k: v if window_start == 0 else jnp.zeros_like(v) for k, v in sums0.items()})
-    (y, y_start, acc), ys = jax.lax.scan(advance, (y0, s0, acc0), jnp.arange(n_out - 1))
+    acc0.update({k: jnp.where(window_start == 0, v, jnp.zeros_like(v))
+                 for k, v in sums0.items()})
+    (y, y_start, acc, snaps), ys = jax.lax.scan(
+        advance, (y0, s0, acc0, tuple(y0 for _ in marks)), jnp.arange(n_out - 1))
     window = dict(y_start=y_start, y_end=observed(jnp.stack(y), mp), **acc)
+    if marks:  # the exact state at each mark: the rest of the way from its output step
+        at = []
+        for t, j, snap in zip(marks, mark_step, snaps):
+            t_j = j * dt
+            hk = (t - t_j) / substeps
+            part = make_step(hk)
+            snap = jax.lax.fori_loop(0, substeps, lambda k, y, t_j=t_j, hk=hk, part=part:
+                                     part(y, t_j + k * hk), snap)
+            at.append(observed(jnp.stack(snap), mp))
+        window["marks"] = jnp.stack(at)
     return window, (jnp.concatenate([s0[None], ys]) if keep_series else None)
 

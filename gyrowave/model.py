@@ -420,6 +420,46 @@ def initial_state(p: ModelParams | None = None, dtype=None):
     return jnp.zeros(n, dtype=dtype).at[2].set(jnp.pi / 2)
 
 
+def linear_steady_amplitudes(p: ModelParams):
+    """Complex amplitudes (Phi [rad], X [rad]) of the linear steady state of pitch and
+    precession at the cell's omega: phi = Re(Phi e^{i omega t}), beta - pi/2 =
+    Re(X e^{i omega t}), from the coupled equations linearised about beta = pi/2 (small
+    angles: sin beta = 1, the roll coupling h theta_dot cos beta dropped, the restoring
+    law's spring C_g = c (beta - pi/2), c = 0 for 'none'), with the forcing at full
+    amplitude (r = 1):
+
+        (C55 - omega^2 M + i omega B55) Phi - i omega h X = F5 e^{i Phi5}
+        - s i omega h Phi + (c - omega^2 J + i omega B_g) X = 0
+
+    solved by Cramer's rule (a 2x2 complex system; J = 0 for the literal first-order
+    form). Traceable; NaN where the system is singular."""
+    w = p.omega
+    c = p.restoring_coefficient if p.restoring_law != "none" else jnp.zeros_like(w)
+    a11 = p.restoring - w**2 * p.inertia + 1j * w * p.damping
+    a12 = -1j * w * p.momentum
+    a21 = -1j * w * p.coupling_sign * p.momentum
+    a22 = c - w**2 * p.gimbal_inertia + 1j * w * p.pto_damping
+    det = a11 * a22 - a12 * a21
+    f = p.excitation * jnp.exp(1j * p.phase)
+    det = jnp.where(det == 0, jnp.nan, det)
+    return f * a22 / det, -a21 * f / det
+
+
+def steady_start_state(p: ModelParams, dtype=None):
+    """The state at t = 0 of the linear steady state (:func:`linear_steady_amplitudes`),
+    quadratures zero (``simulation.start = "steady"``): phi = Re Phi, phi_dot =
+    -omega Im Phi, beta = pi/2 + Re X, beta_dot = -omega Im X (held 0 in the first-order
+    form, whose slot 3 is not integrated), theta = theta_dot = 0 with free roll (its
+    forcing, h beta_dot cos beta, is second order in the angles)."""
+    phi, x = linear_steady_amplitudes(p)
+    y = initial_state(p, dtype)
+    y = y.at[0].set(jnp.real(phi)).at[1].set(-p.omega * jnp.imag(phi))
+    y = y.at[2].add(jnp.real(x))
+    if not p.first_order:
+        y = y.at[BETA_DOT].set(-p.omega * jnp.imag(x))
+    return y
+
+
 def mechanical_energy(y, p: ModelParams):
     """E = 1/2 M phi_dot^2 + 1/2 C55 phi^2 + 1/2 J beta_dot^2 + V_g(beta)
     [+ 1/2 R theta_dot^2 + 1/2 C44 theta^2] [J] of an observed state (:func:`observed`).

@@ -30,7 +30,8 @@ def _coeffs(mp) -> dict:
 
 
 def reference_solve(mp, duration: float, dt: float, average_from: float, *,
-                    method: str = "DOP853", rtol: float = 1e-11, atol: float = 1e-12) -> dict:
+                    method: str = "DOP853", rtol: float = 1e-11, atol: float = 1e-12,
+                    start: str = "rest") -> dict:
     """Integrate with ``scipy.integrate.solve_ivp`` and return the same window statistics
     as :func:`gyrowave.solve.statistics` (mean/rms power via quadrature, energy residual,
     roll moment and drive power rms via quadrature, transient share).
@@ -40,6 +41,12 @@ def reference_solve(mp, duration: float, dt: float, average_from: float, *,
     rest. The returned ``ys`` hold (phi, phi_dot, beta, beta_dot[, theta, theta_dot]) at
     the output times (beta_dot computed from the precession equation in the first-order
     form).
+
+    The window is the whole-period one of docs/theory.md section 4 (written again here:
+    the largest even number 2m of wave periods after ``average_from``, halves of m
+    periods), its ends solved for exactly (``t_eval`` holds them); also returned:
+    ``power_drift`` [W], ``power_drift_share`` [-], ``window_periods``, ``t_w`` [s].
+    ``start`` 'steady': from the linear steady state (its own 2x2 solve), no ramp.
     """
     c = _coeffs(mp)
     M, B, C, F, ph, w, ramp = (c[k] for k in ("inertia", "damping", "restoring",
@@ -125,8 +132,26 @@ def reference_solve(mp, duration: float, dt: float, average_from: float, *,
         return jm
 
     n = int(round(duration / dt)) + 1
-    ts = np.linspace(0.0, duration, n)
+    grid = np.linspace(0.0, duration, n)
+    period = 2 * math.pi / w
+    m_half = int((duration - average_from) // (2 * period))
+    if m_half >= 1:
+        t_w, t_m = duration - 2 * m_half * period, duration - m_half * period
+    else:
+        t_w, t_m = average_from, 0.5 * (average_from + duration)
+    ts = np.unique(np.concatenate([grid, [t_w, t_m]]))
     y0 = [0.0, 0.0, half_pi] + [0.0] * 7 + ([0.0, 0.0] if roll else [])
+    if start == "steady":
+        ramp = 0.0
+        om = w
+        k = cg if law != "none" else 0.0
+        a = np.array([[C - om**2 * M + 1j * om * B, -1j * om * h],
+                      [-1j * om * s * h, k - om**2 * J + 1j * om * Bg]])
+        amp = np.linalg.solve(a, np.array([F * np.exp(1j * ph), 0.0]))
+        y0[0], y0[1] = amp[0].real, -om * amp[0].imag
+        y0[2] = half_pi + amp[1].real
+        if not first:
+            y0[3] = -om * amp[1].imag
     # The quadratures of the roll moment and drive power do not feed back, so leaving their
     # rows out of the Jacobian only slows the Newton iteration on them.
     implicit = method in ("Radau", "BDF", "LSODA")
@@ -137,7 +162,8 @@ def reference_solve(mp, duration: float, dt: float, average_from: float, *,
         raise RuntimeError(f"reference solve failed: {sol.message}")
     y = sol.y.T
     rates = np.array([motion(t, row)[2] for t, row in zip(ts, y)])
-    i0 = int(np.searchsorted(ts, average_from - 1e-9 * dt))
+    i0 = int(np.argmin(np.abs(ts - t_w)))
+    i_mid = int(np.argmin(np.abs(ts - t_m)))
     span = ts[-1] - ts[i0]
     d = y[-1] - y[i0]
 
@@ -150,12 +176,19 @@ def reference_solve(mp, duration: float, dt: float, average_from: float, *,
             e += 0.5 * R * row[11] ** 2 + 0.5 * C44 * row[10] ** 2
         return e
 
-    delta_e = energy(n - 1) - energy(i0)
+    delta_e = energy(len(ts) - 1) - energy(i0)
     imbalance = delta_e - d[4] + d[5] + d[6]
     states = np.column_stack([y[:, 0], y[:, 1], y[:, 2], rates]
                              + ([y[:, 10], y[:, 11]] if roll else []))
-    win = rates[i0:]
-    return dict(ts=ts, ys=states, mean_power=d[6] / span, rms_power=math.sqrt(d[7] / span),
+    on_grid = np.isin(ts, grid)
+    win = rates[i0:][on_grid[i0:]]
+    drift = ((y[-1, 6] - y[i_mid, 6]) / (ts[-1] - ts[i_mid])
+             - (y[i_mid, 6] - y[i0, 6]) / (ts[i_mid] - ts[i0]))
+    states = states[on_grid]
+    return dict(ts=ts[on_grid], ys=states, mean_power=d[6] / span,
+                rms_power=math.sqrt(d[7] / span), t_w=ts[i0],
+                power_drift=drift, power_drift_share=drift * span / d[6] if d[6] > 0
+                else float("nan"), window_periods=2 * m_half if m_half >= 1 else 0,
                 peak_power=float(np.max(Bg * win ** 2)),
                 energy_residual=imbalance / (d[5] + d[6]),
                 roll_moment_rms=math.sqrt(d[8] / span),

@@ -24,6 +24,7 @@ import dataclasses
 import math
 
 import diffrax
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -38,6 +39,7 @@ from .model import (
     mechanical_energy,
     observed,
     power_bound,
+    steady_start_state,
     vector_field,
 )
 
@@ -55,6 +57,8 @@ STATUS_TEXT = {STATUS_OK: "ok", STATUS_SOLVER_FAILED: "solver failure",
 AUDIT_LIMIT = 1e-3
 # |transient_share| above this flags a cell as not settled (run and sweep summaries).
 TRANSIENT_FLAG = 0.01
+# |power_drift_share| above this flags a cell as not settled too (:func:`not_settled`).
+DRIFT_FLAG = 0.01
 
 _SOLVERS = {"kvaerno5": diffrax.Kvaerno5, "tsit5": diffrax.Tsit5, "dopri8": diffrax.Dopri8}
 
@@ -71,6 +75,7 @@ class SolverSettings:
     atol: float = 1e-9
     max_steps: int = 2_000_000
     substeps: int = 3
+    start: str = "rest"  # 'rest' or 'steady' (simulation.start)
 
     @property
     def fixed_step(self) -> bool:
@@ -85,7 +90,7 @@ class SolverSettings:
             substeps = max(substeps, roll_substeps(cfg))
         return cls(duration=s.duration, dt=s.dt, average_from=s.average_from,
                    solver=s.solver, rtol=s.rtol, atol=s.atol, max_steps=s.max_steps,
-                   substeps=substeps)
+                   substeps=substeps, start=s.start)
 
     @property
     def n_out(self) -> int:
@@ -99,7 +104,8 @@ class SolverSettings:
 
     @property
     def window_start(self) -> int:
-        """Index of the first output time >= average_from (start of the statistics)."""
+        """Index of the first output time >= average_from: the earliest a cell's
+        statistics window (:func:`window_times`) can start."""
         return int(np.searchsorted(self.ts, self.average_from - 1e-9 * self.dt))
 
     def as_attrs(self) -> dict:
@@ -125,12 +131,54 @@ def roll_substeps(cfg) -> int:
     return max(1, math.ceil(fastest * cfg.simulation.dt / MAX_PHASE_PER_STEP_ROLL - 1e-9))
 
 
-def _diffeqsolve(mp: ModelParams, s: SolverSettings, saveat: diffrax.SaveAt, adjoint=None):
+def window_times(omega, duration: float, average_from: float):
+    """The statistics window of a cell at wave frequency ``omega`` [rad/s] (traced or
+    numpy; docs/theory.md section 4, "Statistics"): ``(t_w, t_m, periods)``.
+
+    The window [t_w, duration] is the largest even number ``periods`` = 2m of whole wave
+    periods T = 2 pi / omega that fits after ``average_from``: m = floor((duration -
+    average_from) / (2 T)), t_w = duration - 2 m T, and its two halves [t_w, t_m],
+    [t_m, duration], t_m = duration - m T, are m whole periods each. Where not even two
+    periods fit (m = 0) the window is [average_from, duration] as given, t_m its middle,
+    and ``periods`` = 0: its means then carry the 2 omega ripple (the summary line says
+    so). t_w and t_m need not be output times: the quadratures are taken at them exactly.
+    """
+    period = 2 * jnp.pi / omega
+    span = duration - average_from
+    m = jnp.floor(span / (2 * period) * (1 + 1e-12))
+    whole = m >= 1
+    t_w = jnp.where(whole, duration - 2 * m * period, average_from)
+    t_m = jnp.where(whole, duration - m * period, 0.5 * (average_from + duration))
+    return jnp.maximum(t_w, average_from), t_m, 2 * m
+
+
+def first_window_sample(t_w, s: SolverSettings):
+    """Index of the first output time >= t_w [s] (traced): where the window's sampled
+    quantities (peaks, extrema, sampled rms values) begin."""
+    return jnp.clip(jnp.ceil(t_w / s.dt - 1e-9), 0, s.n_out - 1).astype(jnp.int32)
+
+
+def not_settled(transient_share, power_drift_share):
+    """True where a cell is not settled (numpy arrays or floats, same shape): its stored
+    energy changes over the whole-period window by more than :data:`TRANSIENT_FLAG` (1 %)
+    of the energy harvested in it, or the mean powers of the window's two halves differ by
+    more than :data:`DRIFT_FLAG` (1 %) of the mean. NaN (nothing harvested, a failed
+    cell) is not flagged. The one criterion of the run and sweep summary lines and the
+    power map's marks (docs/theory.md section 4)."""
+    share = np.abs(np.asarray(transient_share, dtype=float))
+    drift = np.abs(np.asarray(power_drift_share, dtype=float))
+    with np.errstate(invalid="ignore"):
+        return (share > TRANSIENT_FLAG) | (drift > DRIFT_FLAG)
+
+
+def _diffeqsolve(mp: ModelParams, s: SolverSettings, saveat: diffrax.SaveAt, adjoint=None,
+                 y0=None):
     solver = _SOLVERS[s.solver]()
     controller = diffrax.PIDController(rtol=s.rtol, atol=s.atol)
     return diffrax.diffeqsolve(
         diffrax.ODETerm(vector_field), solver, t0=0.0, t1=s.duration, dt0=1e-3,
-        y0=initial_state(mp), args=mp, saveat=saveat, stepsize_controller=controller,
+        y0=initial_state(mp) if y0 is None else y0, args=mp, saveat=saveat,
+        stepsize_controller=controller,
         max_steps=s.max_steps, throw=False,
         adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint)
 
@@ -142,25 +190,29 @@ def _status(sol, finite):
     return jnp.where((code == STATUS_OK) & ~finite, STATUS_NON_FINITE, code)
 
 
-def summarize_window(ys, ts, mp: ModelParams) -> dict:
+def summarize_window(ys, ts, mp: ModelParams, first=0) -> dict:
     """What the statistics need of the observed output samples of the window, ``ys``
-    (n, 9 or 11) at the times ``ts`` (n,) [s]: the end states, the :data:`WINDOW_EXTREMA`
-    and the :data:`WINDOW_SUMS`. The exponential integrator accumulates the same
-    quantities while it runs (:func:`gyrowave.expint.integrate`)."""
-    extrema = {k: combine.reduce(quantity(ys, mp), axis=0)
-               for k, (quantity, combine) in WINDOW_EXTREMA.items()}
-    sums = {k: jnp.sum(jax.vmap(lambda t, y, q=quantity: q(t, y, mp))(ts, ys), axis=0)
+    (n, 9 or 11) at the times ``ts`` (n,) [s], from sample ``first`` on (traced allowed):
+    the end states, the :data:`WINDOW_EXTREMA` and the :data:`WINDOW_SUMS`. The
+    exponential integrator accumulates the same quantities while it runs
+    (:func:`gyrowave.expint.integrate`)."""
+    inside = jnp.arange(ys.shape[0]) >= first
+    extrema = {}
+    for k, (quantity, combine) in WINDOW_EXTREMA.items():
+        ident = jnp.inf if combine is jnp.minimum else -jnp.inf
+        extrema[k] = combine.reduce(jnp.where(inside, quantity(ys, mp), ident), axis=0)
+    sums = {k: jnp.sum(jnp.where(inside, jax.vmap(lambda t, y, q=quantity: q(t, y, mp))(ts, ys),
+                                 0.0), axis=0)
             for k, quantity in WINDOW_SUMS.items()}
-    return dict(y_start=ys[0], y_end=ys[-1], **extrema, **sums)
+    return dict(y_start=ys[first], y_end=ys[-1], **extrema, **sums)
 
 
 def _sampled_rms(window: dict, key: str, mp: ModelParams, s: SolverSettings):
     # Trapezoidal rule over the output samples of the window: the sum of every sample
     # less half of each end sample, times dt, over the span.
     quantity = WINDOW_SUMS[key]
-    ts = s.ts
-    t0, t1 = ts[s.window_start], ts[-1]
-    total = (window[key] - 0.5 * (quantity(t0, window["y_start"], mp)
+    t0, t1 = window["t_first"], s.ts[-1]
+    total = (window[key] - 0.5 * (quantity(t0, window["y_first"], mp)
                                   + quantity(t1, window["y_end"], mp))) * s.dt
     return jnp.sqrt(jnp.maximum(total, 0.0) / (t1 - t0))
 
@@ -169,16 +221,20 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
     """Window statistics of one trajectory from its :func:`summarize_window`.
 
     Means and energies come from the integrated quadratures, so they are exact integrals
-    over [t_w, T] with t_w the first output time >= average_from; peaks and extrema are
-    taken over the output samples of the window, and ``roll_moment_rms`` [N m] and
-    ``drive_power_rms`` [W] are sampled there too (trapezoidal rule; docs/theory.md
-    section 4, "Assumption metrics"). ``transient_share`` [-] is the change of stored
-    mechanical energy over the window relative to the energy harvested in it,
-    Delta E / (tau mean_power): how far the cell is from a settled (periodic) state. NaN
-    where nothing is harvested (below 1e-9 of the energy in play).
+    over the whole-period window [t_w, T] of :func:`window_times` (``window["t_w"]``,
+    ``window["t_m"]``, ``window["periods"]``; ``y_start``, ``y_mid``: the exact states at
+    t_w and t_m); peaks and extrema are taken over the output samples of the window (from
+    ``y_first`` at ``t_first``), and ``roll_moment_rms`` [N m] and ``drive_power_rms`` [W]
+    are sampled there too (trapezoidal rule; docs/theory.md section 4, "Assumption
+    metrics"). ``transient_share`` [-] is the change of stored mechanical energy over the
+    window relative to the energy harvested in it, Delta E / (tau mean_power): how far
+    the cell is from a settled (periodic) state, zero for a periodic one. NaN where
+    nothing is harvested (below 1e-9 of the energy in play). ``power_drift`` [W] is the
+    mean power of the window's second half less that of its first (m whole periods
+    each), ``power_drift_share`` [-] that over ``mean_power``; ``window_periods`` [-] the
+    number of whole periods averaged over (0: the window is not whole periods).
     """
-    ts = s.ts
-    span = ts[-1] - ts[s.window_start]
+    span = s.ts[-1] - window["t_w"]
     y0, y1 = window["y_start"], window["y_end"]
     d = y1 - y0
     wave_work, radiated, absorbed, power_sq, coupling_work = d[4], d[5], d[6], d[7], d[8]
@@ -191,6 +247,10 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
     # in play (dissipated, or held: without damping nothing is dissipated).
     dissipated = radiated + absorbed
     in_play = dissipated + jnp.maximum(e_start, e_end)
+    # the two halves' mean powers, m whole periods each
+    e_mid = window["y_mid"][6]
+    drift = ((y1[6] - e_mid) / (s.ts[-1] - window["t_m"])
+             - (e_mid - y0[6]) / (window["t_m"] - window["t_w"]))
     return dict(
         mean_power=absorbed / span,
         rms_power=jnp.sqrt(jnp.maximum(power_sq, 0.0) / span),
@@ -209,21 +269,27 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
         # h = 0 rounding leaves ~1e-30 J)
         transient_share=jnp.where(absorbed > 1e-9 * in_play, (e_end - e_start) / absorbed,
                                   jnp.nan),
+        power_drift=drift,
+        power_drift_share=jnp.where(absorbed > 1e-9 * in_play, drift * span / absorbed,
+                                    jnp.nan),
+        window_periods=window["periods"] * jnp.ones_like(absorbed),
     )
 
 
 METRICS = ("mean_power", "rms_power", "peak_power", "power_bound", "energy_residual",
            "energy_created", "integration_error", "wave_work", "precession_min", "precession_max",
-           "pitch_amplitude", "roll_moment_rms", "drive_power_rms", "transient_share")
+           "pitch_amplitude", "roll_moment_rms", "drive_power_rms", "transient_share",
+           "power_drift", "power_drift_share", "window_periods")
 METRIC_UNITS = {"mean_power": "W", "rms_power": "W", "peak_power": "W", "power_bound": "W",
                 "energy_residual": "1", "energy_created": "J", "integration_error": "1",
                 "wave_work": "J",
                 "precession_min": "rad", "precession_max": "rad", "pitch_amplitude": "rad",
                 "roll_moment_rms": "N m", "drive_power_rms": "W", "transient_share": "1",
+                "power_drift": "W", "power_drift_share": "1", "window_periods": "1",
                 "status": "1"}
 # Metrics that may be non-finite in a good trajectory: the limit is infinite where B55 = 0,
 # the transient share undefined where nothing is harvested (h = 0 or B_g = 0).
-MAY_BE_NONFINITE = ("power_bound", "transient_share")
+MAY_BE_NONFINITE = ("power_bound", "transient_share", "power_drift_share")
 
 
 # The quadrature slot (gyrowave.model; the quadratures are slots 4 to N_STATE - 1) each
@@ -250,21 +316,41 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
     reductions then carry no tangent (their values are unchanged; their derivatives are
     zero). None: every output differentiable. ``substeps``: exprk4's steps per output
     step, in place of ``s.substeps`` (may be traced: one compiled program for every step).
+
+    The statistics window is each lane's own (:func:`window_times`, from its omega);
+    ``s.start`` 'steady' starts from :func:`gyrowave.model.steady_start_state` with the
+    forcing at full amplitude from t = 0 (the ramp is not applied: the state already
+    holds the full response), 'rest' from rest with the ramp.
     """
-    i0 = s.window_start
+    if s.start == "steady":
+        mp = eqx.tree_at(lambda m: m.ramp, mp, jnp.zeros_like(mp.ramp))
+        y_init = steady_start_state(mp)
+    else:
+        y_init = None
+    t_w, t_m, periods = window_times(mp.omega, s.duration, s.average_from)
+    i_w = first_window_sample(t_w, s)
+    i0 = s.window_start  # static: no cell's window starts earlier
     if s.fixed_step:
         passive = None if differentiated is None else tuple(
             sorted(set(range(4, N_STATE)) - {QUADRATURE_SLOT[k] for k in differentiated}))
         substeps = s.substeps if substeps is None else substeps
-        window, ys = expint.integrate(mp, s.dt, substeps, s.n_out, i0, full_series, passive)
+        window, ys = expint.integrate(mp, s.dt, substeps, s.n_out, i_w, full_series, passive,
+                                      marks=(t_w, t_m), y_init=y_init)
+        window["y_first"] = window["y_start"]
+        window["y_start"], window["y_mid"] = window["marks"][0], window["marks"][1]
         num_steps = jnp.asarray((s.n_out - 1) * substeps)
         finite = jnp.all(jnp.isfinite(window["y_end"]))
     else:
         first = 0 if full_series else i0
-        sol = _diffeqsolve(mp, s, diffrax.SaveAt(ts=jnp.asarray(s.ts[first:])), adjoint)
-        ys, num_steps = observed(sol.ys, mp), sol.stats["num_steps"]
-        window = summarize_window(ys[i0 - first:], jnp.asarray(s.ts[i0:]), mp)
+        saveat = diffrax.SaveAt(subs=[diffrax.SaveAt(ts=jnp.asarray(s.ts[first:])),
+                                      diffrax.SaveAt(ts=jnp.stack([t_w, t_m]))])
+        sol = _diffeqsolve(mp, s, saveat, adjoint, y_init)
+        ys, marks = observed(sol.ys[0], mp), observed(sol.ys[1], mp)
+        num_steps = sol.stats["num_steps"]
+        window = summarize_window(ys[i0 - first:], jnp.asarray(s.ts[i0:]), mp, i_w - i0)
+        window.update(y_first=window["y_start"], y_start=marks[0], y_mid=marks[1])
         finite = jnp.all(jnp.isfinite(ys))
+    window.update(t_w=t_w, t_m=t_m, periods=periods, t_first=i_w * s.dt)
     stats = statistics(window, mp, s)
     finite = finite & jnp.all(
         jnp.stack([jnp.isfinite(v) for k, v in stats.items() if k not in MAY_BE_NONFINITE]))
