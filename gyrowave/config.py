@@ -173,7 +173,10 @@ class SimulationConfig:
     dt: float = _key(0.05, "s", "output step (not the integration step)", lo=0.0,
                      lo_open=True)
     ramp: float = _key(40.0, "s", "length of the linear excitation ramp", lo=0.0)
-    average_from: float = _key(100.0, "s", "start of the statistics window", lo=0.0)
+    average_from: float = _key(100.0, "s", "earliest start of the statistics window: each "
+                               "cell averages over the largest even number of whole wave "
+                               "periods that ends at simulation.duration and starts at or "
+                               "after this (docs/theory.md section 4)", lo=0.0)
     coupling: str = _key("conservative", "", "gyroscopic coupling reading",
                          choices=("conservative", "published", "literal"))
     solver: str = _key("exprk4", "", "integrator: 'exprk4' (fixed-step exponential, "

@@ -183,6 +183,8 @@ def check_cells(cells: SystemParams, table: HydroTable, settings: SolverSettings
                            f"flywheel.transverse_inertia + pto.inertia = {izz.flat[i]:g} + "
                            f"{ig.flat[i]:g} kg m^2 must be > 0 (the precession axis needs "
                            "inertia)"))
+    if settings.start == "steady":
+        check_steady_start(cells, table, d)
     if settings.fixed_step:
         if cells.first_order:  # no precession oscillation: the explicit rate sets the step
             check_first_order(first_order_rate(cells, table), settings.dt, settings.substeps)
@@ -193,6 +195,28 @@ def check_cells(cells: SystemParams, table: HydroTable, settings: SolverSettings
         if cells.roll:
             check_roll(roll_frequencies(cells, table), settings.dt, settings.substeps)
     return d
+
+
+def check_steady_start(cells: SystemParams, table: HydroTable, d: dict) -> None:
+    """Refuse ``simulation.start = 'steady'`` where the linear steady state of pitch and
+    precession (:func:`gyrowave.model.linear_steady_amplitudes`) does not exist: the 2x2
+    system is singular (undamped, at a resonance of the coupled pair). ``d``: the cells'
+    :func:`derived` quantities."""
+    f = {name: np.broadcast_to(np.asarray(getattr(cells, name), dtype=float),
+                               d["inertia"].shape) for name in FIELD_KEYS}
+    w = f["omega"]
+    b55 = np.interp(w, np.asarray(table.omega), np.asarray(table.radiation_damping))
+    c = f["restoring_coefficient"] if cells.restoring_law != "none" else 0.0
+    a11 = f["pitch_restoring"] - w**2 * d["inertia"] + 1j * w * b55
+    a22 = c - w**2 * d["gimbal_inertia"] + 1j * w * f["pto_damping"]
+    sign = np.asarray(cells.coupling_sign, dtype=float)
+    det = a11 * a22 + sign * w**2 * d["momentum"] ** 2
+    scale = np.abs(a11 * a22) + w**2 * d["momentum"] ** 2
+    _refuse(cells, ~(np.abs(det) > 1e-12 * scale), ("simulation.start", "wave.omega"),
+            lambda i: ("simulation.start = 'steady': the linearised pitch-precession system "
+                       "has no steady state at this wave frequency (undamped resonance: its "
+                       "2x2 determinant vanishes); accepted here: simulation.start = 'rest', "
+                       "or pto.damping > 0"))
 
 
 def check_first_order(rates, dt: float, substeps: int) -> None:

@@ -35,8 +35,8 @@ from .solve import (
     STATUS_OK,
     STATUS_SOLVER_FAILED,
     STATUS_TEXT,
-    TRANSIENT_FLAG,
     SolverSettings,
+    not_settled,
 )
 
 SERIES = {"t": "s", "pitch": "rad", "pitch_rate": "rad/s", "precession": "rad",
@@ -118,8 +118,13 @@ class RunResult:
             return (f"{head}: FAILED ({STATUS_TEXT.get(status, status)})"
                     + (f"; {hint}" if hint else ""))
         share = s.get("transient_share", 0.0)
-        transient = (f", NOT SETTLED (transient share {share:+.1%})"
-                     if abs(share) > TRANSIENT_FLAG else "")
+        drift = s.get("power_drift_share", float("nan"))
+        transient = (f", NOT SETTLED (transient share {share:+.1%}; the halves' means differ "
+                     f"by {drift:+.2%} (power_drift): use simulation.start = 'steady')"
+                     if not_settled(share, drift) else "")
+        if s.get("window_periods", 1) == 0:
+            transient += (", NOT WHOLE PERIODS (the window holds fewer than two wave periods: "
+                          "lengthen simulation.duration)")
         note = precession_note(s)
         return (f"{head}: mean power {s['mean_power']:.4g} W (rms {s['rms_power']:.4g} W, "
                 f"peak {s['peak_power']:.4g} W), absorption limit {s['power_bound']:.4g} W, "

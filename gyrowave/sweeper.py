@@ -59,7 +59,7 @@ from .grid import SweepSpec
 from .hydro.table import COLUMNS, HydroTable, load_table
 from .model import SystemParams, system_params
 from .progress import Progress
-from .solve import METRICS, STATUS_OK, STATUS_TEXT, TRANSIENT_FLAG, SolverSettings
+from .solve import METRICS, STATUS_OK, STATUS_TEXT, SolverSettings, not_settled
 
 # sweep.chunk_size = 0: exprk4's per-step cost falls with the lanes of a call (258 ns at 128,
 # 170 at 1 024, one call); an adaptive solver's lanes wait for the slowest one of their
@@ -491,13 +491,20 @@ def summarize(path: str | Path, wall: float | None = None, computed: int | None 
     """Counts, failures and the best mean power of a cube (where, and the limit there)."""
     counts: dict[int, int] = {}
     best = (-np.inf, None)
-    n = not_settled = 0
-    for sl, d in cube.blocks(path, ("status", "mean_power", "transient_share")):
+    n = unsettled = partial = 0
+    drift_max = 0.0  # the largest |power_drift_share| of the cells not settled
+    for sl, d in cube.blocks(path, ("status", "mean_power", "transient_share",
+                                    "power_drift_share", "window_periods")):
         status, power = d["status"], d["mean_power"]  # one HDF5 chunk: bounded memory
         n += status.size
-        # cells whose statistics window has not settled (|transient share| > 1 %)
-        not_settled += int(np.sum((status == STATUS_OK)
-                                  & (np.abs(d["transient_share"]) > TRANSIENT_FLAG)))
+        # cells whose statistics window has not settled (solve.not_settled)
+        flag = (status == STATUS_OK) & not_settled(d["transient_share"], d["power_drift_share"])
+        unsettled += int(np.sum(flag))
+        if flag.any():
+            drift_max = max(drift_max, float(np.nanmax(np.abs(d["power_drift_share"][flag]),
+                                                       initial=0.0)))
+        # cells whose window holds fewer than two wave periods (not whole periods)
+        partial += int(np.sum((status == STATUS_OK) & (d["window_periods"] == 0)))
         for k, c in zip(*np.unique(status, return_counts=True)):
             counts[int(k)] = counts.get(int(k), 0) + int(c)
         if np.any(np.isfinite(power)):
@@ -509,7 +516,8 @@ def summarize(path: str | Path, wall: float | None = None, computed: int | None 
               if k not in (STATUS_OK, cube.NOT_COMPUTED)}
     summary = dict(cells=n, ok=counts.get(STATUS_OK, 0), failed=failed,
                    not_computed=counts.get(cube.NOT_COMPUTED, 0), wall_s=wall,
-                   computed=computed, not_settled=not_settled)
+                   computed=computed, not_settled=unsettled, not_settled_drift=drift_max,
+                   not_whole_periods=partial)
     if best[1] is not None:
         import h5py
 
@@ -531,8 +539,12 @@ def summary_line(summary: dict, out: str | Path) -> str:
         parts[0] += (f", {summary['not_computed']} NOT COMPUTED (complete them with "
                      "--resume)")
     if summary.get("not_settled"):
-        parts.append(f"{summary['not_settled']} not settled (|transient share| > "
-                     f"{TRANSIENT_FLAG:.0%})")
+        parts.append(f"{summary['not_settled']} not settled: their halves' means within "
+                     f"{summary.get('not_settled_drift', float('nan')):.2%} (power_drift), "
+                     "or settle them with simulation.start = 'steady'")
+    if summary.get("not_whole_periods"):
+        parts.append(f"{summary['not_whole_periods']} averaged over less than two wave "
+                     "periods (lengthen simulation.duration)")
     if summary.get("wall_s") is not None and summary.get("computed"):
         parts.append(f"{summary['computed']} computed in {summary['wall_s']:.1f} s "
                      f"({summary['computed'] / summary['wall_s']:.1f} cells/s)")

@@ -90,14 +90,18 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     ratio = (sel["mean_power"] / sel["power_bound"]).transpose(*order)
     values = da.values if panels else da.values[None]
     ratios = ratio.values if panels else ratio.values[None]
-    unsettled = np.zeros(values.shape, bool)  # |transient_share| > 1 %: dotted (section 4)
+    unsettled = np.zeros(values.shape, bool)  # solve.not_settled: dotted (section 4)
     if "transient_share" in sel:
-        from ..solve import TRANSIENT_FLAG
+        from ..solve import not_settled
 
-        share = sel["transient_share"].transpose(*order).values
-        share = share if panels else share[None]
-        with np.errstate(invalid="ignore"):
-            unsettled = np.isfinite(values) & (np.abs(share) > TRANSIENT_FLAG)
+        def _grid(name):
+            if name not in sel:  # a cube written before power_drift_share: share alone
+                return np.full(values.shape, np.nan)
+            v = sel[name].transpose(*order).values
+            return v if panels else v[None]
+
+        unsettled = np.isfinite(values) & not_settled(_grid("transient_share"),
+                                                      _grid("power_drift_share"))
     pvals = sel[panels].values if panels else [None]
     n = len(pvals)
     cols = min(4, n + 1)
@@ -166,7 +170,8 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     coupling = _coupling_of(ds)
     fig.suptitle(f"{metric.replace('_', ' ')}, {style.coupling_name(coupling)}"
                  f" coupling{held}; white: 10 % of the absorption limit"
-                 + ("; dots: not settled (|transient share| > 1 %)" if unsettled.any() else "")
+                 + ("; dots: not settled (transient share or power drift > 1 %)"
+                    if unsettled.any() else "")
                  + f"\n{where[2:]}")
     fig.gyrowave_data = dict(x=x, y=y, panels=panels, fixed=fixed, values=values,
                              not_settled=unsettled)
