@@ -342,8 +342,8 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
         finite = jnp.all(jnp.isfinite(window["y_end"]))
     else:
         first = 0 if full_series else i0
-        saveat = diffrax.SaveAt(subs=[diffrax.SaveAt(ts=jnp.asarray(s.ts[first:])),
-                                      diffrax.SaveAt(ts=jnp.stack([t_w, t_m]))])
+        saveat = diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=jnp.asarray(s.ts[first:])),
+                                      diffrax.SubSaveAt(ts=jnp.stack([t_w, t_m]))])
         sol = _diffeqsolve(mp, s, saveat, adjoint, y_init)
         ys, marks = observed(sol.ys[0], mp), observed(sol.ys[1], mp)
         num_steps = sol.stats["num_steps"]

@@ -49,8 +49,8 @@ HEADLINE_MEAN_W = "1.30"
 HEADLINE_BOUND_W = "34.2"
 HEADLINE_TSIT5_RESIDUAL = "2.5e-9"  # magnitude (was "2e-9": measured 2.54e-9, README updated)
 HEADLINE_EXPRK4_RESIDUAL = "1.6e-5"  # magnitude (1.5e-5 with the table before the converged one)
-HEADLINE_PUBLISHED_MEAN_W = "6.45"
-HEADLINE_PUBLISHED_RESIDUAL = 0.88  # "88 %" (README) and "+0.88" (theory.md section 4)
+HEADLINE_PUBLISHED_MEAN_W = "6.43"  # 6.45 over the former window [100, 200] s
+HEADLINE_PUBLISHED_RESIDUAL = 0.87  # "87 %" (README) and "+0.87" (theory.md section 4)
 # "At ω = 5.7 rad/s, B_g = 1 N m s, 40 000 rpm the published equations even beat the
 #  absorption limit (16.5 W vs 12.0 W)"; tests/test_verification.py: conservative 2.15 W
 LIMIT_CELL = {"wave.omega": 5.7, "pto.damping": 1.0, "flywheel.spin_rpm": 40000.0}
@@ -87,7 +87,7 @@ NONE_LOCK_TIME_S = "60"  # "about": checked to +-10 s
 # ---- docs/theory.md section 5 --------------------------------------------------------------
 # "published P = 15.74 W, above the limit of 11.97 W, against 0.82 W conservative"
 SEC5_CELL = {"wave.omega": 5.7, "pto.damping": 0.3, "flywheel.spin_rpm": 40000.0}
-SEC5_PUBLISHED_MEAN_W = "15.74"
+SEC5_PUBLISHED_MEAN_W = "15.70"  # 15.74 over the former window [100, 200] s
 SEC5_CONSERVATIVE_MEAN_W = "0.82"
 POWER_BOUND_W = {4.76: "34.20", 5.7: "11.97", 0.88: "6.80e3"}  # at a = 0.1 m
 B55_088 = "1.3e-6"
@@ -135,19 +135,23 @@ LITERAL_FASTEST_ROLL_MOMENT_ERROR = "1.0e-3"
 # precision; README prints 5.8e-6 for the low-frequency passive readings and no residuals
 BEST_READINGS_CELL = {"wave.omega": 4.72, "pto.damping": 2.34, "flywheel.spin_rpm": 40000.0}
 READINGS = {
-    "headline": (HEADLINE, ("1.302", "1.257", "6.45", "0.88", "34.2")),
-    "best": (BEST_READINGS_CELL, ("5.235", "5.170", "12.5", "1.51", "35.5")),
-    "low": (LOW_CELL, ("5.83e-6", "5.83e-6", "0.771", "1.93", "6800")),
-    "limit": (LIMIT_CELL, ("2.150", "2.093", "16.5", "1.43", "12.0")),
+    "headline": (HEADLINE, ("1.301", "1.256", "6.43", "0.87", "34.2")),
+    "best": (BEST_READINGS_CELL, ("5.242", "5.176", "12.5", "1.51", "35.5")),
+    "low": (LOW_CELL, ("5.84e-6", "5.83e-6", "0.771", "1.93", "6800")),
+    "limit": (LIMIT_CELL, ("2.146", "2.089", "16.5", "1.43", "12.0")),
 }
 README_LOW_PASSIVE_W = "5.8e-6"
 # README: "moved ... by +0.7 % (conservative), +4.2 % (published) and +3.4 % (limit) at the
 # headline case, and the paper grid's best cell from 5.157 W to 5.237 W (+1.5 %)"; the old
 # values are those the documents printed with the 1080-panel table (history, not re-measured)
 OLD_TABLE_HEADLINE = {"conservative": 1.293, "published": 6.191, "limit": 33.08}
+# ... and the converged table's values the move was measured on, over the window [100, 200] s
+# then used (measured with gyrowave at db7851d, before whole-period windows: history too)
+OLD_WINDOW_HEADLINE = {"conservative": 1.30154, "published": 6.45083}
 TABLE_MOVE_PERCENT = {"conservative": "0.7", "published": "4.2", "limit": "3.4"}
 OLD_TABLE_GRID_BEST_W = 5.157
-GRID_BEST_4DIGITS_W = "5.237"
+GRID_BEST_4DIGITS_W = "5.240"  # over whole periods (5.237 over the former window)
+OLD_WINDOW_GRID_BEST_W = 5.237  # the table move's "+1.5 %" was measured over that window
 TABLE_MOVE_GRID_BEST_PERCENT = "1.5"
 
 # ---- assumption metrics: README and docs/theory.md section 4 --------------------------------
@@ -155,26 +159,27 @@ ROLL_MOMENT_RMS = "7.60"  # N m, headline
 ROLL_MOMENT_PEAK = "10.8"  # N m, headline
 PITCH_COUPLING_RMS = "25.0"  # N m, h beta_dot sin beta, headline
 ROLL_OVER_PITCH_MOMENT = "0.30"  # "30 %"
-ROLL_MOMENT_RMS_BEST = "5.45"
+ROLL_MOMENT_RMS_BEST = "5.46"  # 5.45 over the former window (the 2 omega ripple)
 DRIVE_POWER_RMS = "6.78"  # W, headline
 DRIVE_POWER_RMS_BEST = "8.25"
 SPIN_CHANGE = "5.0e-5"  # max |phi_dot cos beta| / psi_dot over the window, headline
 SPIN_CHANGE_BEST = "2.5e-5"
-# transient_share [%] at (T, t_w): cells ω 1.5/0.1/40 000, ω 2.5/0.3/20 000, headline, best
+# theory.md section 4's settling table: cells ω 1.5/0.1/40 000, ω 2.5/0.3/20 000, headline,
+# best; whole periods in the window from 100 s, and transient_share [%] by (T, start)
 TRANSIENT_CELLS = ({"wave.omega": 1.5, "pto.damping": 0.1, "flywheel.spin_rpm": 40000.0},
                    {"wave.omega": 2.5, "pto.damping": 0.3, "flywheel.spin_rpm": 20000.0},
                    HEADLINE, "grid-best")
+WINDOW_PERIODS = (22, 38, 74, 74)
 TRANSIENT_SHARE_PERCENT = {
-    (200, 100): ("-17.9", "7.3", "1.8", "-0.1"),  # README: -18 %, +7.3 %, +1.8 %
-    (400, 300): ("16.5", "-1.3", "1.8", "0.0"),
-    (1600, 1500): ("11.1", "3.1", "0.3", "0.0"),
-    (1600, 100): ("1.1", "0.3", "0.07", "0.01"),  # README: "1.1 %, 0.3 % and 0.07 %"
-    (3200, 100): ("0.44", "-0.02", "0.00", "0.00"),
+    (200, "rest"): ("0.46", "-0.12", "0.000", "0.000"),  # README: +0.46 %, 0.000 %
+    (200, "steady"): ("-0.003", "-0.039", "0.000", "0.000"),
+    (1600, "rest"): ("-0.029", "-0.001", "0.000", "0.000"),
 }
-README_TRANSIENT_LOW = "-18"  # percent
-# "(ω 1.5: 3.865e-4 → 3.878e-4 W; headline 1.302 → 1.301 W)", 200 s → 1 600 s from 100 s
-LONG_WINDOW_MEAN_W = {0: ("3.865e-4", "3.878e-4"), 2: ("1.302", "1.301")}
-LONG_WINDOW_MEAN_MOVE_BELOW = 0.004  # "mean powers within 0.4 %"
+POWER_DRIFT_PERCENT = ("-0.010", "0.002", "0.000", "0.000")  # rest, 200 s; README −0.010 %
+# "The mean powers agree between the rest and the steady start to 1e-5 at these cells
+#  (ω 1.5: 3.8785e-4 W; headline 1.3006 W; best cell 5.2405 W)"
+STEADY_REST_AGREE = 1e-5
+SETTLING_MEANS_W = {0: "3.8785e-4", 2: "1.3006", 3: "5.2405"}
 # theory.md section 4: |integration_error| of exprk4 on the paper grid "at most 4.0e-5"
 GRID_MAX_INTEGRATION_ERROR = "4.0e-5"
 # section 7: "conservative energy residual at most 4.0e-5" (exprk4, the paper grid)
@@ -184,7 +189,14 @@ GRID_MAX_ENERGY_RESIDUAL = "4.0e-5"
 # 5.2e-4 with the table before the converged one)
 GRID_WORST_MEAN_POWER_ERROR = "4.4e-4"
 GRID_WORST_PEAK_POWER_ERROR = "5.3e-4"
-GRID_NOT_SETTLED = 4598  # of 8 000 paper-grid cells (exact count; was 4 645 with the old table)
+# of 8 000 paper-grid cells (exact count; 4 598 over the former window [100, 200] s, which
+# was not whole periods, and 4 645 with the old table before that)
+GRID_NOT_SETTLED = 511
+GRID_NOT_SETTLED_ABOVE_1MW = (94, 7063)
+GRID_NOT_SETTLED_HIGHEST_OMEGA = "2.75"  # rad/s
+GRID_DRIFT_MAX_PERCENT = ("0.58", "0.54")  # every cell, the not-settled ones (README 0.54 %)
+# theory.md: "their mean powers are within 0.70 % of the steady start's (median 0.011 %)"
+GRID_STEADY_MOVE_PERCENT = ("0.70", "0.011")
 
 # ---- docs/theory.md section 3.5 and README: free roll --------------------------------------
 ROLL_HEADLINE_MEAN_W = "1.786"  # simulate, auto substeps (README: 1.30 W -> 1.79 W)
@@ -335,12 +347,38 @@ def test_readme_best_cell_is_the_best_of_the_paper_grid(tmp_path_factory):
     best = summary["best"]
     assert best["mean_power"] == printed(BEST_MEAN_POWER_W)
     assert best["mean_power"] == printed(GRID_BEST_4DIGITS_W)
-    assert (best["mean_power"] / OLD_TABLE_GRID_BEST_W - 1) * 100 == \
+    assert (OLD_WINDOW_GRID_BEST_W / OLD_TABLE_GRID_BEST_W - 1) * 100 == \
         printed(TABLE_MOVE_GRID_BEST_PERCENT)
     assert best["power_bound"] == printed(BEST_POWER_BOUND_W)
     for k, v in BEST_CELL.items():
         assert best["at"][k] == printed(v), k
     assert summary["not_settled"] == GRID_NOT_SETTLED
+    from gyrowave.solve import not_settled
+
+    flag = (cube["status"] == 0) & not_settled(cube["transient_share"], cube["power_drift_share"])
+    above = cube["mean_power"] > 1e-3
+    assert (int(np.sum(flag & above)), int(np.sum(above))) == GRID_NOT_SETTLED_ABOVE_1MW
+    omega = np.broadcast_to(cube["wave.omega"][:, None, None], flag.shape)
+    assert omega[flag].max() == printed(GRID_NOT_SETTLED_HIGHEST_OMEGA)
+    drift = 100 * np.abs(cube["power_drift_share"])
+    assert np.nanmax(drift) == printed(GRID_DRIFT_MAX_PERCENT[0])
+    assert np.nanmax(drift[flag]) == printed(GRID_DRIFT_MAX_PERCENT[1])
+    assert summary["not_settled_drift"] * 100 == printed(GRID_DRIFT_MAX_PERCENT[1])
+
+
+@pytest.mark.slow
+def test_paper_grid_steady_start_settles_every_cell(tmp_path_factory):
+    """theory.md section 4: with simulation.start = 'steady' no paper-grid cell is left
+    not settled, and the rest start's not-settled cells are within 0.70 % of it."""
+    from gyrowave.solve import not_settled
+
+    rest = _paper_grid(tmp_path_factory, "1dof")[1]
+    summary, steady = _paper_grid(tmp_path_factory, "steady", **{"simulation.start": "steady"})
+    assert summary["ok"] == 8000 and summary["not_settled"] == 0
+    flag = not_settled(rest["transient_share"], rest["power_drift_share"])
+    move = 100 * np.abs(rest["mean_power"][flag] / steady["mean_power"][flag] - 1)
+    assert move.max() == printed(GRID_STEADY_MOVE_PERCENT[0])
+    assert np.median(move) == printed(GRID_STEADY_MOVE_PERCENT[1])
 
 
 def _roll_grid_comparison(one, free):
@@ -631,9 +669,10 @@ def test_readings_table():
 
 
 def test_readme_how_the_converged_table_moved_the_headline():
-    cons, pub = run(HEADLINE), run(HEADLINE, "published")
-    now = {"conservative": cons.mean_power, "published": pub.mean_power,
-           "limit": cons.power_bound}
+    cons = run(HEADLINE)
+    now = {**OLD_WINDOW_HEADLINE, "limit": cons.power_bound}
+    # the move is history; what it moved to now reads, over whole periods:
+    assert abs(cons.mean_power / OLD_WINDOW_HEADLINE["conservative"] - 1) < 1e-3
     for k, old in OLD_TABLE_HEADLINE.items():
         assert (now[k] / old - 1) * 100 == printed(TABLE_MOVE_PERCENT[k]), k
 
@@ -681,34 +720,35 @@ def _transient_cell(i):
     return _best_grid_cell() if c == "grid-best" else c
 
 
-def _share_percent(cell, duration, average_from):
-    extra = {} if (duration, average_from) == (200, 100) else {
-        "simulation.duration": float(duration), "simulation.average_from": float(average_from)}
-    r = run(cell, **extra)
-    return 100 * r.summary["transient_share"], r.mean_power
+def _settling(cell, duration=200, start="rest"):
+    extra = {} if duration == 200 else {"simulation.duration": float(duration)}
+    if start != "rest":
+        extra["simulation.start"] = start
+    return run(cell, **extra)
 
 
-def test_transient_share_table_i_window():
-    expected = TRANSIENT_SHARE_PERCENT[(200, 100)]
-    for i, text in enumerate(expected):
-        assert _share_percent(_transient_cell(i), 200, 100)[0] == printed(text), i
-    assert _share_percent(_transient_cell(0), 200, 100)[0] == printed(README_TRANSIENT_LOW)
+def test_settling_table_table_i_window():
+    """theory.md section 4's settling table at Table I's 200 s, and README's figures."""
+    for i in range(len(TRANSIENT_CELLS)):
+        rest = _settling(_transient_cell(i))
+        steady = _settling(_transient_cell(i), start="steady")
+        assert rest.summary["window_periods"] == WINDOW_PERIODS[i]
+        for r, start in ((rest, "rest"), (steady, "steady")):
+            assert 100 * r.summary["transient_share"] == printed(
+                TRANSIENT_SHARE_PERCENT[(200, start)][i]), (i, start)
+        assert 100 * rest.summary["power_drift_share"] == printed(POWER_DRIFT_PERCENT[i]), i
+        assert abs(steady.mean_power / rest.mean_power - 1) < STEADY_REST_AGREE, i
+        if i in SETTLING_MEANS_W:
+            assert rest.mean_power == printed(SETTLING_MEANS_W[i]), i
 
 
 @pytest.mark.slow
-def test_transient_share_longer_windows():
-    """theory.md's table rows beyond Table I's 200 s (runs up to 3 200 s)."""
-    for (dur, frm), texts in TRANSIENT_SHARE_PERCENT.items():
-        for i, text in enumerate(texts):
-            assert _share_percent(_transient_cell(i), dur, frm)[0] == printed(text), (dur, frm, i)
-    for i, (short, long_) in LONG_WINDOW_MEAN_W.items():
-        p200 = _share_percent(_transient_cell(i), 200, 100)[1]
-        p1600 = _share_percent(_transient_cell(i), 1600, 100)[1]
-        assert p200 == printed(short) and p1600 == printed(long_), i
+def test_settling_table_longer_run():
+    """theory.md's settling row for 1 600 s runs (window from 100 s)."""
     for i in range(len(TRANSIENT_CELLS)):
-        p200 = _share_percent(_transient_cell(i), 200, 100)[1]
-        p1600 = _share_percent(_transient_cell(i), 1600, 100)[1]
-        assert abs(p1600 / p200 - 1) < LONG_WINDOW_MEAN_MOVE_BELOW, i
+        r = _settling(_transient_cell(i), 1600)
+        assert 100 * r.summary["transient_share"] == printed(
+            TRANSIENT_SHARE_PERCENT[(1600, "rest")][i]), i
 
 
 @pytest.mark.slow

@@ -46,12 +46,14 @@ def test_power_map_draws_the_cube(cube3):
     assert len(stars) == 1
     assert stars[0].get_xdata()[0] == ds["wave.omega"].values[i[0]]
     assert stars[0].get_ydata()[0] == ds["pto.damping"].values[i[1]]
-    # cells whose window has not settled (|transient_share| > 1 %) are dotted, one dot each
+    # cells whose window has not settled (|transient_share| or |power_drift_share| > 1 %)
+    # are dotted, one dot each
     order = ("flywheel.spin_rpm", "pto.damping", "wave.omega")
     share = ds["transient_share"].transpose(*order).values
+    drift = ds["power_drift_share"].transpose(*order).values
     mean = ds["mean_power"].transpose(*order).values
     with np.errstate(invalid="ignore"):
-        expected = np.isfinite(mean) & (np.abs(share) > 0.01)
+        expected = np.isfinite(mean) & ((np.abs(share) > 0.01) | (np.abs(drift) > 0.01))
     np.testing.assert_array_equal(fig.gyrowave_data["not_settled"], expected)
     dots = sum(len(ln.get_xdata()) for ax in axes for ln in ax.lines if ln.get_marker() == ".")
     assert dots == expected.sum()

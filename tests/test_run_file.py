@@ -86,7 +86,11 @@ def test_run_file_summary_is_consistent_with_its_series(run_file):
         t, power, rate = f["t"][()], f["power"][()], f["precession_rate"][()]
         a = dict(f.attrs)
     np.testing.assert_allclose(power, 0.3 * rate**2, rtol=1e-14)
-    w = t >= 100.0
+    # the window: the whole wave periods (window_periods of them, 2 pi / 4.76 s each) that
+    # end at 200 s, the most after 100 s
+    t_w = 200.0 - a["window_periods"] * 2 * np.pi / 4.76
+    assert 100.0 <= t_w < 100.0 + 2 * 2 * np.pi / 4.76
+    w = t >= t_w - 1e-9
     trapezoid = np.trapezoid(power[w], t[w]) / (t[w][-1] - t[w][0])
     assert abs(trapezoid / a["mean_power"] - 1) < 1e-2  # sampling at dt vs exact quadrature
     assert a["peak_power"] == pytest.approx(power[w].max(), rel=1e-12)
