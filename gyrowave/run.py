@@ -120,7 +120,7 @@ class RunResult:
         share = s.get("transient_share", 0.0)
         drift = s.get("power_drift_share", float("nan"))
         transient = (f", NOT SETTLED (transient share {share:+.1%}; the halves' means differ "
-                     f"by {drift:+.2%} (power_drift): use simulation.start = 'steady')"
+                     f"by {drift:+.2%} (power_drift): try simulation.start = 'steady')"
                      if not_settled(share, drift) else "")
         if s.get("window_periods", 1) == 0:
             transient += (", NOT WHOLE PERIODS (the window holds fewer than two wave periods: "

@@ -540,8 +540,8 @@ def summary_line(summary: dict, out: str | Path) -> str:
                      "--resume)")
     if summary.get("not_settled"):
         parts.append(f"{summary['not_settled']} not settled: their halves' means within "
-                     f"{summary.get('not_settled_drift', float('nan')):.2%} (power_drift), "
-                     "or settle them with simulation.start = 'steady'")
+                     f"{summary.get('not_settled_drift', float('nan')):.2%} (power_drift); "
+                     "try simulation.start = 'steady'")
     if summary.get("not_whole_periods"):
         parts.append(f"{summary['not_whole_periods']} averaged over less than two wave "
                      "periods (lengthen simulation.duration)")

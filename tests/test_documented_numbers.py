@@ -199,13 +199,13 @@ GRID_DRIFT_MAX_PERCENT = ("0.58", "0.54")  # every cell, the not-settled ones (R
 GRID_STEADY_MOVE_PERCENT = ("0.70", "0.011")
 
 # ---- docs/theory.md section 3.5 and README: free roll --------------------------------------
-ROLL_HEADLINE_MEAN_W = "1.786"  # simulate, auto substeps (README: 1.30 W -> 1.79 W)
+ROLL_HEADLINE_MEAN_W = "1.781"  # simulate, auto substeps (README: 1.30 W -> 1.78 W)
 ROLL_HEADLINE_DRIVE_POWER_RMS = "135"  # W
 ROLL_GRID_SUBSTEPS = 26
-ROLL_BEST_CELL_W = "3.531"  # roll free at the 1-DOF best cell (README 3.53)
-ROLL_GRID_MAX_W = "3.761"  # README 3.76
+ROLL_BEST_CELL_W = "3.534"  # roll free at the 1-DOF best cell (README 3.53)
+ROLL_GRID_MAX_W = "3.764"  # README 3.76
 ROLL_GRID_MAX_AT = {"wave.omega": "4.72", "pto.damping": "3.79", "flywheel.spin_rpm": "40000"}
-ROLL_GRID_SUM_W = ("5248", "4564")  # 1-DOF, roll free
+ROLL_GRID_SUM_W = ("5248", "4561")  # 1-DOF, roll free
 ROLL_CHANGE_PERCENT = {"best": "-33", "max": "-28", "headline": "37", "sum": "-13",
                        "sum40000": "-17"}
 ROLL_CELLS_ABOVE_1MW = 7063  # 1-DOF cells > 1 mW
@@ -214,7 +214,7 @@ ROLL_MEDIAN_SIZE_PERCENT = "9.8"  # README "10 % either way"
 ROLL_DECILES_PERCENT = ("-29", "66")  # 10 % lose more than, 10 % gain more than
 ROLL_EXTREMES_PERCENT = ("-93", "5700")
 ROLL_CHAOTIC = 755  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
-ROLL_CHAOTIC_OF = 7072
+ROLL_CHAOTIC_OF = 7071  # 7 072 over the former window
 ROLL_FIGURES_MOVE_BELOW = 0.001  # "the figures above move by < 0.1 % between the two steps"
 
 
