@@ -209,12 +209,14 @@ def summarize_window(ys, ts, mp: ModelParams, first=0) -> dict:
 
 def _sampled_rms(window: dict, key: str, mp: ModelParams, s: SolverSettings):
     # Trapezoidal rule over the output samples of the window: the sum of every sample
-    # less half of each end sample, times dt, over the span.
+    # less half of each end sample, times dt, plus the piece from the window's start t_w
+    # (exact state y_start) to its first output sample, over the span T - t_w.
     quantity = WINDOW_SUMS[key]
-    t0, t1 = window["t_first"], s.ts[-1]
-    total = (window[key] - 0.5 * (quantity(t0, window["y_first"], mp)
-                                  + quantity(t1, window["y_end"], mp))) * s.dt
-    return jnp.sqrt(jnp.maximum(total, 0.0) / (t1 - t0))
+    t0, t1, t_w = window["t_first"], s.ts[-1], window["t_w"]
+    q0 = quantity(t0, window["y_first"], mp)
+    total = (window[key] - 0.5 * (q0 + quantity(t1, window["y_end"], mp))) * s.dt
+    total = total + 0.5 * (quantity(t_w, window["y_start"], mp) + q0) * (t0 - t_w)
+    return jnp.sqrt(jnp.maximum(total, 0.0) / (t1 - t_w))
 
 
 def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
