@@ -213,7 +213,8 @@ ROLL_MEDIAN_CHANGE_PERCENT = "-1.1"
 ROLL_MEDIAN_SIZE_PERCENT = "9.8"  # README "10 % either way"
 ROLL_DECILES_PERCENT = ("-29", "66")  # 10 % lose more than, 10 % gain more than
 ROLL_EXTREMES_PERCENT = ("-93", "5700")
-ROLL_CHAOTIC = 755  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
+ROLL_CHAOTIC = 752  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
+ROLL_SUM_MOVE_PERCENT = "0.11"  # the grid sum between 26 and 52 substeps
 ROLL_CHAOTIC_OF = 7071  # 7 072 over the former window
 ROLL_FIGURES_MOVE_BELOW = 0.001  # "the figures above move by < 0.1 % between the two steps"
 
@@ -454,8 +455,11 @@ def test_theory_roll_free_paper_grid_chaotic_cells(tmp_path_factory):
     rpm = np.broadcast_to(one["flywheel.spin_rpm"], live.shape)[live][differ]
     assert rpm.min() >= 15000.0 and np.mean(rpm >= 35000.0) > 0.5  # "most at 35-40 000"
     a, b = _roll_grid_comparison(one, r26), _roll_grid_comparison(one, r52)
-    for k in ("best", "max", "sum"):
+    for k in ("best", "max"):
         assert abs(b[k] / a[k] - 1) < ROLL_FIGURES_MOVE_BELOW, k
+    # the sum carries the chaotic cells' realizations: 0.11 % (under 0.1 % over the former
+    # window [100, 200] s, whose realizations differed)
+    assert abs(b["sum"] / a["sum"] - 1) * 100 == printed(ROLL_SUM_MOVE_PERCENT)
 
 
 @pytest.mark.slow
