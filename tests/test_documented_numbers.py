@@ -155,7 +155,8 @@ OLD_WINDOW_HEADLINE = {"conservative": 1.30154, "published": 6.45083}
 TABLE_MOVE_PERCENT = {"conservative": "0.7", "published": "4.2", "limit": "3.4"}
 OLD_TABLE_GRID_BEST_W = 5.157
 GRID_BEST_4DIGITS_W = "5.240"  # over whole periods (5.237 over the former window)
-OLD_WINDOW_GRID_BEST_W = 5.237  # the table move's "+1.5 %" was measured over that window
+# measured at db7851d, over the former window; the table move's "+1.5 %" was measured on it
+OLD_WINDOW_GRID_BEST_W = 5.23662
 TABLE_MOVE_GRID_BEST_PERCENT = "1.5"
 
 # ---- assumption metrics: README and docs/theory.md section 4 --------------------------------
