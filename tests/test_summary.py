@@ -60,7 +60,8 @@ def test_cube_metrics_and_status_codes_are_read_from_the_file(cube3, tmp_path):
     path = tmp_path / "more.h5"
     shutil.copy(cube3, path)
     with h5py.File(path, "r+") as f:
-        d = f.create_dataset("power_drift", data=np.full(f["mean_power"].shape, 0.25))
+        # (a name no engine metric has: power_drift, once this test's example, now is one)
+        d = f.create_dataset("power_trend", data=np.full(f["mean_power"].shape, 0.25))
         d.attrs["units"] = "W/s"
         codes = json.loads(f.attrs["status_codes"])
         codes["9"] = "outside the model"
@@ -70,7 +71,8 @@ def test_cube_metrics_and_status_codes_are_read_from_the_file(cube3, tmp_path):
         f["status"][...] = st
     s = gyrowave.summary(path, per="wave.omega")
     units = dict(zip(s.columns, s.units))
-    assert units["power_drift"] == "W/s" and s.column("power_drift") == [0.25, 0.25]
+    assert units["power_trend"] == "W/s" and s.column("power_trend") == [0.25, 0.25]
+    assert units["power_drift"] == "W"  # the engine's own metric, with its own unit
     assert s.column("cells")[0] == "5 ok, 1 outside the model"
 
 
