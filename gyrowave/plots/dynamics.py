@@ -47,7 +47,7 @@ def precession(config=None, overrides=None, *, spins=None, phase_spins=(20000.0,
         ax.axvline(y, color="0.6", lw=0.6, ls=":")
     ax.set(xlabel=style.label("precession"), ylabel=style.label("precession_rate"))
     _finish(ax, f"(a) phase plots (t ≥ {t0:g} s)")
-    ax.legend(loc="upper right")
+    style.legend(ax)
     ax = axes[0, 1]
     keep = freq <= 4 * cfg.wave.omega
     rows = np.isin(all_spins, spins)
@@ -56,17 +56,19 @@ def precession(config=None, overrides=None, *, spins=None, phase_spins=(20000.0,
     lo = max(positive.min(), positive.max() * 1e-4) if positive.size else 1e-6
     import matplotlib.colors as mcolors
 
-    mesh = ax.pcolormesh(freq[keep], all_spins[rows], data, shading="nearest",
-                         cmap=style.RATIO_CMAP,
-                         norm=mcolors.LogNorm(vmin=lo, vmax=max(lo * 10, data.max())))
+    from .maps import draw_cells
+
+    mesh = draw_cells(ax, freq[keep], all_spins[rows], data, cmap=style.RATIO_CMAP,
+                      norm=mcolors.LogNorm(vmin=lo, vmax=max(lo * 10, data.max())))
     for h in (1, 3):  # short ticks at the top, so the marks hide no data
         ax.axvline(h * cfg.wave.omega, ymin=0.94, color="w", lw=1.5)
-    fig.colorbar(mesh, ax=ax, label="precession amplitude [deg]")
+    style.colorbar(fig, mesh, ax=ax, label="precession amplitude [deg]")
     ax.set(xlabel=style.label("frequency"), ylabel=style.label("flywheel.spin_rpm"))
     ax.grid(False)
     _finish(ax, "(b) frequency content (ticks: ω, 3ω)")
     fig.suptitle(f"Precession over spin rates, ω = {cfg.wave.omega:g} rad/s, B_g = "
                  f"{cfg.pto.damping:g} N m s ({style.coupling_name(cfg.simulation.coupling)})")
+    style.clear_legends(fig)
     fig.gyrowave_data = dict(spins=all_spins, precession=res["precession"], freq=freq,
                              amplitude=amp)
     return fig
@@ -143,7 +145,7 @@ def response(runs_in=None, config=None, overrides=None, *, periods: float = 4.0)
         bound = d["summary"].get("power_bound", np.nan)
         ax_p.axhline(mean, color="0.3", lw=0.8, ls="--", label=f"mean {mean:.3g} W")
         ax_p.set(ylabel=style.label("power"))
-        ax_p.legend(loc="upper right")
+        style.legend(ax_p)
         _finish(ax_b, f"{label}: last {periods:g} periods")
         _finish(ax_p, f"mean {mean:.3g} W, absorption limit {bound:.3g} W")
         t0 = c.simulation.average_from
@@ -165,9 +167,10 @@ def response(runs_in=None, config=None, overrides=None, *, periods: float = 4.0)
     spec_w.set_ylabel("power amplitude [W]")
     _finish(spec_p, "precession spectrum (dotted: ω, 3ω)")
     _finish(spec_w, "power spectrum (dotted: 2ω, 4ω)")
-    spec_p.legend(loc="upper right")
+    style.legend(spec_p)
     fig.suptitle(f"Precession and PTO power, ω = {first.wave.omega:.3g} rad/s, "
                  f"a = {first.wave.amplitude:g} m")
+    style.clear_legends(fig)
     fig.gyrowave_data = data
     return fig
 
@@ -186,6 +189,7 @@ def low_frequency(config=None, overrides=None, *, dampings=(1.0, 0.2),
     import matplotlib.colors as mcolors
 
     from ..config import key_info
+    from .maps import draw_cells
 
     accepted = key_info("simulation.coupling")["choices"]
     couplings = [c for c in couplings if c in accepted]
@@ -221,13 +225,10 @@ def low_frequency(config=None, overrides=None, *, dampings=(1.0, 0.2),
         pos = data[data > 0]
         lo = max(pos.min(), pos.max() * 1e-4) if pos.size else 1e-6
         ax = axes[r, nd]
-        mesh = ax.pcolormesh(f[keep], lanes[rows], data, shading="nearest",
-                             cmap=style.RATIO_CMAP,
-                             norm=mcolors.LogNorm(vmin=lo, vmax=max(lo * 10, data.max())))
-        ax.set_yscale("log")
-        ax.grid(False)
+        mesh = draw_cells(ax, f[keep], lanes[rows], data, cmap=style.RATIO_CMAP, yspacing="log",
+                          norm=mcolors.LogNorm(vmin=lo, vmax=max(lo * 10, data.max())))
         ax.set_ylabel(style.label("pto.damping"))
-        fig.colorbar(mesh, ax=ax, label="β amplitude [deg]")
+        style.colorbar(fig, mesh, ax=ax, label="β amplitude [deg]")
         _finish(ax, "precession spectrum")
         if r == len(couplings) - 1:
             ax.set_xlabel(style.label("frequency"))
