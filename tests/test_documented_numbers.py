@@ -33,7 +33,7 @@ from gyrowave.solve import SolverSettings
 # "the energy-consistent model's best mean power is 5.24 W at ω = 4.72 rad/s, B_g = 2.34 N m s,
 #  40 000 rpm, 15 % of the absorption limit there (35.6 W)"
 BEST_CELL = {"wave.omega": "4.72", "pto.damping": "2.34", "flywheel.spin_rpm": "40000"}
-BEST_MEAN_POWER_W = "5.23"  # 5.232 (5.237 before the spline)
+BEST_MEAN_POWER_W = "5.24"
 BEST_FRACTION_OF_LIMIT = "0.15"
 BEST_POWER_BOUND_W = "35.6"
 # "at ω = 0.88 rad/s, B_g = 0.1 N m s, 40 000 rpm the published equations give 0.77 W mean
@@ -53,12 +53,12 @@ HEADLINE_MEAN_W = "1.30"
 HEADLINE_BOUND_W = "34.2"
 HEADLINE_TSIT5_RESIDUAL = "2.5e-9"  # magnitude (was "2e-9": measured 2.54e-9, README updated)
 HEADLINE_EXPRK4_RESIDUAL = "1.6e-5"  # magnitude (1.5e-5 with the table before the converged one)
-HEADLINE_PUBLISHED_MEAN_W = "6.45"
-HEADLINE_PUBLISHED_RESIDUAL = 0.88  # "88 %" (README) and "+0.88" (theory.md section 4)
+HEADLINE_PUBLISHED_MEAN_W = "6.43"  # 6.45 over the former window [100, 200] s
+HEADLINE_PUBLISHED_RESIDUAL = 0.87  # "87 %" (README) and "+0.87" (theory.md section 4)
 # "At ω = 5.7 rad/s, B_g = 1 N m s, 40 000 rpm the published equations even beat the
 #  absorption limit (16.5 W vs 12.0 W)"; tests/test_verification.py: conservative 2.15 W
 LIMIT_CELL = {"wave.omega": 5.7, "pto.damping": 1.0, "flywheel.spin_rpm": 40000.0}
-LIMIT_PUBLISHED_MEAN_W = "16.4"  # 16.45 (16.5 before the spline)
+LIMIT_PUBLISHED_MEAN_W = "16.5"
 LIMIT_BOUND_W = "12.0"
 LIMIT_CONSERVATIVE_MEAN_W = "2.15"  # 2.1500: "2.1" (old table: 2.149) no longer holds
 
@@ -68,7 +68,7 @@ TOTAL_PITCH_INERTIA_476 = "41.96"  # M at 4.76 rad/s [kg m^2] (section 1)
 GIMBAL_INERTIA = "0.0068"  # J [kg m^2]
 # h^2 B_g / |Z_g|^2 at 4.76 rad/s, B_g = 0.3, K = 5, against B55 there
 GYRO_PITCH_DAMPING = {30000.0: "42.1", 40000.0: "74.8"}
-B55_476 = "29.4"  # 29.41 (29.5 linearly interpolated)
+B55_476 = "29.5"
 # +2.45 +- 2.44i 1/s, s = +1, 40 000 rpm
 PUBLISHED_UNSTABLE_PAIR = ("2.45", "2.44")
 H2_OVER_M_40000 = "6.69"  # N m
@@ -91,23 +91,22 @@ NONE_LOCK_TIME_S = "60"  # "about": checked to +-10 s
 # ---- docs/theory.md section 5 --------------------------------------------------------------
 # "published P = 15.74 W, above the limit of 11.97 W, against 0.82 W conservative"
 SEC5_CELL = {"wave.omega": 5.7, "pto.damping": 0.3, "flywheel.spin_rpm": 40000.0}
-SEC5_PUBLISHED_MEAN_W = "15.74"
+SEC5_PUBLISHED_MEAN_W = "15.70"  # 15.74 over the former window [100, 200] s
 SEC5_CONSERVATIVE_MEAN_W = "0.82"
-# at a = 0.1 m (34.20, 11.97, 6.80e3 with linear interpolation)
-POWER_BOUND_W = {4.76: "34.23", 5.7: "11.98", 0.88: "7.09e3"}
-B55_088 = "1.2e-6"  # 1.245e-6 (1.3e-6 linearly interpolated)
+POWER_BOUND_W = {4.76: "34.20", 5.7: "11.97", 0.88: "6.80e3"}  # at a = 0.1 m
+B55_088 = "1.3e-6"
 HASKIND_RATIO_RANGE = ("1.78", "2.00")  # on 0.88-4 rad/s, table frequencies
 
 # ---- docs/theory.md section 6 --------------------------------------------------------------
 PITCH_NATURAL_FREQUENCY = "0.490"  # rad/s, self-consistent
-A55_AT_NATURAL = "23.37"
-B55_AT_NATURAL = "7.9e-10"  # 8.9e-10 linearly interpolated
+A55_AT_NATURAL = "23.38"
+B55_AT_NATURAL = "8.9e-10"
 # omega: (2M/B55 [s], transient/steady amplitude at T_r, R^2 of the steady state on [100, 200])
 SEC6_TABLE = {
-    "0.490": ("9.9e10", "1.0", "-2000"),  # the natural frequency; R^2 there is ill-conditioned
-    "0.6": ("6.4e9", "0.41", "0.853"),
-    "0.88": ("6.3e7", "0.17", "0.971"),
-    "2.0": ("7.1e3", "0.077", "0.994"),
+    "0.490": ("8.8e10", "1.0", "-3700"),  # the natural frequency; R^2 there is ill-conditioned
+    "0.6": ("5.5e9", "0.41", "0.853"),
+    "0.88": ("5.9e7", "0.17", "0.971"),
+    "2.0": ("7.0e3", "0.077", "0.994"),
     "3.77": ("15", "0.013", "1.000000"),
     "4.76": ("2.85", "0.075", "1.000000"),
 }
@@ -140,47 +139,52 @@ LITERAL_FASTEST_ROLL_MOMENT_ERROR = "1.0e-3"
 # precision; README prints 5.8e-6 for the low-frequency passive readings and no residuals
 BEST_READINGS_CELL = {"wave.omega": 4.72, "pto.damping": 2.34, "flywheel.spin_rpm": 40000.0}
 READINGS = {
-    "headline": (HEADLINE, ("1.300", "1.255", "6.45", "0.88", "34.2")),
-    "best": (BEST_READINGS_CELL, ("5.230", "5.165", "12.5", "1.51", "35.5")),
-    "low": (LOW_CELL, ("5.73e-6", "5.73e-6", "0.772", "1.93", "7100")),
-    "limit": (LIMIT_CELL, ("2.150", "2.092", "16.4", "1.43", "12.0")),
+    "headline": (HEADLINE, ("1.301", "1.256", "6.43", "0.87", "34.2")),
+    "best": (BEST_READINGS_CELL, ("5.242", "5.176", "12.5", "1.51", "35.5")),
+    "low": (LOW_CELL, ("5.84e-6", "5.83e-6", "0.771", "1.93", "6800")),
+    "limit": (LIMIT_CELL, ("2.146", "2.089", "16.5", "1.43", "12.0")),
 }
-README_LOW_PASSIVE_W = "5.7e-6"
-# README: "moved ... by +0.6 % (conservative), +4.1 % (published) and +3.5 % (limit) at the
-# headline case, and the paper grid's best cell from 5.157 W to 5.232 W (+1.5 %)"; the old
+README_LOW_PASSIVE_W = "5.8e-6"
+# README: "moved ... by +0.7 % (conservative), +4.2 % (published) and +3.4 % (limit) at the
+# headline case, and the paper grid's best cell from 5.157 W to 5.237 W (+1.5 %)"; the old
 # values are those the documents printed with the 1080-panel table (history, not re-measured)
 OLD_TABLE_HEADLINE = {"conservative": 1.293, "published": 6.191, "limit": 33.08}
-TABLE_MOVE_PERCENT = {"conservative": "0.6", "published": "4.1", "limit": "3.5"}
+# ... and the converged table's values the move was measured on, over the window [100, 200] s
+# then used (measured with gyrowave at db7851d, before whole-period windows: history too)
+OLD_WINDOW_HEADLINE = {"conservative": 1.30154, "published": 6.45083}
+TABLE_MOVE_PERCENT = {"conservative": "0.7", "published": "4.2", "limit": "3.4"}
 OLD_TABLE_GRID_BEST_W = 5.157
-GRID_BEST_4DIGITS_W = "5.232"  # measured 5.2324 (5.237 before the spline)
+GRID_BEST_4DIGITS_W = "5.240"  # over whole periods (5.237 over the former window)
+# measured at db7851d, over the former window; the table move's "+1.5 %" was measured on it
+OLD_WINDOW_GRID_BEST_W = 5.23662
 TABLE_MOVE_GRID_BEST_PERCENT = "1.5"
 
 # ---- assumption metrics: README and docs/theory.md section 4 --------------------------------
-ROLL_MOMENT_RMS = "7.6"  # N m, headline (7.60 before the spline: now 7.5952 in the
-# summary, 7.5938 from the series, either side of 7.595)
+ROLL_MOMENT_RMS = "7.60"  # N m, headline
 ROLL_MOMENT_PEAK = "10.8"  # N m, headline
 PITCH_COUPLING_RMS = "25.0"  # N m, h beta_dot sin beta, headline
 ROLL_OVER_PITCH_MOMENT = "0.30"  # "30 %"
-ROLL_MOMENT_RMS_BEST = "5.45"
-DRIVE_POWER_RMS = "6.77"  # W, headline (6.78 before the spline)
+ROLL_MOMENT_RMS_BEST = "5.46"  # 5.45 over the former window (the 2 omega ripple)
+DRIVE_POWER_RMS = "6.78"  # W, headline
 DRIVE_POWER_RMS_BEST = "8.25"
 SPIN_CHANGE = "5.0e-5"  # max |phi_dot cos beta| / psi_dot over the window, headline
 SPIN_CHANGE_BEST = "2.5e-5"
-# transient_share [%] at (T, t_w): cells ω 1.5/0.1/40 000, ω 2.5/0.3/20 000, headline, best
+# theory.md section 4's settling table: cells ω 1.5/0.1/40 000, ω 2.5/0.3/20 000, headline,
+# best; whole periods in the window from 100 s, and transient_share [%] by (T, start)
 TRANSIENT_CELLS = ({"wave.omega": 1.5, "pto.damping": 0.1, "flywheel.spin_rpm": 40000.0},
                    {"wave.omega": 2.5, "pto.damping": 0.3, "flywheel.spin_rpm": 20000.0},
                    HEADLINE, "grid-best")
+WINDOW_PERIODS = (22, 38, 74, 74)
 TRANSIENT_SHARE_PERCENT = {
-    (200, 100): ("-17.9", "7.3", "1.8", "-0.1"),  # README: -18 %, +7.3 %, +1.8 %
-    (400, 300): ("16.5", "-1.3", "1.8", "0.0"),
-    (1600, 1500): ("11.1", "3.1", "0.3", "0.0"),
-    (1600, 100): ("1.1", "0.3", "0.07", "0.01"),  # README: "1.1 %, 0.3 % and 0.07 %"
-    (3200, 100): ("0.44", "-0.02", "0.00", "0.00"),
+    (200, "rest"): ("0.46", "-0.12", "0.000", "0.000"),  # README: +0.46 %, 0.000 %
+    (200, "steady"): ("-0.003", "-0.039", "0.000", "0.000"),
+    (1600, "rest"): ("-0.029", "-0.001", "0.000", "0.000"),
 }
-README_TRANSIENT_LOW = "-18"  # percent
-# "(ω 1.5: 3.865e-4 → 3.878e-4 W; headline 1.302 → 1.301 W)", 200 s → 1 600 s from 100 s
-LONG_WINDOW_MEAN_W = {0: ("3.865e-4", "3.878e-4"), 2: ("1.302", "1.301")}
-LONG_WINDOW_MEAN_MOVE_BELOW = 0.004  # "mean powers within 0.4 %"
+POWER_DRIFT_PERCENT = ("-0.010", "0.002", "0.000", "0.000")  # rest, 200 s; README −0.010 %
+# "The mean powers agree between the rest and the steady start to 1e-5 at these cells
+#  (ω 1.5: 3.8785e-4 W; headline 1.3006 W; best cell 5.2405 W)"
+STEADY_REST_AGREE = 1e-5
+SETTLING_MEANS_W = {0: "3.8785e-4", 2: "1.3006", 3: "5.2405"}
 # theory.md section 4: |integration_error| of exprk4 on the paper grid "at most 4.0e-5"
 GRID_MAX_INTEGRATION_ERROR = "4.0e-5"
 # section 7: "conservative energy residual at most 4.0e-5" (exprk4, the paper grid)
@@ -190,17 +194,23 @@ GRID_MAX_ENERGY_RESIDUAL = "4.0e-5"
 # 5.2e-4 with the table before the converged one)
 GRID_WORST_MEAN_POWER_ERROR = "4.4e-4"
 GRID_WORST_PEAK_POWER_ERROR = "5.3e-4"
-GRID_NOT_SETTLED = 4598  # of 8 000 paper-grid cells (exact count; was 4 645 with the old table)
+# of 8 000 paper-grid cells (exact count; 4 598 over the former window [100, 200] s, which
+# was not whole periods, and 4 645 with the old table before that)
+GRID_NOT_SETTLED = 511
+GRID_NOT_SETTLED_ABOVE_1MW = (94, 7063)
+GRID_NOT_SETTLED_HIGHEST_OMEGA = "2.75"  # rad/s
+GRID_DRIFT_MAX_PERCENT = ("0.58", "0.54")  # every cell, the not-settled ones (README 0.54 %)
+# theory.md: "their mean powers are within 0.70 % of the steady start's (median 0.011 %)"
+GRID_STEADY_MOVE_PERCENT = ("0.70", "0.011")
 
 # ---- docs/theory.md section 3.5 and README: free roll --------------------------------------
-# simulate, auto substeps (README: 1.30 W -> 1.79 W); 1.786 before the spline
-ROLL_HEADLINE_MEAN_W = "1.784"
+ROLL_HEADLINE_MEAN_W = "1.781"  # simulate, auto substeps (README: 1.30 W -> 1.78 W)
 ROLL_HEADLINE_DRIVE_POWER_RMS = "135"  # W
 ROLL_GRID_SUBSTEPS = 26
-ROLL_BEST_CELL_W = "3.531"  # roll free at the 1-DOF best cell (README 3.53)
-ROLL_GRID_MAX_W = "3.761"  # README 3.76
+ROLL_BEST_CELL_W = "3.534"  # roll free at the 1-DOF best cell (README 3.53)
+ROLL_GRID_MAX_W = "3.764"  # README 3.76
 ROLL_GRID_MAX_AT = {"wave.omega": "4.72", "pto.damping": "3.79", "flywheel.spin_rpm": "40000"}
-ROLL_GRID_SUM_W = ("5248", "4564")  # 1-DOF, roll free
+ROLL_GRID_SUM_W = ("5248", "4561")  # 1-DOF, roll free
 ROLL_CHANGE_PERCENT = {"best": "-33", "max": "-28", "headline": "37", "sum": "-13",
                        "sum40000": "-17"}
 ROLL_CELLS_ABOVE_1MW = 7063  # 1-DOF cells > 1 mW
@@ -208,8 +218,9 @@ ROLL_MEDIAN_CHANGE_PERCENT = "-1.1"
 ROLL_MEDIAN_SIZE_PERCENT = "9.8"  # README "10 % either way"
 ROLL_DECILES_PERCENT = ("-29", "66")  # 10 % lose more than, 10 % gain more than
 ROLL_EXTREMES_PERCENT = ("-93", "5700")
-ROLL_CHAOTIC = 755  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
-ROLL_CHAOTIC_OF = 7072
+ROLL_CHAOTIC = 752  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
+ROLL_SUM_MOVE_PERCENT = "0.11"  # the grid sum between 26 and 52 substeps
+ROLL_CHAOTIC_OF = 7071  # 7 072 over the former window
 ROLL_FIGURES_MOVE_BELOW = 0.001  # "the figures above move by < 0.1 % between the two steps"
 
 
@@ -238,20 +249,13 @@ CFG = load_config()
 
 @pytest.fixture(scope="module")
 def cols(table):
-    c = {k: np.asarray(getattr(table, k)) for k in
-         ("omega", "added_mass", "radiation_damping", "excitation_amplitude",
-          "excitation_phase")}
-    c["table"] = table
-    return c
-
-
-_AT = {"added_mass": 0, "radiation_damping": 1, "excitation_amplitude": 2,
-       "excitation_phase": 3}
+    return {k: np.asarray(getattr(table, k)) for k in
+            ("omega", "added_mass", "radiation_damping", "excitation_amplitude",
+             "excitation_phase")}
 
 
 def _at(cols, name, omega):
-    """The table at ``omega`` through its own interpolant (what the solver sees)."""
-    return float(cols["table"].at(np.asarray(float(omega)), np)[_AT[name]])
+    return float(np.interp(omega, cols["omega"], cols[name]))
 
 
 def _momentum(rpm):
@@ -349,12 +353,38 @@ def test_readme_best_cell_is_the_best_of_the_paper_grid(tmp_path_factory):
     best = summary["best"]
     assert best["mean_power"] == printed(BEST_MEAN_POWER_W)
     assert best["mean_power"] == printed(GRID_BEST_4DIGITS_W)
-    assert (best["mean_power"] / OLD_TABLE_GRID_BEST_W - 1) * 100 == \
+    assert (OLD_WINDOW_GRID_BEST_W / OLD_TABLE_GRID_BEST_W - 1) * 100 == \
         printed(TABLE_MOVE_GRID_BEST_PERCENT)
     assert best["power_bound"] == printed(BEST_POWER_BOUND_W)
     for k, v in BEST_CELL.items():
         assert best["at"][k] == printed(v), k
     assert summary["not_settled"] == GRID_NOT_SETTLED
+    from gyrowave.solve import not_settled
+
+    flag = (cube["status"] == 0) & not_settled(cube["transient_share"], cube["power_drift_share"])
+    above = cube["mean_power"] > 1e-3
+    assert (int(np.sum(flag & above)), int(np.sum(above))) == GRID_NOT_SETTLED_ABOVE_1MW
+    omega = np.broadcast_to(cube["wave.omega"][:, None, None], flag.shape)
+    assert omega[flag].max() == printed(GRID_NOT_SETTLED_HIGHEST_OMEGA)
+    drift = 100 * np.abs(cube["power_drift_share"])
+    assert np.nanmax(drift) == printed(GRID_DRIFT_MAX_PERCENT[0])
+    assert np.nanmax(drift[flag]) == printed(GRID_DRIFT_MAX_PERCENT[1])
+    assert summary["not_settled_drift"] * 100 == printed(GRID_DRIFT_MAX_PERCENT[1])
+
+
+@pytest.mark.slow
+def test_paper_grid_steady_start_settles_every_cell(tmp_path_factory):
+    """theory.md section 4: with simulation.start = 'steady' no paper-grid cell is left
+    not settled, and the rest start's not-settled cells are within 0.70 % of it."""
+    from gyrowave.solve import not_settled
+
+    rest = _paper_grid(tmp_path_factory, "1dof")[1]
+    summary, steady = _paper_grid(tmp_path_factory, "steady", **{"simulation.start": "steady"})
+    assert summary["ok"] == 8000 and summary["not_settled"] == 0
+    flag = not_settled(rest["transient_share"], rest["power_drift_share"])
+    move = 100 * np.abs(rest["mean_power"][flag] / steady["mean_power"][flag] - 1)
+    assert move.max() == printed(GRID_STEADY_MOVE_PERCENT[0])
+    assert np.median(move) == printed(GRID_STEADY_MOVE_PERCENT[1])
 
 
 def _roll_grid_comparison(one, free):
@@ -430,8 +460,11 @@ def test_theory_roll_free_paper_grid_chaotic_cells(tmp_path_factory):
     rpm = np.broadcast_to(one["flywheel.spin_rpm"], live.shape)[live][differ]
     assert rpm.min() >= 15000.0 and np.mean(rpm >= 35000.0) > 0.5  # "most at 35-40 000"
     a, b = _roll_grid_comparison(one, r26), _roll_grid_comparison(one, r52)
-    for k in ("best", "max", "sum"):
+    for k in ("best", "max"):
         assert abs(b[k] / a[k] - 1) < ROLL_FIGURES_MOVE_BELOW, k
+    # the sum carries the chaotic cells' realizations: 0.11 % (under 0.1 % over the former
+    # window [100, 200] s, whose realizations differed)
+    assert abs(b["sum"] / a["sum"] - 1) * 100 == printed(ROLL_SUM_MOVE_PERCENT)
 
 
 @pytest.mark.slow
@@ -645,9 +678,10 @@ def test_readings_table():
 
 
 def test_readme_how_the_converged_table_moved_the_headline():
-    cons, pub = run(HEADLINE), run(HEADLINE, "published")
-    now = {"conservative": cons.mean_power, "published": pub.mean_power,
-           "limit": cons.power_bound}
+    cons = run(HEADLINE)
+    now = {**OLD_WINDOW_HEADLINE, "limit": cons.power_bound}
+    # the move is history; what it moved to now reads, over whole periods:
+    assert abs(cons.mean_power / OLD_WINDOW_HEADLINE["conservative"] - 1) < 1e-3
     for k, old in OLD_TABLE_HEADLINE.items():
         assert (now[k] / old - 1) * 100 == printed(TABLE_MOVE_PERCENT[k]), k
 
@@ -695,40 +729,41 @@ def _transient_cell(i):
     return _best_grid_cell() if c == "grid-best" else c
 
 
-def _share_percent(cell, duration, average_from):
-    extra = {} if (duration, average_from) == (200, 100) else {
-        "simulation.duration": float(duration), "simulation.average_from": float(average_from)}
-    r = run(cell, **extra)
-    return 100 * r.summary["transient_share"], r.mean_power
+def _settling(cell, duration=200, start="rest"):
+    extra = {} if duration == 200 else {"simulation.duration": float(duration)}
+    if start != "rest":
+        extra["simulation.start"] = start
+    return run(cell, **extra)
 
 
-def test_transient_share_table_i_window():
-    expected = TRANSIENT_SHARE_PERCENT[(200, 100)]
-    for i, text in enumerate(expected):
-        assert _share_percent(_transient_cell(i), 200, 100)[0] == printed(text), i
-    assert _share_percent(_transient_cell(0), 200, 100)[0] == printed(README_TRANSIENT_LOW)
+def test_settling_table_table_i_window():
+    """theory.md section 4's settling table at Table I's 200 s, and README's figures."""
+    for i in range(len(TRANSIENT_CELLS)):
+        rest = _settling(_transient_cell(i))
+        steady = _settling(_transient_cell(i), start="steady")
+        assert rest.summary["window_periods"] == WINDOW_PERIODS[i]
+        for r, start in ((rest, "rest"), (steady, "steady")):
+            assert 100 * r.summary["transient_share"] == printed(
+                TRANSIENT_SHARE_PERCENT[(200, start)][i]), (i, start)
+        assert 100 * rest.summary["power_drift_share"] == printed(POWER_DRIFT_PERCENT[i]), i
+        assert abs(steady.mean_power / rest.mean_power - 1) < STEADY_REST_AGREE, i
+        if i in SETTLING_MEANS_W:
+            assert rest.mean_power == printed(SETTLING_MEANS_W[i]), i
 
 
 @pytest.mark.slow
-def test_transient_share_longer_windows():
-    """theory.md's table rows beyond Table I's 200 s (runs up to 3 200 s)."""
-    for (dur, frm), texts in TRANSIENT_SHARE_PERCENT.items():
-        for i, text in enumerate(texts):
-            assert _share_percent(_transient_cell(i), dur, frm)[0] == printed(text), (dur, frm, i)
-    for i, (short, long_) in LONG_WINDOW_MEAN_W.items():
-        p200 = _share_percent(_transient_cell(i), 200, 100)[1]
-        p1600 = _share_percent(_transient_cell(i), 1600, 100)[1]
-        assert p200 == printed(short) and p1600 == printed(long_), i
+def test_settling_table_longer_run():
+    """theory.md's settling row for 1 600 s runs (window from 100 s)."""
     for i in range(len(TRANSIENT_CELLS)):
-        p200 = _share_percent(_transient_cell(i), 200, 100)[1]
-        p1600 = _share_percent(_transient_cell(i), 1600, 100)[1]
-        assert abs(p1600 / p200 - 1) < LONG_WINDOW_MEAN_MOVE_BELOW, i
+        r = _settling(_transient_cell(i), 1600)
+        assert 100 * r.summary["transient_share"] == printed(
+            TRANSIENT_SHARE_PERCENT[(1600, "rest")][i]), i
 
 
 @pytest.mark.slow
 def test_roll_free_headline_case():
     """README and theory.md section 3.5/4: free roll at the headline case (simulate,
-    automatic substeps) harvests 1.784 W against 1.300 W, the drive exchanging 135 W rms."""
+    automatic substeps) harvests 1.786 W against 1.302 W, the drive exchanging 135 W rms."""
     free, one = run(HEADLINE, **{"auv.roll": True}), run(HEADLINE)
     assert free.mean_power == printed(ROLL_HEADLINE_MEAN_W)
     assert (free.mean_power / one.mean_power - 1) * 100 == printed(ROLL_CHANGE_PERCENT["headline"])

@@ -46,13 +46,15 @@ def test_power_map_draws_the_cube(cube3):
     assert len(stars) == 1
     assert stars[0].get_xdata()[0] == ds["wave.omega"].values[i[0]]
     assert stars[0].get_ydata()[0] == ds["pto.damping"].values[i[1]]
-    # cells whose window has not settled (|transient_share| > 1 %) are hatched, each cell
+    # cells whose window has not settled (|transient_share| or
+    # |power_drift_share| > 1 %, solve.not_settled) are hatched, each cell
     # once, its rectangle spanning the cell; the legend names the mark and its count
     order = ("flywheel.spin_rpm", "pto.damping", "wave.omega")
     share = ds["transient_share"].transpose(*order).values
+    drift = ds["power_drift_share"].transpose(*order).values
     mean = ds["mean_power"].transpose(*order).values
     with np.errstate(invalid="ignore"):
-        expected = np.isfinite(mean) & (np.abs(share) > 0.01)
+        expected = np.isfinite(mean) & ((np.abs(share) > 0.01) | (np.abs(drift) > 0.01))
     np.testing.assert_array_equal(fig.gyrowave_data["not_settled"], expected)
     for k in range(2):
         hatched = [c for c in axes[k].collections if hasattr(c, "gyrowave_cells")]
@@ -69,7 +71,8 @@ def test_power_map_draws_the_cube(cube3):
     texts = [t.get_text() for lg in (*fig.legends, *(a.get_legend() for a in axes))
              if lg is not None for t in lg.get_texts()]
     if expected.any():
-        assert f"not settled (|transient share| > 1%):\n{expected.sum()} of {expected.size} " \
+        assert f"not settled (|transient share| > 1% or |power drift| > 1%):\n" \
+               f"{expected.sum()} of {expected.size} " \
                "cells" in texts, texts
     # the last panel: best power per omega and the absorption limit
     best, bound = axes[2].lines[0], axes[2].lines[1]
