@@ -33,7 +33,7 @@ from gyrowave.solve import SolverSettings
 # "the energy-consistent model's best mean power is 5.24 W at ω = 4.72 rad/s, B_g = 2.34 N m s,
 #  40 000 rpm, 15 % of the absorption limit there (35.6 W)"
 BEST_CELL = {"wave.omega": "4.72", "pto.damping": "2.34", "flywheel.spin_rpm": "40000"}
-BEST_MEAN_POWER_W = "5.24"
+BEST_MEAN_POWER_W = "5.23"  # 5.232 (5.237 before the spline)
 BEST_FRACTION_OF_LIMIT = "0.15"
 BEST_POWER_BOUND_W = "35.6"
 # "at ω = 0.88 rad/s, B_g = 0.1 N m s, 40 000 rpm the published equations give 0.77 W mean
@@ -58,7 +58,7 @@ HEADLINE_PUBLISHED_RESIDUAL = 0.87  # "87 %" (README) and "+0.87" (theory.md sec
 # "At ω = 5.7 rad/s, B_g = 1 N m s, 40 000 rpm the published equations even beat the
 #  absorption limit (16.5 W vs 12.0 W)"; tests/test_verification.py: conservative 2.15 W
 LIMIT_CELL = {"wave.omega": 5.7, "pto.damping": 1.0, "flywheel.spin_rpm": 40000.0}
-LIMIT_PUBLISHED_MEAN_W = "16.5"
+LIMIT_PUBLISHED_MEAN_W = "16.4"  # 16.45 (16.5 before the spline)
 LIMIT_BOUND_W = "12.0"
 LIMIT_CONSERVATIVE_MEAN_W = "2.15"  # 2.1500: "2.1" (old table: 2.149) no longer holds
 
@@ -68,7 +68,7 @@ TOTAL_PITCH_INERTIA_476 = "41.96"  # M at 4.76 rad/s [kg m^2] (section 1)
 GIMBAL_INERTIA = "0.0068"  # J [kg m^2]
 # h^2 B_g / |Z_g|^2 at 4.76 rad/s, B_g = 0.3, K = 5, against B55 there
 GYRO_PITCH_DAMPING = {30000.0: "42.1", 40000.0: "74.8"}
-B55_476 = "29.5"
+B55_476 = "29.4"  # 29.41 (29.5 linearly interpolated)
 # +2.45 +- 2.44i 1/s, s = +1, 40 000 rpm
 PUBLISHED_UNSTABLE_PAIR = ("2.45", "2.44")
 H2_OVER_M_40000 = "6.69"  # N m
@@ -93,20 +93,21 @@ NONE_LOCK_TIME_S = "60"  # "about": checked to +-10 s
 SEC5_CELL = {"wave.omega": 5.7, "pto.damping": 0.3, "flywheel.spin_rpm": 40000.0}
 SEC5_PUBLISHED_MEAN_W = "15.70"  # 15.74 over the former window [100, 200] s
 SEC5_CONSERVATIVE_MEAN_W = "0.82"
-POWER_BOUND_W = {4.76: "34.20", 5.7: "11.97", 0.88: "6.80e3"}  # at a = 0.1 m
-B55_088 = "1.3e-6"
+# at a = 0.1 m (34.20, 11.97, 6.80e3 with linear interpolation)
+POWER_BOUND_W = {4.76: "34.23", 5.7: "11.98", 0.88: "7.09e3"}
+B55_088 = "1.2e-6"  # 1.245e-6 (1.3e-6 linearly interpolated)
 HASKIND_RATIO_RANGE = ("1.78", "2.00")  # on 0.88-4 rad/s, table frequencies
 
 # ---- docs/theory.md section 6 --------------------------------------------------------------
 PITCH_NATURAL_FREQUENCY = "0.490"  # rad/s, self-consistent
-A55_AT_NATURAL = "23.38"
-B55_AT_NATURAL = "8.9e-10"
+A55_AT_NATURAL = "23.37"
+B55_AT_NATURAL = "7.9e-10"  # 8.9e-10 linearly interpolated
 # omega: (2M/B55 [s], transient/steady amplitude at T_r, R^2 of the steady state on [100, 200])
 SEC6_TABLE = {
-    "0.490": ("8.8e10", "1.0", "-3700"),  # the natural frequency; R^2 there is ill-conditioned
-    "0.6": ("5.5e9", "0.41", "0.853"),
-    "0.88": ("5.9e7", "0.17", "0.971"),
-    "2.0": ("7.0e3", "0.077", "0.994"),
+    "0.490": ("9.9e10", "1.0", "-2000"),  # the natural frequency; R^2 there is ill-conditioned
+    "0.6": ("6.4e9", "0.41", "0.853"),
+    "0.88": ("6.3e7", "0.17", "0.971"),
+    "2.0": ("7.1e3", "0.077", "0.994"),
     "3.77": ("15", "0.013", "1.000000"),
     "4.76": ("2.85", "0.075", "1.000000"),
 }
@@ -144,9 +145,9 @@ READINGS = {
     "low": (LOW_CELL, ("5.84e-6", "5.83e-6", "0.771", "1.93", "6800")),
     "limit": (LIMIT_CELL, ("2.146", "2.089", "16.5", "1.43", "12.0")),
 }
-README_LOW_PASSIVE_W = "5.8e-6"
-# README: "moved ... by +0.7 % (conservative), +4.2 % (published) and +3.4 % (limit) at the
-# headline case, and the paper grid's best cell from 5.157 W to 5.237 W (+1.5 %)"; the old
+README_LOW_PASSIVE_W = "5.7e-6"
+# README: "moved ... by +0.6 % (conservative), +4.1 % (published) and +3.5 % (limit) at the
+# headline case, and the paper grid's best cell from 5.157 W to 5.232 W (+1.5 %)"; the old
 # values are those the documents printed with the 1080-panel table (history, not re-measured)
 OLD_TABLE_HEADLINE = {"conservative": 1.293, "published": 6.191, "limit": 33.08}
 # ... and the converged table's values the move was measured on, over the window [100, 200] s
@@ -160,7 +161,8 @@ OLD_WINDOW_GRID_BEST_W = 5.23662
 TABLE_MOVE_GRID_BEST_PERCENT = "1.5"
 
 # ---- assumption metrics: README and docs/theory.md section 4 --------------------------------
-ROLL_MOMENT_RMS = "7.60"  # N m, headline
+ROLL_MOMENT_RMS = "7.6"  # N m, headline (7.60 before the spline: now 7.5952 in the
+# summary, 7.5938 from the series, either side of 7.595)
 ROLL_MOMENT_PEAK = "10.8"  # N m, headline
 PITCH_COUPLING_RMS = "25.0"  # N m, h beta_dot sin beta, headline
 ROLL_OVER_PITCH_MOMENT = "0.30"  # "30 %"
@@ -249,13 +251,20 @@ CFG = load_config()
 
 @pytest.fixture(scope="module")
 def cols(table):
-    return {k: np.asarray(getattr(table, k)) for k in
-            ("omega", "added_mass", "radiation_damping", "excitation_amplitude",
-             "excitation_phase")}
+    c = {k: np.asarray(getattr(table, k)) for k in
+         ("omega", "added_mass", "radiation_damping", "excitation_amplitude",
+          "excitation_phase")}
+    c["table"] = table
+    return c
+
+
+_AT = {"added_mass": 0, "radiation_damping": 1, "excitation_amplitude": 2,
+       "excitation_phase": 3}
 
 
 def _at(cols, name, omega):
-    return float(np.interp(omega, cols["omega"], cols[name]))
+    """The table at ``omega`` through its own interpolant (what the solver sees)."""
+    return float(cols["table"].at(np.asarray(float(omega)), np)[_AT[name]])
 
 
 def _momentum(rpm):
@@ -763,7 +772,7 @@ def test_settling_table_longer_run():
 @pytest.mark.slow
 def test_roll_free_headline_case():
     """README and theory.md section 3.5/4: free roll at the headline case (simulate,
-    automatic substeps) harvests 1.786 W against 1.302 W, the drive exchanging 135 W rms."""
+    automatic substeps) harvests 1.784 W against 1.300 W, the drive exchanging 135 W rms."""
     free, one = run(HEADLINE, **{"auv.roll": True}), run(HEADLINE)
     assert free.mean_power == printed(ROLL_HEADLINE_MEAN_W)
     assert (free.mean_power / one.mean_power - 1) * 100 == printed(ROLL_CHANGE_PERCENT["headline"])
