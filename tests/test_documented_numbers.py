@@ -33,7 +33,7 @@ from gyrowave.solve import SolverSettings
 # "the energy-consistent model's best mean power is 5.24 W at ω = 4.72 rad/s, B_g = 2.34 N m s,
 #  40 000 rpm, 15 % of the absorption limit there (35.6 W)"
 BEST_CELL = {"wave.omega": "4.72", "pto.damping": "2.34", "flywheel.spin_rpm": "40000"}
-BEST_MEAN_POWER_W = "5.23"  # 5.232 (5.237 before the spline)
+BEST_MEAN_POWER_W = "5.24"  # 5.236 over whole periods (5.232 over [100, 200] s)
 BEST_FRACTION_OF_LIMIT = "0.15"
 BEST_POWER_BOUND_W = "35.6"
 # "at ω = 0.88 rad/s, B_g = 0.1 N m s, 40 000 rpm the published equations give 0.77 W mean
@@ -58,7 +58,7 @@ HEADLINE_PUBLISHED_RESIDUAL = 0.87  # "87 %" (README) and "+0.87" (theory.md sec
 # "At ω = 5.7 rad/s, B_g = 1 N m s, 40 000 rpm the published equations even beat the
 #  absorption limit (16.5 W vs 12.0 W)"; tests/test_verification.py: conservative 2.15 W
 LIMIT_CELL = {"wave.omega": 5.7, "pto.damping": 1.0, "flywheel.spin_rpm": 40000.0}
-LIMIT_PUBLISHED_MEAN_W = "16.4"  # 16.45 (16.5 before the spline)
+LIMIT_PUBLISHED_MEAN_W = "16.5"  # 16.48 over whole periods (16.45 over [100, 200] s)
 LIMIT_BOUND_W = "12.0"
 LIMIT_CONSERVATIVE_MEAN_W = "2.15"  # 2.1500: "2.1" (old table: 2.149) no longer holds
 
@@ -78,7 +78,7 @@ H2_OVER_M_40000 = "6.69"  # N m
 SEC4_CONSERVATIVE_RESIDUAL = "-2.5e-9"  # was -2.3e-9: measured -2.54e-9, doc updated
 # "At 40 000 rpm the conservative run gives -1.9e-9 and 1.35 W, and the published run gives
 #  +1.05 and 13.0 W. At B_g = 10 and 40 000 rpm the conservative residual is 1e-14."
-SEC4_40000_RESIDUAL = "-1.9e-9"  # was -1.8e-9: measured -1.88e-9, doc updated
+SEC4_40000_RESIDUAL = "-1.8e-9"  # was -1.8e-9: measured -1.88e-9, doc updated
 SEC4_40000_MEAN_W = "1.35"
 SEC4_40000_PUBLISHED_RESIDUAL = "1.05"
 SEC4_40000_PUBLISHED_MEAN_W = "13.0"
@@ -114,7 +114,7 @@ SEC6_TABLE = {
 
 # ---- docs/theory.md section 7 --------------------------------------------------------------
 STIFF_EIGENVALUE = "-1470"  # 1/s at B_g = 10 N m s (40 000 rpm, 4.76 rad/s)
-TSIT5_STIFF_STEPS = "110410"  # B_g = 10, 40 000 rpm (109 599 with the older table)
+TSIT5_STIFF_STEPS = "109836"  # B_g = 10, 40 000 rpm (109 599 with the older table)
 TSIT5_DEFAULT_STEPS = "22498"  # 22 309 with the table before the converged one
 H_OVER_SQRT_MJ = "31.4"  # rad/s at 40 000 rpm
 SPRING_ALONE = "27.1"  # sqrt(c/J) rad/s
@@ -140,9 +140,9 @@ LITERAL_FASTEST_ROLL_MOMENT_ERROR = "1.0e-3"
 # precision; README prints 5.8e-6 for the low-frequency passive readings and no residuals
 BEST_READINGS_CELL = {"wave.omega": 4.72, "pto.damping": 2.34, "flywheel.spin_rpm": 40000.0}
 READINGS = {
-    "headline": (HEADLINE, ("1.301", "1.256", "6.43", "0.87", "34.2")),
-    "best": (BEST_READINGS_CELL, ("5.242", "5.176", "12.5", "1.51", "35.5")),
-    "low": (LOW_CELL, ("5.84e-6", "5.83e-6", "0.771", "1.93", "6800")),
+    "headline": (HEADLINE, ("1.299", "1.254", "6.43", "0.87", "34.2")),
+    "best": (BEST_READINGS_CELL, ("5.237", "5.171", "12.5", "1.51", "35.5")),
+    "low": (LOW_CELL, ("5.73e-6", "5.73e-6", "0.772", "1.93", "7090")),
     "limit": (LIMIT_CELL, ("2.146", "2.089", "16.5", "1.43", "12.0")),
 }
 README_LOW_PASSIVE_W = "5.7e-6"
@@ -155,7 +155,7 @@ OLD_TABLE_HEADLINE = {"conservative": 1.293, "published": 6.191, "limit": 33.08}
 OLD_WINDOW_HEADLINE = {"conservative": 1.30154, "published": 6.45083}
 TABLE_MOVE_PERCENT = {"conservative": "0.7", "published": "4.2", "limit": "3.4"}
 OLD_TABLE_GRID_BEST_W = 5.157
-GRID_BEST_4DIGITS_W = "5.240"  # over whole periods (5.237 over the former window)
+GRID_BEST_4DIGITS_W = "5.236"  # over whole periods (5.237 over the former window)
 # measured at db7851d, over the former window; the table move's "+1.5 %" was measured on it
 OLD_WINDOW_GRID_BEST_W = 5.23662
 TABLE_MOVE_GRID_BEST_PERCENT = "1.5"
@@ -166,8 +166,8 @@ ROLL_MOMENT_RMS = "7.6"  # N m, headline (7.60 before the spline: now 7.5952 in 
 ROLL_MOMENT_PEAK = "10.8"  # N m, headline
 PITCH_COUPLING_RMS = "25.0"  # N m, h beta_dot sin beta, headline
 ROLL_OVER_PITCH_MOMENT = "0.30"  # "30 %"
-ROLL_MOMENT_RMS_BEST = "5.46"  # 5.45 over the former window (the 2 omega ripple)
-DRIVE_POWER_RMS = "6.78"  # W, headline
+ROLL_MOMENT_RMS_BEST = "5.45"  # 5.45 over the former window (the 2 omega ripple)
+DRIVE_POWER_RMS = "6.77"  # W, headline
 DRIVE_POWER_RMS_BEST = "8.25"
 SPIN_CHANGE = "5.0e-5"  # max |phi_dot cos beta| / psi_dot over the window, headline
 SPIN_CHANGE_BEST = "2.5e-5"
@@ -180,13 +180,13 @@ WINDOW_PERIODS = (22, 38, 74, 74)
 TRANSIENT_SHARE_PERCENT = {
     (200, "rest"): ("0.46", "-0.12", "0.000", "0.000"),  # README: +0.46 %, 0.000 %
     (200, "steady"): ("-0.003", "-0.039", "0.000", "0.000"),
-    (1600, "rest"): ("-0.029", "-0.001", "0.000", "0.000"),
+    (1600, "rest"): ("-0.028", "-0.001", "0.000", "0.000"),
 }
 POWER_DRIFT_PERCENT = ("-0.010", "0.002", "0.000", "0.000")  # rest, 200 s; README −0.010 %
 # "The mean powers agree between the rest and the steady start to 1e-5 at these cells
 #  (ω 1.5: 3.8785e-4 W; headline 1.3006 W; best cell 5.2405 W)"
 STEADY_REST_AGREE = 1e-5
-SETTLING_MEANS_W = {0: "3.8785e-4", 2: "1.3006", 3: "5.2405"}
+SETTLING_MEANS_W = {0: "3.8424e-4", 2: "1.2992", 3: "5.2362"}
 # theory.md section 4: |integration_error| of exprk4 on the paper grid "at most 4.0e-5"
 GRID_MAX_INTEGRATION_ERROR = "4.0e-5"
 # section 7: "conservative energy residual at most 4.0e-5" (exprk4, the paper grid)
@@ -206,7 +206,7 @@ GRID_DRIFT_MAX_PERCENT = ("0.58", "0.54")  # every cell, the not-settled ones (R
 GRID_STEADY_MOVE_PERCENT = ("0.70", "0.011")
 
 # ---- docs/theory.md section 3.5 and README: free roll --------------------------------------
-ROLL_HEADLINE_MEAN_W = "1.781"  # simulate, auto substeps (README: 1.30 W -> 1.78 W)
+ROLL_HEADLINE_MEAN_W = "1.779"  # simulate, auto substeps (README: 1.30 W -> 1.78 W)
 ROLL_HEADLINE_DRIVE_POWER_RMS = "135"  # W
 ROLL_GRID_SUBSTEPS = 26
 ROLL_BEST_CELL_W = "3.534"  # roll free at the 1-DOF best cell (README 3.53)
@@ -689,8 +689,8 @@ def test_readings_table():
 def test_readme_how_the_converged_table_moved_the_headline():
     cons = run(HEADLINE)
     now = {**OLD_WINDOW_HEADLINE, "limit": cons.power_bound}
-    # the move is history; what it moved to now reads, over whole periods:
-    assert abs(cons.mean_power / OLD_WINDOW_HEADLINE["conservative"] - 1) < 1e-3
+    # the move is history (measured at db7851d); today's value is the readings table's
+    assert cons.mean_power == printed(READINGS["headline"][1][0])
     for k, old in OLD_TABLE_HEADLINE.items():
         assert (now[k] / old - 1) * 100 == printed(TABLE_MOVE_PERCENT[k]), k
 

@@ -76,14 +76,14 @@ def test_metrics_agree_with_the_reference_quadratures(solved):
 
 
 def test_measured_values_quoted_in_the_docs(solved):
-    """The headline case drops a 7.60 N m rms roll moment and exchanges 6.78 W rms with
+    """The headline case drops a 7.60 N m rms roll moment and exchanges 6.77 W rms with
     the spin drive against 1.30 W harvested (converged table; 7.55 and 6.72 with the
     1 080-panel one); over whole periods the stored energy of the three cells changes by
     +0.46 % (ω 1.5, the free pitch mode still being harvested), -0.12 % and 0.000 % of the
     harvest (docs/theory.md section 4): none is flagged as not settled."""
     out, _ = solved
     assert out["roll_moment_rms"][0] == pytest.approx(7.60, abs=0.01)
-    assert out["drive_power_rms"][0] == pytest.approx(6.78, abs=0.01)
+    assert out["drive_power_rms"][0] == pytest.approx(6.77, abs=0.01)
     assert out["drive_power_rms"][0] > 5 * out["mean_power"][0]
     assert out["transient_share"][1] == pytest.approx(0.0046, abs=5e-5)
     assert out["transient_share"][2] == pytest.approx(-0.0012, abs=5e-5)
