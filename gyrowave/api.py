@@ -197,8 +197,16 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
     dry_run = bool(settings.pop("dry_run", False))
     unknown = set(settings) - set(SPEC_KEYS) - set(RUN_KEYS)
     if unknown:
+        # config keys (set={...}, the CLI's --set) go in overrides=: name it, with the
+        # caller's own first key as the example where one was given
+        given = next((settings[k] for k in sorted(unknown)
+                      if isinstance(settings[k], Mapping) and settings[k]), None)
+        example = (f"{{{next(iter(given))!r}: {given[next(iter(given))]!r}}}" if given
+                   else "{'simulation.duration': 60.0}")
         raise ConfigError(f"gyrowave.sweep: unknown setting(s) {', '.join(sorted(unknown))}; "
-                          f"accepted: {', '.join((*SPEC_KEYS, *RUN_KEYS, 'dry_run'))}")
+                          f"a config key goes in overrides= (overrides={example}); the "
+                          f"keywords: config, axes, out, overrides and the settings "
+                          f"{', '.join((*SPEC_KEYS, *RUN_KEYS, 'dry_run'))}")
     cfg, section = _config_and_section(config, overrides)
     if axes is not None:
         if not isinstance(axes, Mapping):
@@ -214,6 +222,7 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
     if dry_run:  # the cost, measured here, nothing written (gyrowave sweep --dry-run)
         est = engine.estimate_sweep(cfg, spec, out, resume=bool(settings.get("resume")),
                                     workers=settings.get("workers"),
+                                    overwrite=bool(settings.get("overwrite")),
                                     table=settings.get("table"))
         est["lines"] = engine.estimate_lines(est, spec, out)
         return est

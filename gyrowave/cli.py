@@ -50,17 +50,18 @@ def _config_args(p: argparse.ArgumentParser, config_required: bool = False) -> N
                    metavar="SECTION.KEY=VALUE", help="override one key (repeatable)")
 
 
-def _check_output(out: str, overwrite: bool) -> Path:
+def _check_output(out: str, overwrite: bool, flag: str = "--out",
+                  example: str = "run.h5") -> Path:
     """Refuse, before any work, an output that exists (unless ``overwrite``) or whose
-    folder does not."""
+    folder does not; the message names ``flag`` (``--csv`` for the summary's table)."""
     path = Path(out)
     if path.is_dir():
-        raise ConfigError(f"--out {out}: is a folder; expected a file name (e.g. run.h5)")
+        raise ConfigError(f"{flag} {out}: is a folder; expected a file name (e.g. {example})")
     if path.exists() and not overwrite:
-        raise ConfigError(f"--out {out} exists; pass --overwrite to replace it")
+        raise ConfigError(f"{flag} {out} exists; pass --overwrite to replace it")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
-        raise ConfigError(f"--out {out}: folder {parent} does not exist")
+        raise ConfigError(f"{flag} {out}: folder {parent} does not exist")
     return path
 
 
@@ -104,7 +105,8 @@ def _cmd_sweep(args) -> int:
         from .sweeper import estimate_lines, estimate_sweep
 
         startup_s = time.perf_counter() - _T0  # imports and reading the config so far
-        est = estimate_sweep(cfg, spec, args.out, resume=args.resume, workers=args.workers)
+        est = estimate_sweep(cfg, spec, args.out, resume=args.resume, workers=args.workers,
+                             overwrite=args.overwrite)
         est["startup_s"] = startup_s
         print(f"gyrowave sweep {args.config} --dry-run:")
         for line in estimate_lines(est, spec, args.out):
@@ -309,7 +311,7 @@ def _cmd_summary(args) -> int:
     from .report import build
 
     if args.csv is not None:
-        _check_output(args.csv, args.overwrite)
+        _check_output(args.csv, args.overwrite, "--csv", "table.csv")
     table = build(args.file, args.per, per_flag="--per")
     print(table)
     if args.csv is not None:

@@ -72,6 +72,28 @@ def stated_value(resolved: str, value: float) -> tuple[str, float] | None:
     return stated, _STATED_OF[stated](value)
 
 
+def wave_text(wave, leave_out: str | tuple[str, ...] | None = None, fmt: str = ".4g") -> str:
+    """A wave as it was stated, beside what the model reads: 'omega 3.142 rad/s (T = 2 s),
+    H = 0.3 m' or 'omega 4.76 rad/s, a = 0.1 m' (``wave``: a :class:`WaveConfig`; omega
+    in ``fmt``). ``leave_out``: keys a line already states (a schedule's per key, a
+    cube's axes): a stated one's pair is given by its resolved value alone
+    (``wave.period`` -> 'omega 3.142 rad/s'), a resolved one's pair is left out; '' where
+    nothing is left to say."""
+    out = {leave_out} if isinstance(leave_out, str) else set(leave_out or ())
+    parts = []
+    if not out & {"wave.omega", "wave.period"}:
+        parts.append(f"omega {wave.omega:{fmt}} rad/s" + (f" (T = {wave.period:g} s)"
+                                                        if wave.period is not None else ""))
+    elif "wave.period" in out and "wave.omega" not in out:
+        parts.append(f"omega {wave.omega:{fmt}} rad/s")
+    if not out & {"wave.amplitude", "wave.height"}:
+        parts.append(f"H = {wave.height:g} m" if wave.height is not None
+                     else f"a = {wave.amplitude:g} m")
+    elif "wave.height" in out and "wave.amplitude" not in out:
+        parts.append(f"a = {wave.amplitude:g} m")
+    return ", ".join(parts)
+
+
 @dataclass(frozen=True)
 class AUVConfig:
     """The hull and its rigid-body pitch properties (Table I).

@@ -461,6 +461,14 @@ def summary(source, per: str | None = None, csv: str | Path | None = None) -> Su
     Raises :class:`ConfigError` on bad input (a missing file, another kind of file, an axis
     the cube does not have).
     """
+    if csv is not None:  # before any work: a folder that is not there, or a folder given
+        where = Path(csv)
+        parent = where.parent if str(where.parent) else Path(".")
+        if where.is_dir():
+            raise ConfigError(f"csv = {str(csv)!r}: is a folder; expected a file name "
+                              "(e.g. csv='table.csv')")
+        if not parent.is_dir():
+            raise ConfigError(f"csv = {str(csv)!r}: folder {parent} does not exist")
     s = build(source, per)
     if csv is not None:
         s.to_csv(csv)

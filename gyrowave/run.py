@@ -121,8 +121,10 @@ class RunResult:
         return int(self.summary["status"]) == STATUS_OK
 
     def summary_line(self) -> str:
+        from .config import wave_text  # the wave as stated: T and H beside omega
+
         s, c = self.summary, self.config
-        head = (f"omega {c.wave.omega:g} rad/s, B_g {c.pto.damping:g} N m s, "
+        head = (f"{wave_text(c.wave, fmt='g')}, B_g {c.pto.damping:g} N m s, "
                 f"{c.flywheel.spin_rpm:g} rpm, {c.simulation.coupling}")
         status = int(s["status"])
         if not self.ok:

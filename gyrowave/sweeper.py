@@ -546,6 +546,11 @@ def summarize(path: str | Path, wall: float | None = None, computed: int | None 
             summary["best"] = dict(mean_power=best[0],
                                    power_bound=float(f["power_bound"][best[1]]),
                                    at={k: float(f[k][i]) for k, i in zip(keys, best[1])})
+            # the best cell's wave as stated (H = 0.3 m), the axes' keys left out
+            from .config import config_from_toml, wave_text
+
+            at_best = config_from_toml(f.attrs["config"]).replace(**summary["best"]["at"])
+            summary["best"]["wave"] = wave_text(at_best.wave, tuple(keys))
     return summary
 
 
@@ -567,8 +572,9 @@ def summary_line(summary: dict, out: str | Path) -> str:
     if "best" in summary:
         b = summary["best"]
         where = ", ".join(f"{k}={v:g}" for k, v in b["at"].items())
+        wave = f"{b['wave']}; " if b.get("wave") else ""
         parts.append(f"best mean power {b['mean_power']:.4g} W at {where} "
-                     f"(absorption limit there {b['power_bound']:.4g} W)")
+                     f"({wave}absorption limit there {b['power_bound']:.4g} W)")
     if summary.get("step_note"):
         parts.append(summary["step_note"])
     return "; ".join(parts) + f" -> {out}"
@@ -585,8 +591,15 @@ def _samples_per_lane(spec: SweepSpec, settings: SolverSettings) -> int:
 
 def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, *,
                    resume: bool = False, workers: int | None = None,
-                   table: HydroTable | None = None, calibrate: bool = True) -> dict:
+                   table: HydroTable | None = None, calibrate: bool = True,
+                   overwrite: bool = False) -> dict:
     """What a sweep will cost, without writing anything (``gyrowave sweep --dry-run``).
+
+    First the refusals of the real command (:func:`run_sweep`), so that a dry run does not
+    estimate what would be refused: an ``out`` that exists without ``resume`` or
+    ``overwrite``, a ``resume`` without ``out``, of a cube that does not exist or does not
+    match the grid, a grid the disk cannot hold (:class:`ConfigError`). With ``resume``,
+    only the chunks left are counted and timed.
 
     Returns a dict: ``cells``, ``todo_cells`` (all, or those a ``resume`` of ``out`` still
     computes), ``chunks``, ``todo_chunks``, ``chunk_size`` (cells), ``lanes_per_call``,
@@ -605,14 +618,30 @@ def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, 
     """
     from .model import N_STATE
 
+    if resume and out is None:
+        raise ConfigError("--dry-run --resume: needs --out CUBE.h5 (the cube to complete, "
+                          "whose chunks left are estimated)")
+    out = Path(out) if out is not None else None
+    if out is not None and not resume:  # as run_sweep refuses them, before any planning
+        if out.exists() and not overwrite:
+            raise ConfigError(f"{out} exists; pass --resume to complete it or --overwrite "
+                              "to replace it")
+        n_t = 0
+        if spec.series_every:
+            n_t = len(SolverSettings.from_config(cfg).ts[::spec.series_every])
+        cube.check_space(out, spec, n_t)
+    if resume and not out.exists():
+        raise ConfigError(f"--resume: {out} does not exist; run without --resume first")
     t_plan = time.perf_counter()
     plan = plan_sweep(cfg, spec, table)
     planning_s = time.perf_counter() - t_plan
+    if resume:  # a cube of another grid or model is refused, as the real resume does
+        cube.check_resumable(out, cfg, spec, plan.provenance())
     settings = plan.settings
     n_t = 0 if plan.series_times is None else len(plan.series_times)
     todo_chunks = plan.n_chunks
     todo_cells = spec.n_cells
-    if resume and out is not None and Path(out).exists():
+    if resume:
         pending = cube.pending_chunks(out)
         last = plan.n_chunks - 1
         todo_chunks = len(pending)
@@ -672,8 +701,11 @@ def estimate_lines(est: dict, spec: SweepSpec, out: str | Path | None = None) ->
     lines = [f"cells: {est['cells']} = {axes}"
              + (f"; {est['todo_cells']} still to compute" if est["todo_cells"] !=
                 est["cells"] else ""),
-             f"chunks: {est['todo_chunks']} of {est['chunk_size']} cells to run (calls of "
-             f"{est['lanes_per_call']} lanes), on {est['threads']} thread(s)",
+             f"chunks: {est['todo_chunks']}"
+             + (f" of {est['chunks']} still to run" if est["todo_chunks"] != est["chunks"]
+                else "")
+             + f" ({est['chunk_size']} cell{'s' if est['chunk_size'] != 1 else ''} each; "
+             f"calls of {est['lanes_per_call']} lanes), on {est['threads']} thread(s)",
              f"memory: about {_size(est['memory_bytes'])} ({est['threads']} call(s) at once "
              f"x {_size(est['call_bytes'])}: {est['lanes_per_call']} lanes x "
              f"{est['samples']} samples x {est['states']} states x 8 B x 4 working copies, "

@@ -190,6 +190,20 @@ def _exact(v: float) -> str:
     return np.format_float_positional(float(v), trim="-")
 
 
+def value_text(x: float, t: Tuned | None = None, digits: int = 5) -> str:
+    """A tuned value in the bounds' style, positional, ``digits`` significant digits
+    (100000, not 1e+05; 36725, 5.7336); where those read as a bound of ``t`` that ``x``
+    is not exactly (9.999985 as 10), as many more as tell it apart."""
+    x = float(x)
+    bounds = () if t is None else tuple(b for b in (t.lo, t.hi) if b != x)
+    for d in range(digits, 18):
+        text = np.format_float_positional(x, precision=d, unique=False, fractional=False,
+                                          trim="-")
+        if all(text != _exact(b) for b in bounds):
+            return text
+    return _exact(x)
+
+
 def parse_tune(items: Mapping[str, tuple[float, float]] | Sequence[str],
                cfg: Config) -> tuple[Tuned, ...]:
     """``--tune KEY=LOW:HIGH`` items (or ``{key: (low, high)}``) as validated :class:`Tuned`.
@@ -547,6 +561,20 @@ class _Run:
     # lanes whose result is the best feasible point seen on the way (the final iterate
     # missed a limit or had less power); with its iteration (-1: none)
     best_seen: np.ndarray | None = None
+    # each lane's stop as the optimisation ended (stop: the returned point's reason)
+    final_stop: list[str] | None = None
+
+
+# the stop reason of a result that is the best feasible point a lane evaluated (and of one
+# that is the cube's best feasible cell), not its final iterate
+BEST_SEEN = "best feasible point seen"
+BEST_CELL = "the cube's best feasible cell"
+
+
+def stop_kind(reason: str) -> str:
+    """A stop reason without its details ('best feasible point seen, iteration 52 (final
+    iterate: bound, infeasible)' -> 'best feasible point seen'), for counts."""
+    return reason.split(" (")[0].split(", iteration")[0]
 
 
 class _BestFeasible:
@@ -572,7 +600,9 @@ class _BestFeasible:
             ok &= lim.met(aux[f"limit_{lim.metric}"])
         return ok
 
-    def see(self, u, aux, iteration: int, lanes=None) -> None:
+    def see(self, u, aux, iteration, lanes=None) -> None:
+        """Keep each lane's point where it is feasible and better; ``iteration``: each
+        lane's iterations so far (an array, or one int for all)."""
         obj = np.asarray(aux["objective"])
         better = self.feasible(aux) & (obj > self.objective)
         if lanes is not None:
@@ -610,7 +640,7 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
     restarts = np.zeros(n, int)
     evaluations = probes = 0
     rounds = ts.limit_rounds if m else 1
-    total_it = 0
+    steps = 0  # passes that evaluated a new point (the progress bar's count)
     aux_np: dict[str, np.ndarray] = {}
     worst_prev = np.inf
     lane_stop = np.array([""] * n, dtype=object)
@@ -632,7 +662,7 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
                 loss = np.where(aux["status"] == 0, loss, FAILED_LOSS)
                 args = (args[0], args[1], jnp.asarray(new), None, None)
                 a = (args[0], args[1], args[2], jnp.asarray(lam), jnp.asarray(mu))
-            best.see(y, aux, total_it)
+            best.see(y, aux, iterations)
             # a point on a bound (a start START_MARGIN inside, or a lane that stopped
             # there) whose loss falls inward (the objective rises inward, or a limit's
             # penalty pushes it off): the sigmoid's slope there would freeze it, so move
@@ -648,7 +678,7 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
                 loss, aux = evaluate(problem, y, a)
                 evaluations += n
                 loss = np.where(np.asarray(aux["status"]) == 0, loss, FAILED_LOSS)
-                best.see(y, aux, total_it)
+                best.see(y, aux, iterations)
             state = _init(solver, y, loss, aux)
         active = lane_stop == ""
         no_accept = np.zeros(n, int)
@@ -670,10 +700,13 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
             aux_np = stepped
             y_np, done, success, accepted = (np.asarray(y), np.asarray(done),
                                              np.asarray(success), np.asarray(accepted))
-            best.see(y_np, aux_np, total_it, lanes=active)
+            # a lane's iterations: its value + gradient solves after the start (tune.
+            # iterations of them at most a round; the pass it = 0 steps from the start's)
+            if it > 0:
+                iterations += active
+                steps += 1
+            best.see(y_np, aux_np, iterations, lanes=active)
             _append(history, aux_np, aux_np["loss"], problem)
-            total_it += 1
-            iterations += active
             no_accept = np.where(accepted > last_accepted, 0, no_accept + 1)
             last_accepted = accepted
             gmax = np.max(np.abs(aux_np["grad_u"]), axis=1)
@@ -721,10 +754,10 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
                 for i in np.flatnonzero(active & ~ok & (lane_stop == "")):
                     lane_stop[i] = "untrustworthy gradient"
                     trustworthy[i] = False
-                    reasons[i] = f"along the path (iteration {total_it - 1}): {why[i]}"
+                    reasons[i] = f"along the path (iteration {iterations[i]}): {why[i]}"
             active = active & (lane_stop == "")
             if progress is not None:
-                progress(total_it, int(active.sum()), aux_np)
+                progress(steps, int(active.sum()), aux_np)
             if not active.any():
                 break
         if not m:
@@ -743,12 +776,16 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
             rerun = ("converged", "bound", "iteration limit", "stalled")
             lane_stop = np.array(["" if s in rerun else s for s in lane_stop], dtype=object)
     stop = list(lane_stop)
+    final_stop = list(stop)  # the optimisation's own stop, before the result is chosen
     # never worse than a point seen: where the final iterate misses a limit, or has less
     # power than the best feasible point the lane evaluated (its start, or an iterate of
     # an earlier round or before a restart), that point is the lane's result
     y = np.asarray(y)
     final_ok = best.feasible(aux_np)
     worse = (best.at >= 0) & (~final_ok | (np.asarray(aux_np["objective"]) < best.objective))
+    for i in np.flatnonzero(worse):  # the reason is the returned point's, not the final's
+        stop[i] = (f"{BEST_SEEN}, iteration {int(best.at[i])} (final iterate: {stop[i]}, "
+                   f"{'less power' if final_ok[i] else 'infeasible'})")
     if worse.any():
         y = np.where(worse[:, None], best.u, y)
         aux_np = {kk: np.where(worse.reshape((-1,) + (1,) * (v.ndim - 1)),
@@ -770,20 +807,22 @@ def _optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings,
                           for j, t in enumerate(problem.tuned)])
             if np.any((s < BOUND_MARGIN) | (s > 1 - BOUND_MARGIN)):
                 stop[i] = "bound"
-    y, aux_np, snapped = _onto_bounds(problem, y, aux_np, a, best)
+    y, aux_np, snapped = _onto_bounds(problem, y, aux_np, a, best, ts.rtol)
     evaluations += snapped
     return _Run(history={kk: np.stack(v) for kk, v in history.items()}, y=np.asarray(y),
                 aux=aux_np, stop=stop, trustworthy=trustworthy, reasons=reasons,
                 iterations=iterations, lam=lam, evaluations=evaluations, probes=probes,
-                best_seen=np.where(worse, best.at, -1))
+                best_seen=np.where(worse, best.at, -1), final_stop=final_stop)
 
 
-def _onto_bounds(problem: Problem, y, aux, args, best: _BestFeasible):
+def _onto_bounds(problem: Problem, y, aux, args, best: _BestFeasible, rtol: float = 0.0):
     """Each lane's keys within BOUND_MARGIN of a bound put exactly on it (u =
     +-ON_BOUND_U; the sigmoid only ever comes START_MARGIN near a bound, so a spin bound
     of 40 000 rpm was reported as 39 999.9), evaluated there, and kept where the lane is
-    no worse for it: status ok, the objective not lower, and every limit met that was.
-    Returns (y, aux, lane evaluations spent)."""
+    no worse for it: status ok, the objective lower by at most ``rtol`` of it (the
+    tuner's own Cauchy tolerance: a best feasible iterate 1.5e-6 below a damping bound of
+    10, with a limit, lost 1.3e-6 of its power there and stayed 9.999985, printed as 10),
+    and every limit met that was. Returns (y, aux, lane evaluations spent)."""
     y = np.asarray(y)
     unit = np.stack([t.unit_coordinate(np.asarray(aux["x"])[:, j])
                      for j, t in enumerate(problem.tuned)], axis=1)
@@ -798,7 +837,8 @@ def _onto_bounds(problem: Problem, y, aux, args, best: _BestFeasible):
     new = {kk: np.asarray(v) for kk, v in new.items()}
     new["loss"] = np.asarray(loss)
     obj, obj0 = new["objective"], np.asarray(aux["objective"])
-    keep = (new["status"] == 0) & np.isfinite(obj) & (obj >= obj0) & move.any(axis=1)
+    keep = ((new["status"] == 0) & np.isfinite(obj) & (obj >= obj0 - rtol * np.abs(obj0))
+            & move.any(axis=1))
     was = best.feasible(aux)
     keep &= best.feasible(new) | ~was
     for lim in problem.limits:  # a limit met before stays met
@@ -921,31 +961,21 @@ class TuneResult:
     def wave_text(self, g: int = 0) -> str:
         """The wave of group ``g`` as it was stated, beside what the model reads:
         'omega 3.142 rad/s (T = 2 s), H = 0.3 m' or 'omega 4.76 rad/s, a = 0.1 m'; for a
-        schedule the ``per`` key itself left out (its line starts with it)."""
-        w = self.configs[g].wave
-        per = self.per[0] if self.per is not None else None
-        parts = []
-        if per not in ("wave.omega", "wave.period"):
-            parts.append(f"omega {w.omega:.4g} rad/s" + (f" (T = {w.period:g} s)"
-                                                         if w.period is not None else ""))
-        elif per == "wave.period":
-            parts.append(f"omega {w.omega:.4g} rad/s")
-        if per not in ("wave.amplitude", "wave.height"):
-            parts.append(f"H = {w.height:g} m" if w.height is not None
-                         else f"a = {w.amplitude:g} m")
-        elif per == "wave.height":
-            parts.append(f"a = {w.amplitude:g} m")
-        return ", ".join(parts)
+        schedule the ``per`` key itself left out (its line starts with it)
+        (:func:`gyrowave.config.wave_text`)."""
+        from .config import wave_text
+
+        return wave_text(self.configs[g].wave, self.per[0] if self.per is not None else None)
 
     def values_text(self, g: int = 0) -> str:
         """The tuned values of group ``g``, a key on a bound named so: 'pto.damping 10 (at
-        its upper bound 10), flywheel.spin_rpm 2.5e+04'."""
+        its upper bound 10), flywheel.spin_rpm 25000', in the bounds' style (:func:`value_text`)."""
         self = self.grouped()
         out = []
         for t in self.tuned:
             x = float(self.values[t.key][g])
             where = t.describe_bound(x)
-            out.append(f"{t.key} {x:.5g}" + (f" ({where})" if where else ""))
+            out.append(f"{t.key} {value_text(x, t)}" + (f" ({where})" if where else ""))
         return ", ".join(out)
 
     def limits_text(self, g: int = 0) -> str:
@@ -978,14 +1008,11 @@ class TuneResult:
             unit = key_info(key)["unit"]
             head = f"{key} = {vals[g]:g}{' ' + unit if unit else ''} ({self.wave_text(g)}): "
         lim = self.limits_text(g)
-        seen = ""
-        if self.from_cube is not None and self.from_cube[g]:
-            seen = " (the cube's best feasible cell: the optimisation did not beat it)"
-        elif self.best_seen is not None and self.best_seen[g] >= 0:
-            seen = f" (the best feasible point seen, iteration {int(self.best_seen[g])})"
+        # the stop reason is the returned point's: the best feasible point seen, or the
+        # cube's best feasible cell, says so (and what the final iterate was)
         flag = "" if self.limits_met[g] else " [LIMIT NOT MET]"
         return (f"{head}{self.values_text(g)}: {self.objective_name} {self.objective[g]:.5g} W"
-                + (f", {lim}" if lim else "") + f", {self.stop_reason[g]}{seen}{flag}")
+                + (f", {lim}" if lim else "") + f", {self.stop_reason[g]}{flag}")
 
     def lines(self) -> list[str]:
         """The summary line, and for a schedule one :meth:`group_line` per value (what
@@ -1010,16 +1037,14 @@ class TuneResult:
             mean = (f"mean_power {self.mean_power[0]:.5g} W: "
                     if self.objective_name != "mean_power" else "")
             lim = self.limits_text(0)
-            seen = ""
-            if self.best_seen is not None and self.best_seen[0] >= 0:
-                seen = f" (the best feasible point seen, iteration {int(self.best_seen[0])})"
             return (f"tuned {self.values_text(0)} at {self.wave_text(0)}: "
                     f"{self.objective_name} {self.objective[0]:.5g} W "
                     f"({mean}{self.mean_power[0] / self.power_bound[0]:.1%} of the absorption "
                     f"limit)" + (f", {lim}" if lim else "") + ", "
-                    f"{self.stop_reason[0]} after {int(self.iterations[0])} iterations{seen}, "
+                    f"{self.stop_reason[0]} after {int(self.iterations[0])} iterations, "
                     f"{self.wall_time:.1f} s{flag}")
-        reasons = {r: self.stop_reason.count(r) for r in dict.fromkeys(self.stop_reason)}
+        kinds = [stop_kind(r) for r in self.stop_reason]
+        reasons = {r: kinds.count(r) for r in dict.fromkeys(kinds)}
         missed = ""
         if not all(self.limits_met):
             key, vals = self.per
@@ -1206,7 +1231,7 @@ def tune(config: Config | str | Path | None = None,
         from .progress import tuning_progress  # a bar of iterations (or the caller's hook)
 
         hook, close = tuning_progress(progress, (ts.limit_rounds if lims else 1)
-                                      * (ts.iterations + 1), len(y0))
+                                      * ts.iterations, len(y0))
         try:
             run = _optimise(problem, y0, args, ts, hook)
         finally:
@@ -1264,6 +1289,9 @@ def _keep_best_cell(result: TuneResult, plan) -> None:
             result.limit_values[m][g] = plan.best_limits[m][g]
         result.limits_met[g] = True
         result.best_seen[g] = -1
+        # the reason is the returned cell's; the optimisation's own result in brackets
+        result.stop_reason[g] = (f"{BEST_CELL} (the optimisation did not beat it: "
+                                 f"{result.stop_reason[g]})")
     if worse.any():
         result.mean_power = np.where(worse, plan.best_mean_power, result.mean_power)
 
@@ -1297,6 +1325,8 @@ def _collect(run: _Run, problem, cfg, tuned, lims, objective, per_axis, per_valu
         mean_power = _mean_power_at(configs)
     history = {k: v.reshape(v.shape[0], n_groups, n_starts) for k, v in run.history.items()}
     stop_best = [str(s) for s in stop[g, best]]
+    final = np.asarray(run.final_stop if run.final_stop is not None else run.stop,
+                       dtype=object).reshape(n_groups, n_starts)[g, best]
     return TuneResult(
         tuned=tuned, objective_name=objective, limits=lims,
         per=None if per_axis is None else (per_axis, np.asarray(per_values)),
@@ -1304,7 +1334,7 @@ def _collect(run: _Run, problem, cfg, tuned, lims, objective, per_axis, per_valu
         power_bound=aux["power_bound"][lane],
         limit_values={lim.metric: aux[f"limit_{lim.metric}"][lane] for lim in lims},
         limits_met=met[g, best], converged=np.array([s in ("converged", "bound")
-                                                     for s in stop_best]),
+                                                     for s in final]),
         stop_reason=stop_best, trustworthy=trust[g, best],
         reason=[run.reasons[i] for i in lane], iterations=run.iterations[lane],
         best_seen=run.best_seen[lane] if run.best_seen is not None else np.full(n_groups, -1),

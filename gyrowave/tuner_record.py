@@ -123,8 +123,11 @@ def write(result, path: str | Path) -> None:
             a[f"limit_{m}"] = float(v[0])
         a["converged"] = bool(np.all(result.converged))
         a["iterations"] = int(np.max(result.iterations))
+        from .tuner import stop_kind  # a schedule's count per kind (each value's in full below)
+
+        kinds = [stop_kind(r) for r in result.stop_reason]
         a["stop_reason"] = result.stop_reason[0] if not schedule else ", ".join(
-            f"{result.stop_reason.count(r)} {r}" for r in dict.fromkeys(result.stop_reason))
+            f"{kinds.count(r)} {r}" for r in dict.fromkeys(kinds))
         a["trustworthy"] = bool(np.all(result.trustworthy))
         a["reason"] = "; ".join(r for r in dict.fromkeys(result.reason) if r)
         a["limits_met"] = bool(np.all(result.limits_met))

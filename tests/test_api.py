@@ -72,6 +72,12 @@ def test_sweep_refuses_bad_input_with_one_line():
         gyrowave.sweep(axes={"wave.omgea": [1.0]})
     with pytest.raises(gyrowave.ConfigError, match="unknown setting.*chunksize"):
         gyrowave.sweep(axes={"wave.omega": [1.0]}, chunksize=4)
+    # issue 16 point 5: config keys given as set= (the CLI's --set) are pointed to
+    # overrides=, with the caller's own key as the example
+    with pytest.raises(gyrowave.ConfigError, match=r"unknown setting\(s\) set; a config key "
+                                                   r"goes in overrides= \(overrides="
+                                                   r"\{'wave.height': 0.3\}\)"):
+        gyrowave.sweep(axes={"wave.omega": [1.0]}, set={"wave.height": 0.3})
     # an override of a key an axis sets in every cell would be lost: refused, as --set is
     with pytest.raises(gyrowave.ConfigError, match=r"overrides\['wave.omega'\]: 'wave.omega' "
                                                    r"is also a sweep axis.*axes\['wave.omega'\]"):

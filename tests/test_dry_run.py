@@ -42,7 +42,7 @@ def test_dry_run_prints_the_cost_and_writes_nothing(config_file, tmp_path, capsy
     out = capsys.readouterr().out
     assert sorted(tmp_path.iterdir()) == before  # nothing written
     assert "cells: 96 = 16 (wave.omega) x 6 (pto.damping)" in out
-    assert "chunks: 3 of 32 cells to run (calls of 32 lanes)" in out
+    assert "chunks: 3 (32 cells each; calls of 32 lanes)" in out
     assert "memory: about" in out and "9 states" in out
     assert "cube on disk:" in out and "nothing written (dry run)" in out
     assert "wall time: about" in out and "an estimate" in out and "timed" in out
@@ -97,3 +97,43 @@ def test_the_python_api_dry_run(tmp_path):
     assert not target.exists()
     assert est["cells"] == 2 and est["wall_s"] > 0 and np.isfinite(est["round_s"])
     assert est["lines"][0].startswith("cells: 2 = 2 (wave.omega)")
+
+
+def test_dry_run_refuses_what_the_sweep_refuses(tmp_path, capsys):
+    """Issue 16 review of point 10: a dry run on an existing cube printed an estimate and
+    exited 0 though the real command is refused; --dry-run --resume without --out was
+    silently ignored; "chunks: 40 of 1 cells to run" read as 40 out of 1. The dry run now
+    runs the real command's refusals first, estimates only the chunks a --resume has left,
+    and words the chunks as "N (M cells each)"."""
+    conf = tmp_path / "small.toml"
+    conf.write_text('[sweep]\nchunk_size = 1\n[sweep.axes]\n"wave.omega" = [4.0, 4.76]\n')
+    out = tmp_path / "c.h5"
+    cfg, spec = load_sweep(conf, SHORT)
+    run_sweep(cfg, spec, out, progress=False)
+    args = ["sweep", str(conf), *_sets(SHORT), "--dry-run"]
+    assert main([*args, "--out", str(out)]) == 2  # as the real command
+    assert f"{out} exists; pass --resume to complete it or --overwrite" in capsys.readouterr().err
+    assert main(args[:-1] + ["--out", str(out)]) == 2
+    capsys.readouterr()
+    assert main([*args, "--resume"]) == 2
+    assert "--dry-run --resume: needs --out CUBE.h5" in capsys.readouterr().err
+    assert main([*args, "--out", str(tmp_path / "none.h5"), "--resume"]) == 2
+    assert "does not exist; run without --resume first" in capsys.readouterr().err
+    assert main([*args, "--out", str(out), "--overwrite"]) == 0
+    assert "chunks: 2 (1 cell each; calls of" in capsys.readouterr().out
+    # one chunk left to compute: a resume estimates that one only
+    import h5py
+
+    with h5py.File(out, "r+") as f:
+        f[cube.CHUNK_DONE][1] = 0
+    assert [int(i) for i in cube.pending_chunks(out)] == [1]
+    assert main([*args, "--out", str(out), "--resume"]) == 0
+    text = capsys.readouterr().out
+    assert "cells: 2 = 2 (wave.omega); 1 still to compute" in text
+    assert "chunks: 1 of 2 still to run (1 cell each; calls of" in text
+    assert "+ 1 round(s) x" in text and "+ 1 commit(s) x" in text
+    # a resume of another grid is refused, as the real resume refuses it
+    other = ["sweep", str(conf), *_sets([*SHORT[:1], "simulation.average_from=20.0",
+                                         SHORT[2]]), "--dry-run", "--out", str(out), "--resume"]
+    assert main(other) == 2
+    capsys.readouterr()

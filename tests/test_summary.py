@@ -160,3 +160,27 @@ def test_api_errors_name_keyword_arguments(tmp_path, capsys):
     # the command line keeps its flags
     assert main(["tune", "--tune", "pto.damping=10:0.1", "--out", str(tmp_path / "t.h5")]) == 2
     assert "--tune pto.damping=10:0.1: LOW must be < HIGH" in capsys.readouterr().err
+
+
+def test_summary_csv_errors_name_csv(cube3, tmp_path, capsys):
+    """Issue 16 review of point 9: a --csv in a folder that does not exist, or one that
+    exists, is refused naming --csv (it said --out); from Python, csv= in a missing folder
+    is a ConfigError naming csv = (it was a bare FileNotFoundError), before any work."""
+    missing = tmp_path / "nodir" / "out.csv"
+    assert main(["summary", str(cube3), "--csv", str(missing)]) == 2
+    err = capsys.readouterr().err
+    assert f"--csv {missing}: folder {missing.parent} does not exist" in err
+    assert "--out" not in err
+    there = tmp_path / "t.csv"
+    there.write_text("x\n")
+    assert main(["summary", str(cube3), "--csv", str(there)]) == 2
+    err = capsys.readouterr().err
+    assert f"--csv {there} exists; pass --overwrite to replace it" in err
+    assert "--out" not in err
+    assert main(["summary", str(cube3), "--csv", str(there), "--overwrite"]) == 0
+    assert there.read_text().startswith("wave.omega [rad/s]")
+    with pytest.raises(ConfigError, match=rf"^csv = '{missing}': folder {missing.parent} "
+                                          "does not exist"):
+        gyrowave.summary(cube3, csv=missing)
+    with pytest.raises(ConfigError, match=r"^csv = .*: is a folder"):
+        gyrowave.summary(cube3, csv=tmp_path)

@@ -194,7 +194,7 @@ def test_cli_record_and_rerun(tmp_path, table):
         assert a["status"] == "complete"
         assert a["stop_reason"] == "converged" and a["converged"] and a["trustworthy"]
         h = f["history_objective"][()]
-        assert h.shape[1] == 1 and h.shape[0] == a["iterations"]
+        assert h.shape[1] == 1 and h.shape[0] == a["iterations"] + 1  # row 0: the start
         assert f["history_pto.damping"].dims[0][0].name == "/iteration"
     run = _rerun(a)
     # the same lane: the tuned point's power, as simulate measures it, bit for bit
@@ -555,7 +555,7 @@ def test_roughness_check_fires_on_a_rough_case():
     assert result.stop_reason == "untrustworthy gradient"
     assert "noisy" in result.reason or "disagrees" in result.reason
     assert "UNTRUSTWORTHY" in result.summary_line()
-    h, stopped = result.history, result.iterations - 1  # the row where it stopped
+    h, stopped = result.history, result.iterations  # the row where it stopped (0: start)
     assert h["objective"].shape[0] > stopped + 2  # rounds without a step followed
     for key, (lo, hi) in bounds.items():
         assert lo <= result[key] <= hi
@@ -729,3 +729,61 @@ def test_schedule_over_stated_periods(tmp_path):
     point = tune(None, ["wave.period=2"], tune=TUNE_BOUNDS, source=path,
                  settings={"iterations": 1, "starts": 1})
     assert f" at omega {math.pi:.4g} rad/s (T = 2 s), H = 0.3 m: " in point.summary_line()
+
+
+@pytest.mark.slow
+def test_limit_result_near_a_bound_is_on_it_and_its_reason_is_its_own(tmp_path, capsys):
+    """Issue 16 review of point 3, the reviewer's case: 3 omega x B_g [0.3, 1, 3, 10] x 2
+    spins at H = 0.3 m, peak_power <= 10. At 4.76 rad/s the best feasible iterate sat
+    1.5e-6 below the damping bound of 10 (its power 1.3e-6 higher there than on it): it
+    was printed "pto.damping 10" yet held 9.999985, not named, and the summary's "on a
+    bound" stayed empty; the stop reason was the final iterate's ("bound") though the
+    result was an earlier point. Every key within BOUND_MARGIN of a bound must now be on
+    it exactly and named in the line and the summary; a result that is the best feasible
+    point seen says so (and what the final iterate was), "bound" only where a key is."""
+    import gyrowave
+    from gyrowave.report import summary
+    from gyrowave.run import simulate
+    from gyrowave.tuner import BOUND_MARGIN
+
+    path = tmp_path / "cube.h5"
+    gyrowave.sweep(axes={"wave.omega": [3.5, 4.19, 4.76], "pto.damping": [0.3, 1, 3, 10],
+                         "flywheel.spin_rpm": [20000, 40000]},
+                   overrides={"wave.height": 0.3}, out=path, progress=False)
+    result = tune(None, tune={"pto.damping": (0.1, 10.0), "flywheel.spin_rpm": (5000, 40000)},
+                  source=path, per="wave.omega", limits=["peak_power<=10"], progress=False)
+    lines = result.lines()
+    table = summary(result)
+    named = table.column("on a bound")
+    seen = 0
+    on = 0
+    for g in range(3):
+        keys_on = []
+        for t in result.tuned:
+            x = float(result.values[t.key][g])
+            s = float(t.unit_coordinate(x))
+            if s < BOUND_MARGIN or s > 1 - BOUND_MARGIN:
+                b, side = (t.lo, "lower") if s < 0.5 else (t.hi, "upper")
+                if x != b:  # left inside only where the bound is worse, as simulate says
+                    there = simulate(result.configs[g].replace(**{t.key: b})).summary
+                    assert (there["mean_power"] < (1 - 1e-5) * result.mean_power[g]
+                            or there["peak_power"] > 10.1), (g, t.key, x)
+                    assert f"{t.key} {b:g} " not in lines[1 + g]  # not printed as b
+                    assert f"{t.key} at its" not in named[g]
+                    continue
+                assert f"{t.key} {b:g} (at its {side} bound {b:g})" in lines[1 + g]
+                assert f"{t.key} at its {side} bound {b:g}" in named[g]
+                keys_on.append(t.key)
+        on += len(keys_on)
+        reason = result.stop_reason[g]
+        if result.best_seen[g] >= 0:
+            seen += 1
+            assert reason.startswith(f"best feasible point seen, iteration "
+                                     f"{int(result.best_seen[g])} (final iterate: ")
+            assert int(result.best_seen[g]) <= int(result.iterations[g])
+        if reason == "bound":
+            assert keys_on, (g, lines[1 + g])
+        assert reason in lines[1 + g]
+    assert seen and on >= 2  # the case happens: best-seen results, keys on a bound
+    # the 4.76 rad/s damping sat 1.5e-6 below 10 (measured): it is now on it
+    assert result.values["pto.damping"][2] == 10.0
