@@ -225,7 +225,10 @@ def run_summary(attrs: Mapping, name: str) -> Summary:
     units.append("")
     row.append(_text(attrs.get("status_text", attrs.get("status", ""))))
     notes = [n for n in (_text(attrs.get("precession_note", "")),) if n]
-    return Summary(f"{name}: a run file (one trajectory)", cols, units, [row], notes)
+    from .config import wave_text  # the wave as stated (T, H beside omega)
+
+    return Summary(f"{name}: a run file (one trajectory), {wave_text(cfg.wave, fmt='g')}",
+                   cols, units, [row], notes)
 
 
 def _key_unit(key: str) -> str:

@@ -184,3 +184,32 @@ def test_summary_csv_errors_name_csv(cube3, tmp_path, capsys):
         gyrowave.summary(cube3, csv=missing)
     with pytest.raises(ConfigError, match=r"^csv = .*: is a folder"):
         gyrowave.summary(cube3, csv=tmp_path)
+
+
+def test_runs_and_sweeps_echo_the_wave_as_stated(tmp_path, capsys):
+    """Issue 16 review of point 4: a run given wave.period = 2 and wave.height = 0.3 said
+    "omega 3.14159 rad/s" alone in its summary line, its repr, `gyrowave summary` and a
+    sweep's line; each now states T and H beside omega (one helper,
+    gyrowave.config.wave_text, as the tuner's lines)."""
+    import math
+
+    sets = [f"{k}={v}" for k, v in SHORT_RUN.items()] + ["wave.period=2", "wave.height=0.3"]
+    run = gyrowave.simulate(None, sets)
+    assert run.config.wave.omega == 2 * math.pi / 2 and run.config.wave.amplitude == 0.15
+    stated = f"omega {math.pi:g} rad/s (T = 2 s), H = 0.3 m, B_g "
+    assert run.summary_line().startswith(stated)
+    assert repr(run).startswith(f"<RunResult: {stated}")
+    path = tmp_path / "run.h5"
+    assert main(["simulate", *sum((["--set", s] for s in sets), []), "--out", str(path)]) == 0
+    assert capsys.readouterr().out.startswith(stated)
+    assert main(["summary", str(path)]) == 0
+    assert capsys.readouterr().out.startswith(
+        f"run.h5: a run file (one trajectory), omega {math.pi:g} rad/s (T = 2 s), H = 0.3 m\n")
+    # a run stated by amplitude and omega keeps them
+    plain = gyrowave.simulate(None, [f"{k}={v}" for k, v in SHORT_RUN.items()])
+    assert plain.summary_line().startswith("omega 4.76 rad/s, a = 0.1 m, B_g ")
+    # a sweep over omega with wave.height fixed: its line states H at the best cell
+    ds = gyrowave.sweep(axes={"wave.omega": [4.0, 4.76]},
+                        overrides={**SHORT_RUN, "wave.height": 0.3}, progress=False)
+    line = ds.attrs["summary_line"]
+    assert " at wave.omega=" in line and "(H = 0.3 m; absorption limit there " in line, line

@@ -787,3 +787,33 @@ def test_limit_result_near_a_bound_is_on_it_and_its_reason_is_its_own(tmp_path, 
     assert seen and on >= 2  # the case happens: best-seen results, keys on a bound
     # the 4.76 rad/s damping sat 1.5e-6 below 10 (measured): it is now on it
     assert result.values["pto.damping"][2] == 10.0
+
+
+def test_iterations_count_the_setting_and_values_print_exactly():
+    """Issue 16 review, point 5. tune.iterations = 3 is three value + gradient solves after
+    the start: the progress hook's count reaches 3 (the bar's total), the result says
+    "after 3 iterations" (it said 4, and 11 for 10: the pass that steps from the start's
+    own evaluation was counted), the history holds the start and those 3. A tuned value
+    prints in the bounds' style: 100000, not 1e+05; one within a digit of a bound that it
+    is not exactly is not printed as the bound."""
+    import dataclasses
+
+    from conftest import SHORT_RUN
+
+    from gyrowave.tuner import Tuned, value_text
+
+    seen = []
+    result = tune(None, SHORT_RUN, tune={"pto.damping": (0.1, 10.0)},
+                  settings={"iterations": 3, "check_every": 0},
+                  progress=lambda it, active, aux: seen.append(it))
+    assert result.stop_reason == "iteration limit", result.summary_line()
+    assert result.iterations == 3 and max(seen) == 3
+    assert " after 3 iterations, " in result.summary_line()
+    assert result.history["objective"].shape[0] == 4  # the start, then 3
+    spin = Tuned("flywheel.spin_rpm", "spin_rpm", 5000.0, 100000.0, False)
+    on = dataclasses.replace(result, tuned=(spin,), values={spin.key: 100000.0})
+    assert on.values_text() == "flywheel.spin_rpm 100000 (at its upper bound 100000)"
+    damping = Tuned("pto.damping", "pto_damping", 0.1, 10.0, True)
+    assert value_text(9.99998503, damping) == "9.99999"
+    assert value_text(10.0, damping) == "10" and value_text(5.73358548, damping) == "5.7336"
+    assert value_text(36725.449, spin) == "36725" and value_text(1.234e-5) == "0.00001234"
