@@ -225,7 +225,10 @@ def run_summary(attrs: Mapping, name: str) -> Summary:
     units.append("")
     row.append(_text(attrs.get("status_text", attrs.get("status", ""))))
     notes = [n for n in (_text(attrs.get("precession_note", "")),) if n]
-    return Summary(f"{name}: a run file (one trajectory)", cols, units, [row], notes)
+    from .config import wave_text  # the wave as stated (T, H beside omega)
+
+    return Summary(f"{name}: a run file (one trajectory), {wave_text(cfg.wave, fmt='g')}",
+                   cols, units, [row], notes)
 
 
 def _key_unit(key: str) -> str:
@@ -461,6 +464,14 @@ def summary(source, per: str | None = None, csv: str | Path | None = None) -> Su
     Raises :class:`ConfigError` on bad input (a missing file, another kind of file, an axis
     the cube does not have).
     """
+    if csv is not None:  # before any work: a folder that is not there, or a folder given
+        where = Path(csv)
+        parent = where.parent if str(where.parent) else Path(".")
+        if where.is_dir():
+            raise ConfigError(f"csv = {str(csv)!r}: is a folder; expected a file name "
+                              "(e.g. csv='table.csv')")
+        if not parent.is_dir():
+            raise ConfigError(f"csv = {str(csv)!r}: folder {parent} does not exist")
     s = build(source, per)
     if csv is not None:
         s.to_csv(csv)
