@@ -152,7 +152,7 @@ README_LOW_PASSIVE_W = "5.7e-6"
 OLD_TABLE_HEADLINE = {"conservative": 1.293, "published": 6.191, "limit": 33.08}
 # ... and the converged table's values the move was measured on, over the window [100, 200] s
 # then used (measured with gyrowave at db7851d, before whole-period windows: history too)
-OLD_WINDOW_HEADLINE = {"conservative": 1.30154, "published": 6.45083}
+OLD_WINDOW_HEADLINE = {"conservative": 1.30154, "published": 6.45083, "limit": 34.20}
 TABLE_MOVE_PERCENT = {"conservative": "0.7", "published": "4.2", "limit": "3.4"}
 OLD_TABLE_GRID_BEST_W = 5.157
 GRID_BEST_4DIGITS_W = "5.236"  # over whole periods (5.237 over the former window)
@@ -199,7 +199,7 @@ GRID_WORST_PEAK_POWER_ERROR = "5.3e-4"
 # of 8 000 paper-grid cells (exact count; 4 598 over the former window [100, 200] s, which
 # was not whole periods, and 4 645 with the old table before that)
 GRID_NOT_SETTLED = 511
-GRID_NOT_SETTLED_ABOVE_1MW = (94, 7063)
+GRID_NOT_SETTLED_ABOVE_1MW = (93, 7059)  # (94, 7063) before the spline table
 GRID_NOT_SETTLED_HIGHEST_OMEGA = "2.75"  # rad/s
 GRID_DRIFT_MAX_PERCENT = ("0.58", "0.54")  # every cell, the not-settled ones (README 0.54 %)
 # theory.md: "their mean powers are within 0.70 % of the steady start's (median 0.011 %)"
@@ -687,12 +687,11 @@ def test_readings_table():
 
 
 def test_readme_how_the_converged_table_moved_the_headline():
-    cons = run(HEADLINE)
-    now = {**OLD_WINDOW_HEADLINE, "limit": cons.power_bound}
-    # the move is history (measured at db7851d); today's value is the readings table's
-    assert cons.mean_power == printed(READINGS["headline"][1][0])
+    # the move is history (both ends measured before this stop's table and windows);
+    # today's value is the readings table's
+    assert run(HEADLINE).mean_power == printed(READINGS["headline"][1][0])
     for k, old in OLD_TABLE_HEADLINE.items():
-        assert (now[k] / old - 1) * 100 == printed(TABLE_MOVE_PERCENT[k]), k
+        assert (OLD_WINDOW_HEADLINE[k] / old - 1) * 100 == printed(TABLE_MOVE_PERCENT[k]), k
 
 
 # ---- assumption metrics (README, theory.md section 4) ----------------------------------------
