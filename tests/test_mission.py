@@ -41,7 +41,7 @@ PAPER_TIMES = ("16", "8")  # whole numbers: 81/5 = 16.2, 81/10 = 8.1
 DOC_ROWS = {  # power [W] (as printed): (spin [rpm], recharge ratio, W/kg, flywheel [J])
     "10": (30000.0, "8.1", "3.33", "19 739"),
     "5": (30000.0, "16.2", "1.67", "19 739"),
-    "5.23": (40000.0, "15.5", "1.74", "35 092"),  # was 5.24 W, 1.75 W/kg (issue 15 table)
+    "5.24": (40000.0, "15.5", "1.75", "35 092"),  # 5.23 W (1.74 W/kg) over [100, 200] s
     "1.30": (30000.0, "62.3", "0.433", "19 739"),
 }
 DOC_PAPER_ENERGY_WH = "648"
@@ -351,10 +351,10 @@ def test_from_tune_and_schedule_records(tune_records):
 # ---- the documents ---------------------------------------------------------------------------
 
 def test_documented_powers_are_the_pinned_ones():
-    """The 5.23 W and 1.30 W of the mission rows are README's, which
+    """The 5.24 W and 1.30 W of the mission rows are README's, which
     tests/test_documented_numbers.py checks against the model."""
     pinned = (ROOT / "tests" / "test_documented_numbers.py").read_text()
-    assert 'BEST_MEAN_POWER_W = "5.23"' in pinned
+    assert 'BEST_MEAN_POWER_W = "5.24"' in pinned
     assert 'HEADLINE_MEAN_W = "1.30"' in pinned
     assert '40000' in re.search(r"BEST_CELL = \{.*\}", pinned).group(0)
 

@@ -106,11 +106,11 @@ def test_literal_is_passive(literal, references):
 
 def test_literal_headline_numbers(literal):
     """The figures the docs quote (measured on the shipped, converged table, over whole
-    periods): 1.256 W at the headline case (1.257 W over the former window [100, 200] s,
+    periods): 1.254 W at the headline case (1.257 W over the former window [100, 200] s,
     1.248 W with the 1 080-panel table), 2.09 W at the published reading's
     limit-breaking cell, ~6e-6 W at 0.88 rad/s."""
     p = literal["tsit5"]["mean_power"]
-    assert p[0] == pytest.approx(1.256, abs=5e-4)
+    assert p[0] == pytest.approx(1.254, abs=5e-4)
     assert p[1] == pytest.approx(2.089, abs=5e-4)
     assert p[2] < 1e-5
 
