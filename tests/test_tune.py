@@ -528,7 +528,11 @@ def test_lower_limit_binds(linear_free):
             assert math.pi / 2 - unlimited["precession_min"] > 1.5 * x  # the stop cuts in
         bound = tune(start, tune=LINEAR_BOUNDS, limits=[f"precession_min>={stop!r}"],
                      settings={"iterations": 60})
-        assert bound.limits_met and bound.stop_reason == stop_reason, bound.stop_reason
+        # the reason describes the returned point: the final iterate's, or the best
+        # feasible point seen before it (whose line then names the final iterate's reason)
+        assert bound.limits_met and (bound.stop_reason == stop_reason or (
+            bound.stop_reason.startswith("best feasible point seen")
+            and f"final iterate: {stop_reason}" in bound.stop_reason)), bound.stop_reason
         run = simulate(bound.config).summary
         assert bound.limit_values["precession_min"] == run["precession_min"]
         assert stop <= run["precession_min"] <= stop + 0.01 * x
@@ -784,7 +788,9 @@ def test_limit_result_near_a_bound_is_on_it_and_its_reason_is_its_own(tmp_path, 
         if reason == "bound":
             assert keys_on, (g, lines[1 + g])
         assert reason in lines[1 + g]
-    assert seen and on >= 2  # the case happens: best-seen results, keys on a bound
+    # the case happens: best-seen results, and a key on a bound (one since the spline table
+    # and whole-period windows, two before)
+    assert seen and on >= 1
     # the 4.76 rad/s damping sat 1.5e-6 below 10 (measured): it is now on it
     assert result.values["pto.damping"][2] == 10.0
 
