@@ -200,13 +200,9 @@ def test_stated_axis_refusals(stated_cube, tmp_path):
                        progress=False)
     with pytest.raises(ConfigError, match=r"wave.height = 0.4 m: the wave trough"):
         gyrowave.sweep(axes={"wave.height": [0.1, 0.4]}, progress=False)
-    # a schedule is over the key the model reads; the tuner's keys are those keys
-    out, _, _ = stated_cube
-    with pytest.raises(ConfigError, match="--per wave.period: a schedule is over the key the "
-                                          "model reads, wave.omega"):
-        gyrowave.tune(None, [f"{k}={v}" for k, v in SHORT.items()],
-                      tune={"pto.damping": (0.1, 10.0)}, source=out, per="wave.period")
-    with pytest.raises(ConfigError, match="--tune wave.period: not a tunable key"):
+    # a schedule over a stated key (per="wave.period") is accepted since issue 16 (point 4;
+    # tests/test_tune.py::test_schedule_over_stated_periods); the tuned keys are the model's
+    with pytest.raises(ConfigError, match=r"tune\[.wave.period.\]: not a tunable key"):
         gyrowave.tune(None, SHORT, tune={"wave.period": (1.0, 2.0)})
 
 
