@@ -22,6 +22,7 @@ import numpy as np
 
 from .config import STATED, Config, ConfigError, config_from_toml, load_config, read_toml
 from .config import _flatten as flatten_doc
+from .solve import STATUS_OK
 from .tuner import Tuned, TuneSettings, parse_tune
 
 
@@ -106,7 +107,9 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
             raise ConfigError(f"cube axis {key} is neither tuned, nor --per, nor fixed: "
                               f"use --per {key}, or --set {key}=VALUE (one of its values)")
     values = np.asarray(c["data"][objective], dtype=float)
-    values = np.where(c["data"]["status"] == 0, values, np.nan)
+    # starts and the cube's best cell: results only (status ok: not a failed cell, nor one
+    # outside the model, whose metrics the cube keeps)
+    values = np.where(c["data"]["status"] == STATUS_OK, values, np.nan)
     keys = list(axes)
     # slice, then order the dimensions (per, tuned axes in --tune order)
     index = tuple(int(np.flatnonzero(axes[k] == slices[k])[0]) if k in slices else slice(None)

@@ -22,6 +22,14 @@ def _dataset(cube):
     return open_cube(cube) if isinstance(cube, str | Path) else cube
 
 
+def _results(ds, metric: str):
+    """``ds[metric]`` where the cell is a result (status ok), NaN elsewhere: a failed cell,
+    and one outside the model, whose metrics the cube keeps (gyrowave.solve)."""
+    from ..solve import STATUS_OK
+
+    return ds[metric].where(ds["status"] == STATUS_OK) if "status" in ds else ds[metric]
+
+
 def map_axes(ds, x: str | None = None, y: str | None = None, panels: str | None = None
              ) -> tuple[str, str, str | None, dict]:
     """Choose the map's x, y and panel dimensions of a cube (x: wave.omega if swept, y:
@@ -46,7 +54,7 @@ def map_axes(ds, x: str | None = None, y: str | None = None, panels: str | None 
     rest = [d for d in rest if d != panels]
     fixed = {}
     if rest:  # further axes: the slice through the best cell
-        power = ds["mean_power"]
+        power = _results(ds, "mean_power")
         best = power.where(np.isfinite(power)).argmax(...) if np.any(np.isfinite(power)) \
             else {d: 0 for d in dims}
         fixed = {d: int(best[d]) for d in rest}
@@ -86,10 +94,16 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     x, y, panels, fixed = map_axes(ds, x, y, panels)
     sel = ds.isel(fixed) if fixed else ds
     order = [d for d in (panels, y, x) if d]
-    da = sel[metric].transpose(*order)
-    ratio = (sel["mean_power"] / sel["power_bound"]).transpose(*order)
+    da = _results(sel, metric).transpose(*order)
+    ratio = (_results(sel, "mean_power") / sel["power_bound"]).transpose(*order)
     values = da.values if panels else da.values[None]
     ratios = ratio.values if panels else ratio.values[None]
+    outside = np.zeros(values.shape, bool)  # outside the model: grey, crossed
+    if "status" in sel:
+        from ..solve import STATUS_OUTSIDE_MODEL
+
+        st = sel["status"].transpose(*order).values
+        outside = (st if panels else st[None]) == STATUS_OUTSIDE_MODEL
     unsettled = np.zeros(values.shape, bool)  # |transient_share| > 1 %: dotted (section 4)
     if "transient_share" in sel:
         from ..solve import TRANSIENT_FLAG
@@ -123,6 +137,9 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
         if unsettled[k].any():
             jy, jx = np.nonzero(unsettled[k])
             ax.plot(xs[jx], ys[jy], ".", ms=1.5, color="0.15", alpha=0.6, ls="")
+        if outside[k].any():
+            jy, jx = np.nonzero(outside[k])
+            ax.plot(xs[jx], ys[jy], "x", ms=3, mew=0.7, color="0.3", ls="")
         if best is not None and best[0] == k:
             ax.plot(xs[best[2]], ys[best[1]], marker="*", ms=11, mfc="w", mec="k", ls="")
         if style.is_geometric(ys):
@@ -167,9 +184,11 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     fig.suptitle(f"{metric.replace('_', ' ')}, {style.coupling_name(coupling)}"
                  f" coupling{held}; white: 10 % of the absorption limit"
                  + ("; dots: not settled (|transient share| > 1 %)" if unsettled.any() else "")
+                 + (f"; x: outside the model ({int(outside.sum())} cells)" if outside.any()
+                    else "")
                  + f"\n{where[2:]}")
     fig.gyrowave_data = dict(x=x, y=y, panels=panels, fixed=fixed, values=values,
-                             not_settled=unsettled)
+                             not_settled=unsettled, outside_model=outside)
     return fig
 
 
@@ -227,8 +246,11 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
                                        "pto.damping" if "pto.damping" in ds.dims else None)
         sel = ds.isel(fixed) if fixed else ds
         if panels:  # a spin axis: the panel value holding the best cell
-            p = sel[metric].where(np.isfinite(sel[metric])).argmax(...)[panels]
+            r = _results(sel, metric)
+            p = r.where(np.isfinite(r)).argmax(...)[panels]
             sel = sel.isel({panels: int(p)})
+        # results only: a cell outside the model (or failed) is not drawn as a power
+        sel = sel.assign({metric: _results(sel, metric)})
         grids[name] = (sel.transpose(y, x, ...), x, y)
     first = next(iter(grids.values()))
     for name, (g, x, y) in grids.items():
