@@ -196,7 +196,9 @@ class SimulationConfig:
                                  "amplitude of a result inside the model: the small-angle "
                                  "premise of linear seakeeping; a cell beyond it, or whose "
                                  "precession leaves the gimbal's range (0, pi), gets the "
-                                 "status 'outside the model'", lo=0.0, lo_open=True, hi=90.0)
+                                 "status 'outside the model' (default 10: sin and cos "
+                                 "within 0.5 % and 1.5 % of their linearisation; "
+                                 "docs/theory.md section 3.6)", lo=0.0, lo_open=True, hi=90.0)
 
 
 @dataclass(frozen=True)
