@@ -23,7 +23,7 @@ from gyrowave.batch import broadcast_params
 from gyrowave.config import load_config
 from gyrowave.edge import derived
 from gyrowave.model import system_params
-from gyrowave.solve import SolverSettings
+from gyrowave.solve import STATUS_OK, STATUS_OUTSIDE_MODEL, STORED_STATUSES, SolverSettings
 
 # ---- README.md ---------------------------------------------------------------------------
 # "the energy-consistent model's best mean power is 5.24 W at ω = 4.72 rad/s, B_g = 2.34 N m s,
@@ -40,6 +40,7 @@ LOW_PUBLISHED_MEAN_W = "0.77"
 LOW_PUBLISHED_RMS_W = "4.8"
 LOW_CONSERVATIVE_MEAN_W = "6e-6"
 LOW_PUBLISHED_RESIDUAL = "2"
+LOW_PUBLISHED_PITCH_DEG = "315"  # "the hull pitches 315°: far outside the model"
 # "At the paper's headline case the energy-consistent equations harvest 1.30 W (absorption
 #  limit 34.2 W, energy balance closed to 2.5e-9 with Tsit5 at rtol 1e-8, 1.6e-5 with the
 #  default fixed-step integrator); the published ones give 6.45 W, 88 % of the dissipated
@@ -78,6 +79,7 @@ SEC4_40000_RESIDUAL = "-1.9e-9"  # was -1.8e-9: measured -1.88e-9, doc updated
 SEC4_40000_MEAN_W = "1.35"
 SEC4_40000_PUBLISHED_RESIDUAL = "1.05"
 SEC4_40000_PUBLISHED_MEAN_W = "13.0"
+SEC4_40000_PUBLISHED_PITCH_DEG = "10.9"  # "(outside the model, section 3.6: pitch 10.9°)"
 # "1e-14" (was 8e-15; measured 1.1e-14): round-off, pinned as its order
 SEC4_STIFF_RESIDUAL_BELOW = 1e-13
 # "The default cell with no restoring drifts to β = π ... (computed: β = π from about 60 s,
@@ -191,16 +193,29 @@ ROLL_HEADLINE_MEAN_W = "1.786"  # simulate, auto substeps (README: 1.30 W -> 1.7
 ROLL_HEADLINE_DRIVE_POWER_RMS = "135"  # W
 ROLL_GRID_SUBSTEPS = 26
 ROLL_BEST_CELL_W = "3.531"  # roll free at the 1-DOF best cell (README 3.53)
-ROLL_GRID_MAX_W = "3.761"  # README 3.76
-ROLL_GRID_MAX_AT = {"wave.omega": "4.72", "pto.damping": "3.79", "flywheel.spin_rpm": "40000"}
-ROLL_GRID_SUM_W = ("5248", "4564")  # 1-DOF, roll free
-ROLL_CHANGE_PERCENT = {"best": "-33", "max": "-28", "headline": "37", "sum": "-13",
-                       "sum40000": "-17"}
-ROLL_CELLS_ABOVE_1MW = 7063  # 1-DOF cells > 1 mW
-ROLL_MEDIAN_CHANGE_PERCENT = "-1.1"
-ROLL_MEDIAN_SIZE_PERCENT = "9.8"  # README "10 % either way"
-ROLL_DECILES_PERCENT = ("-29", "66")  # 10 % lose more than, 10 % gain more than
-ROLL_EXTREMES_PERCENT = ("-93", "5700")
+ROLL_GRID_MAX_W = "3.680"  # inside the model (README 3.68)
+ROLL_GRID_MAX_AT = {"wave.omega": "4.72", "pto.damping": "2.98", "flywheel.spin_rpm": "40000"}
+ROLL_GRID_MAX_ALL_W = "3.761"  # over every cell: "[... 3.761 W at (4.72, 3.79, 40 000), roll 24°]"
+ROLL_GRID_MAX_ALL_ROLL_DEG = "24"
+ROLL_GRID_SUM_W = ("3459", "3154")  # 1-DOF, roll free: over the cells inside the model
+ROLL_CHANGE_PERCENT = {"best": "-33", "max": "-30", "headline": "37", "sum": "-8.8",
+                       "sum40000": "-14"}
+ROLL_CHANGE_ALL_PERCENT = {"max": "-28", "sum": "-13"}  # over every cell (brackets)
+ROLL_CELLS_ABOVE_1MW = (7063, 5400)  # 1-DOF cells > 1 mW: all, inside the model with roll
+ROLL_MEDIAN_CHANGE_PERCENT = "-0.7"
+ROLL_MEDIAN_SIZE_PERCENT = "5.7"  # README "6 % either way"
+ROLL_DECILES_PERCENT = ("-19", "27")  # 10 % lose more than, 10 % gain more than
+ROLL_EXTREMES_PERCENT = ("-34", "438")
+ROLL_ALL_STATS_PERCENT = ("9.8", "-29", "66", "-93", "5700")  # over every cell > 1 mW
+# docs/theory.md section 3.6: cells outside the model on the paper grid (10 deg)
+OUTSIDE_1DOF = 0
+MAX_PITCH_1DOF_DEG = "6.0"
+OUTSIDE_ROLL = 1663  # every one by its roll amplitude
+OUTSIDE_ROLL_BY_PITCH = 1027
+OUTSIDE_ROLL_BY_PRECESSION = 261
+OUTSIDE_ROLL_MAX_DEG = ("124", "91")  # roll, pitch
+OUTSIDE_ROLL_BY_RPM = {5000: 0, 10000: 20, 40000: 462}
+OUTSIDE_ROLL_FROM_OMEGA = "1.77"
 ROLL_CHAOTIC = 755  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
 ROLL_CHAOTIC_OF = 7072
 ROLL_FIGURES_MOVE_BELOW = 0.001  # "the figures above move by < 0.1 % between the two steps"
@@ -254,7 +269,8 @@ def run(cell: dict, coupling: str = "conservative", **extra):
         overrides = {k: float(v) for k, v in cell.items()}
         _RUNS[key] = gyrowave.simulate(None, {**overrides, "simulation.coupling": coupling,
                                                **extra})
-        assert _RUNS[key].ok, key
+        # a documented cell may lie outside the model (its metrics kept): its test says so
+        assert _RUNS[key].summary["status"] in STORED_STATUSES, key
     return _RUNS[key]
 
 
@@ -275,6 +291,9 @@ def test_readme_low_frequency_cell():
     assert pub.rms_power == printed(LOW_PUBLISHED_RMS_W)
     assert cons.mean_power == printed(LOW_CONSERVATIVE_MEAN_W)
     assert pub.energy_residual == printed(LOW_PUBLISHED_RESIDUAL)
+    assert cons.summary["status"] == STATUS_OK
+    assert pub.summary["status"] == STATUS_OUTSIDE_MODEL
+    assert math.degrees(pub.pitch_amplitude) == printed(LOW_PUBLISHED_PITCH_DEG)
 
 
 def test_readme_published_beats_the_absorption_limit():
@@ -343,15 +362,19 @@ def test_readme_best_cell_is_the_best_of_the_paper_grid(tmp_path_factory):
     assert summary["not_settled"] == GRID_NOT_SETTLED
 
 
-def _roll_grid_comparison(one, free):
-    """The figures of theory.md section 3.5's table from two cubes of the paper grid."""
-    pa, pb = one["mean_power"], free["mean_power"]
-    i = np.unravel_index(np.argmax(pa), pa.shape)
-    j = np.unravel_index(np.argmax(pb), pb.shape)
-    return {"best": pb[i], "max": pb[j], "max_at": j, "sum": pb.sum(),
-            "sum40000": pb[..., -1].sum(), "best_change": pb[i] / pa[i] - 1,
-            "max_change": pb[j] / pa[i] - 1, "sum_change": pb.sum() / pa.sum() - 1,
-            "sum40000_change": pb[..., -1].sum() / pa[..., -1].sum() - 1}
+def _roll_grid_comparison(one, free, inside=None):
+    """The figures of theory.md section 3.5's table from two cubes of the paper grid, over
+    the cells ``inside`` (a mask; default every cell)."""
+    inside = np.ones(one["mean_power"].shape, bool) if inside is None else inside
+    pa = np.where(inside, one["mean_power"], np.nan)
+    pb = np.where(inside, free["mean_power"], np.nan)
+    i = np.unravel_index(np.nanargmax(pa), pa.shape)
+    j = np.unravel_index(np.nanargmax(pb), pb.shape)
+    return {"best": pb[i], "max": pb[j], "max_at": j, "sum": np.nansum(pb),
+            "sum40000": np.nansum(pb[..., -1]), "best_change": pb[i] / pa[i] - 1,
+            "max_change": pb[j] / pa[i] - 1, "sum_change": np.nansum(pb) / np.nansum(pa) - 1,
+            "sum40000_change": np.nansum(pb[..., -1]) / np.nansum(pa[..., -1]) - 1,
+            "sum_1dof": np.nansum(pa)}
 
 
 @pytest.mark.slow
@@ -370,31 +393,62 @@ def test_paper_grid_against_tsit5(tmp_path_factory):
 @pytest.mark.slow
 @pytest.mark.grid
 def test_theory_roll_free_paper_grid(tmp_path_factory):
-    """theory.md section 3.5's table and the README's roll bullet: the paper grid with roll
-    free at 26 substeps (~2 min on 2 cores) against the 1-DOF grid."""
-    _, one = _paper_grid(tmp_path_factory, "1dof")
+    """theory.md sections 3.5 and 3.6 and the README's roll bullet: the paper grid with roll
+    free at 26 substeps (~2 min on 2 cores) against the 1-DOF grid, over the cells inside
+    the model (and, in brackets, over every cell)."""
+    s1, one = _paper_grid(tmp_path_factory, "1dof")
     summary, free = _paper_grid(tmp_path_factory, "roll26", **{
         "auv.roll": True, "simulation.substeps": ROLL_GRID_SUBSTEPS})
-    assert summary["ok"] == 8000
-    c = _roll_grid_comparison(one, free)
+    # section 3.6: outside the model, counted apart from failures
+    assert s1["outside_model"] == OUTSIDE_1DOF and s1["ok"] == 8000
+    assert math.degrees(np.max(one["pitch_amplitude"])) == printed(MAX_PITCH_1DOF_DEG)
+    assert summary["failed"] == {} and summary["outside_model"] == OUTSIDE_ROLL
+    out = free["status"] == STATUS_OUTSIDE_MODEL
+    bound = math.radians(CFG.simulation.max_hull_angle)
+    assert np.array_equal(out, free["roll_amplitude"] > bound)  # every one by its roll
+    assert np.sum(free["pitch_amplitude"] > bound) == OUTSIDE_ROLL_BY_PITCH
+    assert np.sum((free["precession_min"] <= 0) | (free["precession_max"] >= np.pi)) == \
+        OUTSIDE_ROLL_BY_PRECESSION
+    assert math.degrees(np.max(free["roll_amplitude"])) == printed(OUTSIDE_ROLL_MAX_DEG[0])
+    assert math.degrees(np.max(free["pitch_amplitude"])) == printed(OUTSIDE_ROLL_MAX_DEG[1])
+    rpm = list(one["flywheel.spin_rpm"])
+    for r, n in OUTSIDE_ROLL_BY_RPM.items():
+        assert out[..., rpm.index(r)].sum() == n, r
+    assert one["wave.omega"][np.any(out, axis=(1, 2))].min() == printed(OUTSIDE_ROLL_FROM_OMEGA)
+    # section 3.5's table, inside the model
+    inside = ~out
+    c = _roll_grid_comparison(one, free, inside)
     assert c["best"] == printed(ROLL_BEST_CELL_W)
     assert c["max"] == printed(ROLL_GRID_MAX_W)
     at = dict(zip(("wave.omega", "pto.damping", "flywheel.spin_rpm"), c["max_at"]))
     for k, v in ROLL_GRID_MAX_AT.items():
         assert one[k][at[k]] == printed(v), k
-    assert one["mean_power"].sum() == printed(ROLL_GRID_SUM_W[0])
+    assert c["sum_1dof"] == printed(ROLL_GRID_SUM_W[0])
     assert c["sum"] == printed(ROLL_GRID_SUM_W[1])
     for k in ("best", "max", "sum", "sum40000"):
         assert c[f"{k}_change"] * 100 == printed(ROLL_CHANGE_PERCENT[k]), k
+    every = _roll_grid_comparison(one, free)  # the bracketed figures, every cell
+    assert every["max"] == printed(ROLL_GRID_MAX_ALL_W)
+    assert math.degrees(free["roll_amplitude"][every["max_at"]]) == \
+        printed(ROLL_GRID_MAX_ALL_ROLL_DEG)
+    assert out[every["max_at"]]
+    for k in ("max", "sum"):
+        assert every[f"{k}_change"] * 100 == printed(ROLL_CHANGE_ALL_PERCENT[k]), k
     live = one["mean_power"] > 1e-3
-    assert live.sum() == ROLL_CELLS_ABOVE_1MW
-    rel = (free["mean_power"][live] / one["mean_power"][live] - 1) * 100
+    assert (live.sum(), (live & inside).sum()) == ROLL_CELLS_ABOVE_1MW
+    rel_all = (free["mean_power"][live] / one["mean_power"][live] - 1) * 100
+    sel = live & inside
+    rel = (free["mean_power"][sel] / one["mean_power"][sel] - 1) * 100
     assert np.median(rel) == printed(ROLL_MEDIAN_CHANGE_PERCENT)
     assert np.median(abs(rel)) == printed(ROLL_MEDIAN_SIZE_PERCENT)
     assert np.quantile(rel, 0.1) == printed(ROLL_DECILES_PERCENT[0])
     assert np.quantile(rel, 0.9) == printed(ROLL_DECILES_PERCENT[1])
     assert rel.min() == printed(ROLL_EXTREMES_PERCENT[0])
     assert rel.max() == printed(ROLL_EXTREMES_PERCENT[1])
+    size, lo, hi, lo_x, hi_x = ROLL_ALL_STATS_PERCENT
+    assert np.median(abs(rel_all)) == printed(size)
+    assert np.quantile(rel_all, 0.1) == printed(lo) and np.quantile(rel_all, 0.9) == printed(hi)
+    assert rel_all.min() == printed(lo_x) and rel_all.max() == printed(hi_x)
     assert not np.any(free["mean_power"] > free["power_bound"])  # "No cell exceeds"
 
 
@@ -473,6 +527,10 @@ def test_theory_section_4_default_solver():
     pub40 = run(cell, "published")
     assert pub40.mean_power == printed(SEC4_40000_PUBLISHED_MEAN_W)
     assert pub40.energy_residual == printed(SEC4_40000_PUBLISHED_RESIDUAL)
+    assert pub40.summary["status"] == STATUS_OUTSIDE_MODEL
+    assert math.degrees(pub40.pitch_amplitude) == printed(SEC4_40000_PUBLISHED_PITCH_DEG)
+    for r in (cons, pub, run(cell)):
+        assert r.summary["status"] == STATUS_OK
 
 
 @pytest.mark.slow
@@ -625,6 +683,10 @@ def test_readings_table():
         assert pu.energy_residual == printed(created), name
         assert c.power_bound == printed(limit) == li.power_bound == pu.power_bound, name
         assert abs(li.energy_residual) < 1e-3 > abs(c.energy_residual), name  # passive
+        # theory.md section 3.4: "the published low-frequency cell is also outside the
+        # model ...; the other cells of the table are inside it in every reading"
+        outside = [r for r in (c, li, pu) if r.summary["status"] == STATUS_OUTSIDE_MODEL]
+        assert outside == ([pu] if name == "low" else []), name
     low = READINGS["low"][0]
     assert run(low).mean_power == printed(README_LOW_PASSIVE_W)
     assert run(low, "literal").mean_power == printed(README_LOW_PASSIVE_W)
