@@ -801,3 +801,175 @@ def test_theory_literal_exprk4_against_the_reference(table):
     fastest = err[(5.7, 0.1, 40000.0)]
     assert fastest["mean_power"] == printed(LITERAL_FASTEST_MEAN_POWER_ERROR)
     assert fastest["roll_moment_rms"] == printed(LITERAL_FASTEST_ROLL_MOMENT_ERROR)
+
+
+# ---- docs/theory.md section 3.5: the roll inertia and the viscous roll damping ----------------
+# "| I44 | 0.45 | 0.62 | 0.79 | 1.24 |": the headline by simulate (W; None where outside)
+ROLL_INERTIAS = (0.45, 0.62, 0.79, 1.24)  # kg m^2
+ROLL_INERTIA_HEADLINE_W = ("1.118", "1.786", "1.657", "1.452")
+ROLL_INERTIA_HEADLINE_CHANGE_PERCENT = (None, "37", "27", "12")
+ROLL_INERTIA_HEADLINE_OUTSIDE_DEG = ("19", "44")  # pitch, roll at 0.45 kg m^2
+# the 40 000 rpm plane: cells outside, maximum inside [W], at the 1-DOF best cell [W]
+ROLL_INERTIA_PLANE = {0.45: (660, "3.020", "2.955", "42"), 0.62: (462, "3.680", "3.531", None),
+                      0.79: (318, "3.894", "3.688", None), 1.24: (220, "4.205", "3.981", None)}
+ROLL_INERTIA_SUBSTEPS = {0.45: 28}  # where the edge asks for more than ROLL_GRID_SUBSTEPS
+ROLL_INERTIA_MAX_CHANGE_PERCENT = ("-42", "-30", "-26", "-20")
+# "at the headline case 1.786 W -> 1.777 / 1.767 / 1.750 W at zeta = 2 / 5 / 10 %" ...
+ROLL_DAMPING_RATIOS = (0.02, 0.05, 0.1)
+ROLL_DAMPING_CELLS = {
+    "headline": (HEADLINE, "1.786", ("1.777", "1.767", "1.750"), ("-0.5", "-1.1", "-2.0")),
+    "best": ({"wave.omega": 4.716326530612245, "pto.damping": 2.3357214690901213,
+              "flywheel.spin_rpm": 40000.0}, "3.531", ("3.521", "3.507", "3.485"),
+             ("-0.3", "-0.7", "-1.3")),
+    "roll max": ({"wave.omega": 4.716326530612245, "pto.damping": 2.9763514416313175,
+                  "flywheel.spin_rpm": 40000.0}, "3.680", ("3.668", "3.651", "3.628"),
+                 ("-0.3", "-0.8", "-1.4")),
+}
+# "(3.0, 1.0, 20 000) pitches 30° and rolls 38° undamped (0.471 W, outside the model), still
+#  13.5° / 33° at zeta = 2 %, and settles inside at zeta = 5 % (0.323 W, pitch 4.1°, roll 3.1°)"
+ROLL_DAMPING_CHAOTIC_CELL = {"wave.omega": 3.0, "pto.damping": 1.0, "flywheel.spin_rpm": 20000.0}
+ROLL_DAMPING_CHAOTIC = {0.0: ("0.471", "30", "38", False), 0.02: (None, "13.5", "33", False),
+                        0.05: ("0.323", "4.1", "3.1", True)}
+
+
+@pytest.mark.slow
+def test_theory_roll_inertia_headline():
+    """The headline case with roll free at each inertia of section 3.5's sensitivity table."""
+    one = run(HEADLINE)
+    for i, inertia in enumerate(ROLL_INERTIAS):
+        r = run(HEADLINE, **{"auv.roll": True, "auv.roll_inertia": inertia})
+        assert r.mean_power == printed(ROLL_INERTIA_HEADLINE_W[i]), inertia
+        change = ROLL_INERTIA_HEADLINE_CHANGE_PERCENT[i]
+        if change is None:  # "1.118, outside (pitch 19°, roll 44°)"
+            assert r.summary["status"] == STATUS_OUTSIDE_MODEL
+            pitch, roll = ROLL_INERTIA_HEADLINE_OUTSIDE_DEG
+            assert math.degrees(r.pitch_amplitude) == printed(pitch)
+            assert math.degrees(r.roll_amplitude) == printed(roll)
+        else:
+            assert r.summary["status"] == STATUS_OK, inertia
+            assert (r.mean_power / one.mean_power - 1) * 100 == printed(change), inertia
+
+
+@pytest.mark.slow
+@pytest.mark.grid
+def test_theory_roll_inertia_plane(tmp_path_factory):
+    """Section 3.5's sensitivity table: the paper grid's 40 000 rpm plane with roll free at
+    each inertia (1 000 cells each, ~2 min each on 2 cores; 0.62 kg m^2 from the full grid)."""
+    from gyrowave.grid import sweep_spec
+    from gyrowave.sweeper import run_sweep
+
+    _, one = _paper_grid(tmp_path_factory, "1dof")
+    one40 = one["mean_power"][..., -1]
+    i1 = np.unravel_index(np.argmax(one40), one40.shape)
+    plane = {"wave.omega": {"start": 0.88, "stop": 5.7, "num": 50},
+             "pto.damping": {"start": 0.1, "stop": 10.0, "num": 20, "spacing": "log"}}
+    for k, inertia in enumerate(ROLL_INERTIAS):
+        n_out, best_in, at_best, outside_deg = ROLL_INERTIA_PLANE[inertia]
+        if inertia == CFG.auv.roll_inertia:
+            _, free = _paper_grid(tmp_path_factory, "roll26", **{
+                "auv.roll": True, "simulation.substeps": ROLL_GRID_SUBSTEPS})
+            free = {key: v[..., -1] for key, v in free.items() if np.ndim(v) == 3}
+        else:
+            cfg = CFG.replace(**{"auv.roll": True, "auv.roll_inertia": inertia,
+                                 "flywheel.spin_rpm": 40000.0, "simulation.substeps":
+                                 ROLL_INERTIA_SUBSTEPS.get(inertia, ROLL_GRID_SUBSTEPS)})
+            path = tmp_path_factory.mktemp("plane") / f"roll_{inertia}.h5"
+            run_sweep(cfg, sweep_spec({"sweep": {"axes": plane}}, cfg), path, progress=False)
+            ds = gyrowave.open_cube(path)
+            free = {key: ds[key].transpose("wave.omega", "pto.damping").values
+                    for key in ("status", "mean_power", "roll_amplitude")}
+        out = free["status"] == STATUS_OUTSIDE_MODEL
+        assert out.sum() == n_out, inertia
+        inside = np.where(~out, free["mean_power"], np.nan)
+        assert np.nanmax(inside) == printed(best_in), inertia
+        assert (np.nanmax(inside) / one40[i1] - 1) * 100 == \
+            printed(ROLL_INERTIA_MAX_CHANGE_PERCENT[k]), inertia
+        assert free["mean_power"][i1] == printed(at_best), inertia
+        assert out[i1] == (outside_deg is not None), inertia
+        if outside_deg is not None:
+            assert math.degrees(free["roll_amplitude"][i1]) == printed(outside_deg)
+
+
+@pytest.mark.slow
+def test_theory_roll_damping_ratio_effect():
+    """Section 3.5's measured effect of auv.roll_damping_ratio (26 substeps)."""
+    roll = {"auv.roll": True, "simulation.substeps": ROLL_GRID_SUBSTEPS}
+    for name, (cell, base, values, changes) in ROLL_DAMPING_CELLS.items():
+        r0 = run(cell, **roll)
+        assert r0.mean_power == printed(base), name
+        for z, v, ch in zip(ROLL_DAMPING_RATIOS, values, changes):
+            r = run(cell, **roll, **{"auv.roll_damping_ratio": z})
+            assert r.summary["status"] == STATUS_OK, (name, z)
+            assert r.mean_power == printed(v), (name, z)
+            assert (r.mean_power / r0.mean_power - 1) * 100 == printed(ch), (name, z)
+    for z, (power, pitch, rl, inside) in ROLL_DAMPING_CHAOTIC.items():
+        r = run(ROLL_DAMPING_CHAOTIC_CELL, **roll, **{"auv.roll_damping_ratio": z})
+        assert (r.summary["status"] == STATUS_OK) == inside, z
+        if power is not None:
+            assert r.mean_power == printed(power), z
+        assert math.degrees(r.pitch_amplitude) == printed(pitch), z
+        assert math.degrees(r.roll_amplitude) == printed(rl), z
+
+
+# ---- docs/theory.md section 5: how small "small waves" are --------------------------------
+# "matching the limit at a = 0.1 m needs a precession amplitude of 25 rad at 4.76 rad/s
+#  (9.4 rad at 5.7 rad/s, the least on the paper grid's frequencies)"; "K < omega^2 J =
+#  0.15 N m at 4.76 rad/s"
+MATCH_PRECESSION_RAD = {4.76: "25", 5.7: "9.4"}
+MATCH_K_BELOW = "0.15"
+# the linear case of tests/test_tune.py (80 s runs): the analytic linear optimum's share
+# of the limit at a = 0.1 mm, 1 mm, 1 cm and the tuner's at 1 cm
+SMALL_WAVE_CASES = {(4.76, 0.5): {"linear": {0.0001: "100.4", 0.001: "100.3", 0.01: "43"},
+                                  "tuned": (0.01, "100.1", "17100")},
+                    (4.0, 0.6): {"linear": {0.001: "69", 0.01: "3.8"},
+                                 "tuned": (0.01, "16.5", None)}}
+
+
+def test_theory_small_waves_precession_at_the_match(cols):
+    """|beta_dot| = F5 sqrt(Im Z_i / (omega J)) / (2 B55) at the linear match, K = 0, Table
+    I's J, a = 0.1 m; as |beta_dot| / omega, the precession amplitude [rad]; computed here
+    from the match itself: B_g* = h^2 B55 / |Z_i|^2 and P = B_g* |beta_dot|^2 / 2 = limit."""
+    j = CFG.flywheel.transverse_inertia + CFG.pto.inertia
+    assert 4.76**2 * j == printed(MATCH_K_BELOW)
+    amp = {}
+    for w in np.linspace(0.88, 5.7, 50):
+        m = CFG.auv.pitch_inertia + _at(cols, "added_mass", w)
+        b55 = _at(cols, "radiation_damping", w)
+        zi = b55 + 1j * (w * m - CFG.auv.pitch_restoring / w)
+        if zi.imag <= 0:
+            continue
+        h2 = abs(zi) ** 2 * (w * j) / zi.imag  # K = 0
+        bg = h2 * b55 / abs(zi) ** 2
+        f5 = CFG.wave.amplitude * _at(cols, "excitation_amplitude", w)
+        amp[float(w)] = math.sqrt(2 * (f5**2 / (8 * b55)) / bg) / w
+    assert amp[5.7] == min(amp.values()) == printed(MATCH_PRECESSION_RAD[5.7])
+    m = CFG.auv.pitch_inertia + _at(cols, "added_mass", 4.76)
+    b55 = _at(cols, "radiation_damping", 4.76)
+    zi = b55 + 1j * (4.76 * m - CFG.auv.pitch_restoring / 4.76)
+    f5 = CFG.wave.amplitude * _at(cols, "excitation_amplitude", 4.76)
+    rate = f5 * math.sqrt(zi.imag / (4.76 * j)) / (2 * b55)
+    assert rate / 4.76 == printed(MATCH_PRECESSION_RAD[4.76])
+
+
+@pytest.mark.slow
+def test_theory_small_waves_tuner(table):
+    """Section 5: the linear optimum's and the tuner's share of the limit as the wave grows."""
+    import test_tune as tt
+
+    for (w, k), case in SMALL_WAVE_CASES.items():
+        base = [*tt.LINEAR[1:], f"wave.omega={w}", f"pto.restoring_coefficient={k}"]
+        rpm, bg, _ = tt.linear_optimum(load_config(overrides=[*tt.LINEAR, f"wave.omega={w}",
+                                       f"pto.restoring_coefficient={k}"]), table)
+        at_opt = [*base, f"pto.damping={bg}", f"flywheel.spin_rpm={rpm}"]
+        for a, share in case["linear"].items():
+            s = gyrowave.simulate(None, [*at_opt, f"wave.amplitude={a}"]).summary
+            assert s["mean_power"] / s["power_bound"] * 100 == printed(share), (w, a)
+        a, share, spin = case["tuned"]
+        res = gyrowave.tune(None, [*at_opt, f"wave.amplitude={a}"], tune=tt.LINEAR_BOUNDS,
+                            settings={"iterations": 60})
+        assert res.mean_power[0] / res.power_bound[0] * 100 == printed(share), (w, a)
+        if spin is not None:
+            assert res["flywheel.spin_rpm"] == printed(spin)
+            assert res.trustworthy[0] and not res.outside_model[0]
+        else:  # "its result is rough (untrustworthy) and ... outside the model"
+            assert not res.trustworthy[0] and res.outside_model[0]
