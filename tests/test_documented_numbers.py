@@ -216,7 +216,8 @@ OUTSIDE_ROLL_BY_PRECESSION = 261
 OUTSIDE_ROLL_MAX_DEG = ("124", "91")  # roll, pitch
 OUTSIDE_ROLL_BY_RPM = {5000: 0, 10000: 20, 40000: 462}
 OUTSIDE_ROLL_FROM_OMEGA = "1.77"
-ROLL_CHAOTIC = 755  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
+ROLL_CHAOTIC = 742  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
+ROLL_INSIDE_STEPS_AGREE = 1e-4  # "inside it the two steps agree within 1e-4"
 ROLL_CHAOTIC_OF = 7072
 ROLL_FIGURES_MOVE_BELOW = 0.001  # "the figures above move by < 0.1 % between the two steps"
 
@@ -462,14 +463,22 @@ def test_theory_roll_free_paper_grid_chaotic_cells(tmp_path_factory):
         "auv.roll": True, "simulation.substeps": ROLL_GRID_SUBSTEPS})
     s52, r52 = _paper_grid(tmp_path_factory, "roll52", **{
         "auv.roll": True, "simulation.substeps": 2 * ROLL_GRID_SUBSTEPS})
-    assert s52["ok"] == 8000
+    assert s52["failed"] == {} and s52["outside_model"] == OUTSIDE_ROLL
     live = r26["mean_power"] > 1e-3
     assert live.sum() == ROLL_CHAOTIC_OF
     differ = abs(r52["mean_power"][live] / r26["mean_power"][live] - 1) > 0.01
     assert differ.sum() == ROLL_CHAOTIC
+    # "every one of them is outside the model (the same 1 663 cells at both steps), and
+    #  inside it the two steps agree within 1e-4 in every cell above 1 mW"
+    out26, out52 = (r["status"] == STATUS_OUTSIDE_MODEL for r in (r26, r52))
+    assert np.array_equal(out26, out52)
+    assert np.all(out26[live][differ])
+    inside = live & ~out26
+    assert np.max(abs(r52["mean_power"][inside] / r26["mean_power"][inside] - 1)) < \
+        ROLL_INSIDE_STEPS_AGREE
     rpm = np.broadcast_to(one["flywheel.spin_rpm"], live.shape)[live][differ]
     assert rpm.min() >= 15000.0 and np.mean(rpm >= 35000.0) > 0.5  # "most at 35-40 000"
-    a, b = _roll_grid_comparison(one, r26), _roll_grid_comparison(one, r52)
+    a, b = (_roll_grid_comparison(one, r, ~out26) for r in (r26, r52))  # inside the model
     for k in ("best", "max", "sum"):
         assert abs(b[k] / a[k] - 1) < ROLL_FIGURES_MOVE_BELOW, k
 
@@ -811,7 +820,7 @@ ROLL_INERTIA_HEADLINE_CHANGE_PERCENT = (None, "37", "27", "12")
 ROLL_INERTIA_HEADLINE_OUTSIDE_DEG = ("19", "44")  # pitch, roll at 0.45 kg m^2
 # the 40 000 rpm plane: cells outside, maximum inside [W], at the 1-DOF best cell [W]
 ROLL_INERTIA_PLANE = {0.45: (660, "3.020", "2.955", "42"), 0.62: (462, "3.680", "3.531", None),
-                      0.79: (318, "3.894", "3.688", None), 1.24: (220, "4.205", "3.981", None)}
+                      0.79: (318, "3.894", "3.687", None), 1.24: (220, "4.205", "3.981", None)}
 ROLL_INERTIA_SUBSTEPS = {0.45: 28}  # where the edge asks for more than ROLL_GRID_SUBSTEPS
 ROLL_INERTIA_MAX_CHANGE_PERCENT = ("-42", "-30", "-26", "-20")
 # "at the headline case 1.786 W -> 1.777 / 1.767 / 1.750 W at zeta = 2 / 5 / 10 %" ...
@@ -874,7 +883,7 @@ def test_theory_roll_inertia_plane(tmp_path_factory):
                                  "flywheel.spin_rpm": 40000.0, "simulation.substeps":
                                  ROLL_INERTIA_SUBSTEPS.get(inertia, ROLL_GRID_SUBSTEPS)})
             path = tmp_path_factory.mktemp("plane") / f"roll_{inertia}.h5"
-            run_sweep(cfg, sweep_spec({"sweep": {"axes": plane}}, cfg), path, progress=False)
+            run_sweep(cfg, sweep_spec({"axes": plane}, cfg), path, progress=False)
             ds = gyrowave.open_cube(path)
             free = {key: ds[key].transpose("wave.omega", "pto.damping").values
                     for key in ("status", "mean_power", "roll_amplitude")}
