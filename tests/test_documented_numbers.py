@@ -982,3 +982,47 @@ def test_theory_small_waves_tuner(table):
             assert res.trustworthy[0] and not res.outside_model[0]
         else:  # "its result is rough (untrustworthy) and ... outside the model"
             assert not res.trustworthy[0] and res.outside_model[0]
+
+
+# "On the 40 000 rpm plane ... the literal reading has none outside (pitch <= 5.8°), the
+#  published one 774 of 1 000 (764 by pitch, 30 by the precession) ... best cell inside the
+#  model is 20.8 W at (5.21, 0.886), and 29 of the cells inside still beat the absorption
+#  limit (30 of all 1 000)"
+PLANE_OUTSIDE = {"literal": (0, 0, 0), "published": (774, 764, 30)}
+PLANE_LITERAL_MAX_PITCH_DEG = "5.8"
+PLANE_PUBLISHED_BEST = ("20.8", {"wave.omega": "5.21", "pto.damping": "0.886"})
+PLANE_PUBLISHED_ABOVE_LIMIT = (29, 30)  # inside the model, all
+
+
+@pytest.mark.slow
+@pytest.mark.grid
+def test_theory_readings_outside_the_model_on_the_40000_rpm_plane(tmp_path_factory):
+    """Section 3.6: the 40 000 rpm plane of the paper grid in the literal and published
+    readings (1 000 cells each, ~1 and ~3 min on 2 cores)."""
+    from gyrowave.grid import sweep_spec
+    from gyrowave.sweeper import run_sweep
+
+    plane = {"wave.omega": {"start": 0.88, "stop": 5.7, "num": 50},
+             "pto.damping": {"start": 0.1, "stop": 10.0, "num": 20, "spacing": "log"}}
+    bound = math.radians(CFG.simulation.max_hull_angle)
+    for coupling, (n_out, by_pitch, by_precession) in PLANE_OUTSIDE.items():
+        cfg = CFG.replace(**{"simulation.coupling": coupling, "flywheel.spin_rpm": 40000.0})
+        path = tmp_path_factory.mktemp("plane") / f"{coupling}.h5"
+        summary = run_sweep(cfg, sweep_spec({"axes": plane}, cfg), path, progress=False)
+        ds = gyrowave.open_cube(path).transpose("wave.omega", "pto.damping")
+        out = ds["status"].values == STATUS_OUTSIDE_MODEL
+        assert summary["outside_model"] == out.sum() == n_out, coupling
+        assert summary["failed"] == {}, coupling
+        assert np.sum(ds["pitch_amplitude"].values > bound) == by_pitch, coupling
+        assert np.sum((ds["precession_min"].values <= 0)
+                      | (ds["precession_max"].values >= np.pi)) == by_precession, coupling
+        if coupling == "literal":
+            assert math.degrees(float(ds["pitch_amplitude"].max())) == \
+                printed(PLANE_LITERAL_MAX_PITCH_DEG)
+            continue
+        best, at = PLANE_PUBLISHED_BEST
+        assert summary["best"]["mean_power"] == printed(best)
+        for k, v in at.items():
+            assert summary["best"]["at"][k] == printed(v), k
+        above = ds["mean_power"].values > ds["power_bound"].values
+        assert (np.sum(above & ~out), np.sum(above)) == PLANE_PUBLISHED_ABOVE_LIMIT
