@@ -115,8 +115,10 @@ class SolverSettings:
         return int(np.searchsorted(self.ts, self.average_from - 1e-9 * self.dt))
 
     def as_attrs(self) -> dict:
-        """Settings as flat attributes for result files."""
-        return {f"solver_{k}": v for k, v in dataclasses.asdict(self).items()}
+        """Settings as flat attributes for result files (a flag as 0 or 1: netCDF has no
+        booleans)."""
+        return {f"solver_{k}": int(v) if isinstance(v, bool) else v
+                for k, v in dataclasses.asdict(self).items()}
 
 
 # Largest omega h [rad] of the free-roll model's fastest oscillation at which exprk4 is
