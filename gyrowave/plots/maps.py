@@ -247,7 +247,8 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
         sel = ds.isel(fixed) if fixed else ds
         if panels:  # a spin axis: the panel value holding the best cell
             r = _results(sel, metric)
-            p = r.where(np.isfinite(r)).argmax(...)[panels]
+            # no result at all (every cell failed or outside the model): the first panel
+            p = r.where(np.isfinite(r)).argmax(...)[panels] if np.isfinite(r).any() else 0
             sel = sel.isel({panels: int(p)})
         # results only: a cell outside the model (or failed) is not drawn as a power
         sel = sel.assign({metric: _results(sel, metric)})
