@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .config import Config, ConfigError, read_toml
+from .spelling import python_names
 
 CUBE = "a gyrowave sweep cube (HDF5 written by `gyrowave sweep` or gyrowave.sweep)"
 RUN = "a gyrowave run file (HDF5 written by `gyrowave simulate` or RunResult.to_hdf5)"
@@ -38,13 +39,13 @@ class InputFileError(ConfigError):
 def file_kind(path: str | Path) -> str:
     """'cube', 'run', 'tune' (a tune record) or 'hdf5' (another HDF5 file); raises
     :class:`InputFileError` for a missing file or one that is not HDF5."""
-    import h5py
+    from .cube import open_h5
 
     p = Path(path)
     if not p.exists():
         raise InputFileError(f"{p}: no such file")
     try:
-        with h5py.File(p, "r") as f:
+        with open_h5(p) as f:  # also a cube a sweep is writing (its committed cells)
             if "sweep" in f.attrs and "config" in f.attrs:
                 return "cube"
             if "t" in f and "config" in f.attrs:
@@ -77,19 +78,16 @@ def open_cube(path: str | Path, *, lazy: bool = False):
     ``[sweep.axes]``; variables are the metrics (``mean_power`` [W], ..., ``status``), each
     with its ``units`` attribute; the file's attributes (config TOML, sweep spec, solver
     settings, timings) are the Dataset's. Loaded into memory unless ``lazy`` (then close
-    it, or use it as a context manager).
+    it, or use it as a context manager). While a sweep writes the cube, it holds the
+    cells committed so far (the others read as not computed: status -1, NaN).
     """
-    import xarray as xr
+    from .cube import open_dataset
 
     p = _expect(path, "cube")
-    try:
-        ds = xr.open_dataset(p, engine="h5netcdf")
+    try:  # while a sweep writes it: the cells committed so far
+        return open_dataset(p, load=not lazy)
     except (OSError, ValueError) as e:
         raise InputFileError(f"{p}: cannot be read as {CUBE}: {e}") from None
-    if lazy:
-        return ds
-    with ds:
-        return ds.load()
 
 
 def open_run(path: str | Path):
@@ -161,6 +159,7 @@ def _config_and_section(config, overrides) -> tuple[Config, dict[str, Any]]:
     return cfg, section
 
 
+@python_names  # a Python caller's error names overwrite=, resume=, not the CLI's flags
 def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | None = None,
           out: str | Path | None = None, overrides: Mapping[str, Any] | list[str] | None = None,
           **settings):
@@ -180,18 +179,26 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
         ``resume``, ``overwrite``, ``executor``, ``scheduler``, ``workers``, ``progress``,
         ``table`` (as :func:`gyrowave.sweeper.run_sweep`).
 
+    dry_run : True: compute nothing into a cube; return the dict of
+        :func:`gyrowave.sweeper.estimate_sweep` (cells, chunks, memory, cube size and an
+        estimated wall time from one timed chunk, ``lines`` the report of ``gyrowave
+        sweep --dry-run``).
+
     Returns
     -------
     xarray.Dataset over the axes, loaded in memory, with the run summary in
     ``attrs["summary_line"]``. Raises :class:`ConfigError` on bad input.
     """
     from . import sweeper as engine
+    from .compile_cache import enable_compile_cache
     from .grid import refuse_axis_overrides, sweep_spec
 
+    enable_compile_cache()  # as the CLI (gyrowave.compile_cache)
+    dry_run = bool(settings.pop("dry_run", False))
     unknown = set(settings) - set(SPEC_KEYS) - set(RUN_KEYS)
     if unknown:
         raise ConfigError(f"gyrowave.sweep: unknown setting(s) {', '.join(sorted(unknown))}; "
-                          f"accepted: {', '.join((*SPEC_KEYS, *RUN_KEYS))}")
+                          f"accepted: {', '.join((*SPEC_KEYS, *RUN_KEYS, 'dry_run'))}")
     cfg, section = _config_and_section(config, overrides)
     if axes is not None:
         if not isinstance(axes, Mapping):
@@ -204,6 +211,12 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
     spec = sweep_spec(section, cfg)
     refuse_axis_overrides([k for k, _ in override_pairs(overrides) if not k.startswith("sweep.")],
                           spec, python=True)
+    if dry_run:  # the cost, measured here, nothing written (gyrowave sweep --dry-run)
+        est = engine.estimate_sweep(cfg, spec, out, resume=bool(settings.get("resume")),
+                                    workers=settings.get("workers"),
+                                    table=settings.get("table"))
+        est["lines"] = engine.estimate_lines(est, spec, out)
+        return est
     if out is not None:
         summary = engine.run_sweep(cfg, spec, out, **settings)
         ds = open_cube(out)

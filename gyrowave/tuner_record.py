@@ -15,7 +15,8 @@ Layout::
     /limits_met, /outside_model, /stop_reason, /reason, /rerun
                              schedule only: the result over the per axis
     attributes               mean_power, objective, one per tuned key named by the key
-                             (final value), converged, iterations, stop_reason,
+                             (final value), limit_<metric> (measured), converged,
+                             iterations, stop_reason,
                              trustworthy, reason, limits_met, outside_model (any
                              result outside the model), rerun (the command that
                              simulates the tuned point) -- for a schedule the first
@@ -62,11 +63,15 @@ def _scale(f: h5py.File, name: str, values, units: str = "1") -> h5py.Dataset:
 
 def write(result, path: str | Path) -> None:
     """Write ``result`` (a :class:`gyrowave.tuner.TuneResult`) to ``path``."""
+    from .solve import METRIC_UNITS
+
     path = Path(path)
+    result = result.grouped()  # a point tune's scalars as arrays of one group
     hist = result.history
     n_it, n_groups, n_starts = next(iter(hist.values())).shape
     schedule = result.per is not None
     units = {t.key: key_info(t.key)["unit"] for t in result.tuned}
+    units.update({f"limit_{m}": METRIC_UNITS.get(m, "1") for m in result.limit_values})
     with h5py.File(path, "w") as f:
         f.attrs["status"] = "incomplete"
         it = _scale(f, "iteration", np.arange(n_it))
@@ -80,7 +85,7 @@ def write(result, path: str | Path) -> None:
         for name, v in hist.items():
             data = v if schedule else v[:, 0, :]
             d = f.create_dataset(f"history_{name}", data=np.asarray(data, dtype=float))
-            base = name.removeprefix("grad_").removeprefix("limit_")
+            base = name.removeprefix("grad_")
             d.attrs["units"] = (units.get(base, "W" if name == "objective" else "1")
                                 if not name.startswith("grad_") else
                                 f"W/({units.get(base, '1')})")
@@ -103,7 +108,7 @@ def write(result, path: str | Path) -> None:
             for name, v in per_data.items():
                 d = f.create_dataset(name, data=np.asarray(v))
                 d.attrs["units"] = units.get(name, "W" if "power" in name or
-                                             name == "objective" else "1")
+                                             name in ("objective", "cube_best") else "1")
                 d.dims[0].attach_scale(pax)
             for name, v in (("stop_reason", result.stop_reason), ("reason", result.reason),
                             ("rerun", reruns)):
@@ -117,6 +122,8 @@ def write(result, path: str | Path) -> None:
         a["power_bound"] = float(result.power_bound[0])
         for t in result.tuned:
             a[t.key] = float(result.values[t.key][0])
+        for m, v in result.limit_values.items():  # the measured window extremum
+            a[f"limit_{m}"] = float(v[0])
         a["converged"] = bool(np.all(result.converged))
         a["iterations"] = int(np.max(result.iterations))
         a["stop_reason"] = result.stop_reason[0] if not schedule else ", ".join(

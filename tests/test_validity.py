@@ -131,11 +131,11 @@ def test_tuned_result_outside_the_model_is_reported():
                                   "wave.amplitude=0.02", f"simulation.max_hull_angle={BOUND_DEG}"],
                            tune=["wave.amplitude=0.01:0.1"], settings={"iterations": 8})
     assert result["wave.amplitude"] > 0.09
-    assert result.outside_model[0]
+    assert result.outside_model is True  # a point tune: one group, its fields scalars
     assert "OUTSIDE THE MODEL" in result.summary_line()
     inside = gyrowave.tune(None, [*(f"{k}={v}" for k, v in SHORT.items()), "wave.amplitude=0.02"],
                            tune=["wave.amplitude=0.01:0.1"], settings={"iterations": 8})
-    assert not inside.outside_model[0]
+    assert inside.outside_model is False
     assert "OUTSIDE" not in inside.summary_line()
 
 
