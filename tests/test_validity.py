@@ -108,7 +108,10 @@ def test_power_map_draws_cells_outside_apart(cube_path):
     np.testing.assert_array_equal(outside[:, 2], True)
     assert not outside[:, :2].any()
     assert np.all(np.isnan(values[:, 2])) and np.all(np.isfinite(values[:, :2]))
-    assert "outside the model (2 cells)" in fig._suptitle.get_text()
+    legends = [t.get_text() for lg in [*fig.legends, *(a.get_legend() for a in fig.axes)]
+               if lg is not None for t in lg.get_texts()]
+    assert any(t.startswith("outside the model") and "2 of 6 cells" in t for t in legends), \
+        legends
     assert "wave.amplitude = 0.02" in fig._suptitle.get_text()  # the best cell is a result
 
 
