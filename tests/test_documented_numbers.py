@@ -199,29 +199,29 @@ GRID_NOT_SETTLED = 4598  # of 8 000 paper-grid cells (exact count; was 4 645 wit
 ROLL_HEADLINE_MEAN_W = "1.784"
 ROLL_HEADLINE_DRIVE_POWER_RMS = "135"  # W
 ROLL_GRID_SUBSTEPS = 26
-ROLL_BEST_CELL_W = "3.531"  # roll free at the 1-DOF best cell (README 3.53)
-ROLL_GRID_MAX_W = "3.680"  # inside the model (README 3.68)
+ROLL_BEST_CELL_W = "3.529"  # roll free at the 1-DOF best cell (README 3.53)
+ROLL_GRID_MAX_W = "3.678"  # inside the model (README 3.68)
 ROLL_GRID_MAX_AT = {"wave.omega": "4.72", "pto.damping": "2.98", "flywheel.spin_rpm": "40000"}
-ROLL_GRID_MAX_ALL_W = "3.761"  # over every cell: "[... 3.761 W at (4.72, 3.79, 40 000), roll 24°]"
-ROLL_GRID_MAX_ALL_ROLL_DEG = "24"
-ROLL_GRID_SUM_W = ("3459", "3154")  # 1-DOF, roll free: over the cells inside the model
+ROLL_GRID_MAX_ALL_W = "3.760"  # over every cell: "[... 3.761 W at (4.72, 3.79, 40 000), roll 24°]"
+ROLL_GRID_MAX_ALL_ROLL_DEG = "22"
+ROLL_GRID_SUM_W = ("3454", "3149")  # 1-DOF, roll free: over the cells inside the model
 ROLL_CHANGE_PERCENT = {"best": "-33", "max": "-30", "headline": "37", "sum": "-8.8",
                        "sum40000": "-14"}
 ROLL_CHANGE_ALL_PERCENT = {"max": "-28", "sum": "-13"}  # over every cell (brackets)
-ROLL_CELLS_ABOVE_1MW = (7063, 5400)  # 1-DOF cells > 1 mW: all, inside the model with roll
+ROLL_CELLS_ABOVE_1MW = (7059, 5396)  # 1-DOF cells > 1 mW: all, inside the model with roll
 ROLL_MEDIAN_CHANGE_PERCENT = "-0.7"
 ROLL_MEDIAN_SIZE_PERCENT = "5.7"  # README "6 % either way"
 ROLL_DECILES_PERCENT = ("-19", "27")  # 10 % lose more than, 10 % gain more than
-ROLL_EXTREMES_PERCENT = ("-34", "438")
-ROLL_ALL_STATS_PERCENT = ("9.8", "-29", "66", "-93", "5700")  # over every cell > 1 mW
+ROLL_EXTREMES_PERCENT = ("-34", "436")
+ROLL_ALL_STATS_PERCENT = ("9.8", "-29", "64", "-93", "5700")  # over every cell > 1 mW
 # docs/theory.md section 3.6: cells outside the model on the paper grid (10 deg)
 OUTSIDE_1DOF = 0
 MAX_PITCH_1DOF_DEG = "6.0"
 OUTSIDE_ROLL = 1663  # every one by its roll amplitude
-OUTSIDE_ROLL_BY_PITCH = 1027
-OUTSIDE_ROLL_BY_PRECESSION = 261
-OUTSIDE_ROLL_MAX_DEG = ("124", "91")  # roll, pitch
-OUTSIDE_ROLL_BY_RPM = {5000: 0, 10000: 20, 40000: 462}
+OUTSIDE_ROLL_BY_PITCH = 1033
+OUTSIDE_ROLL_BY_PRECESSION = 241
+OUTSIDE_ROLL_MAX_DEG = ("135", "91")  # roll, pitch
+OUTSIDE_ROLL_BY_RPM = {5000: 0, 10000: 20, 40000: 460}
 OUTSIDE_ROLL_FROM_OMEGA = "1.77"
 ROLL_CHAOTIC = 742  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
 ROLL_INSIDE_STEPS_AGREE = 1e-4  # "inside it the two steps agree within 1e-4"
@@ -829,9 +829,9 @@ def test_theory_literal_exprk4_against_the_reference(table):
 # ---- docs/theory.md section 3.5: the roll inertia and the viscous roll damping ----------------
 # "| I44 | 0.45 | 0.62 | 0.79 | 1.24 |": the headline by simulate (W; None where outside)
 ROLL_INERTIAS = (0.45, 0.62, 0.79, 1.24)  # kg m^2
-ROLL_INERTIA_HEADLINE_W = ("1.118", "1.786", "1.657", "1.452")
+ROLL_INERTIA_HEADLINE_W = ("1.065", "1.784", "1.655", "1.450")
 ROLL_INERTIA_HEADLINE_CHANGE_PERCENT = (None, "37", "27", "12")
-ROLL_INERTIA_HEADLINE_OUTSIDE_DEG = ("19", "44")  # pitch, roll at 0.45 kg m^2
+ROLL_INERTIA_HEADLINE_OUTSIDE_DEG = ("19", "42")  # pitch, roll at 0.45 kg m^2
 # the 40 000 rpm plane: cells outside, maximum inside [W], at the 1-DOF best cell [W]
 ROLL_INERTIA_PLANE = {0.45: (660, "3.020", "2.955", "42"), 0.62: (462, "3.680", "3.531", None),
                       0.79: (318, "3.894", "3.687", None), 1.24: (220, "4.205", "3.981", None)}
@@ -840,19 +840,19 @@ ROLL_INERTIA_MAX_CHANGE_PERCENT = ("-42", "-30", "-26", "-20")
 # "at the headline case 1.786 W -> 1.777 / 1.767 / 1.750 W at zeta = 2 / 5 / 10 %" ...
 ROLL_DAMPING_RATIOS = (0.02, 0.05, 0.1)
 ROLL_DAMPING_CELLS = {
-    "headline": (HEADLINE, "1.786", ("1.777", "1.767", "1.750"), ("-0.5", "-1.1", "-2.0")),
+    "headline": (HEADLINE, "1.784", ("1.774", "1.764", "1.748"), ("-0.5", "-1.1", "-2.0")),
     "best": ({"wave.omega": 4.716326530612245, "pto.damping": 2.3357214690901213,
-              "flywheel.spin_rpm": 40000.0}, "3.531", ("3.521", "3.507", "3.485"),
+              "flywheel.spin_rpm": 40000.0}, "3.529", ("3.518", "3.504", "3.483"),
              ("-0.3", "-0.7", "-1.3")),
     "roll max": ({"wave.omega": 4.716326530612245, "pto.damping": 2.9763514416313175,
-                  "flywheel.spin_rpm": 40000.0}, "3.680", ("3.668", "3.651", "3.628"),
+                  "flywheel.spin_rpm": 40000.0}, "3.678", ("3.665", "3.649", "3.625"),
                  ("-0.3", "-0.8", "-1.4")),
 }
 # "(3.0, 1.0, 20 000) pitches 30° and rolls 38° undamped (0.471 W, outside the model), still
 #  13.5° / 33° at zeta = 2 %, and settles inside at zeta = 5 % (0.323 W, pitch 4.1°, roll 3.1°)"
 ROLL_DAMPING_CHAOTIC_CELL = {"wave.omega": 3.0, "pto.damping": 1.0, "flywheel.spin_rpm": 20000.0}
-ROLL_DAMPING_CHAOTIC = {0.0: ("0.471", "30", "38", False), 0.02: (None, "13.5", "33", False),
-                        0.05: ("0.323", "4.1", "3.1", True)}
+ROLL_DAMPING_CHAOTIC = {0.0: ("0.511", "31", "38", False), 0.02: (None, "13.5", "33", False),
+                        0.05: ("0.322", "4.1", "3.1", True)}
 
 
 @pytest.mark.slow
