@@ -833,10 +833,10 @@ ROLL_INERTIA_HEADLINE_W = ("1.065", "1.784", "1.655", "1.450")
 ROLL_INERTIA_HEADLINE_CHANGE_PERCENT = (None, "37", "27", "12")
 ROLL_INERTIA_HEADLINE_OUTSIDE_DEG = ("19", "42")  # pitch, roll at 0.45 kg m^2
 # the 40 000 rpm plane: cells outside, maximum inside [W], at the 1-DOF best cell [W]
-ROLL_INERTIA_PLANE = {0.45: (660, "3.020", "2.955", "42"), 0.62: (462, "3.680", "3.531", None),
-                      0.79: (318, "3.894", "3.687", None), 1.24: (220, "4.205", "3.981", None)}
+ROLL_INERTIA_PLANE = {0.45: (659, "3.124", "2.905", "39"), 0.62: (460, "3.678", "3.529", None),
+                      0.79: (318, "3.891", "3.685", None), 1.24: (220, "4.202", "3.978", None)}
 ROLL_INERTIA_SUBSTEPS = {0.45: 28}  # where the edge asks for more than ROLL_GRID_SUBSTEPS
-ROLL_INERTIA_MAX_CHANGE_PERCENT = ("-42", "-30", "-26", "-20")
+ROLL_INERTIA_MAX_CHANGE_PERCENT = ("-40", "-30", "-26", "-20")
 # "at the headline case 1.786 W -> 1.777 / 1.767 / 1.750 W at zeta = 2 / 5 / 10 %" ...
 ROLL_DAMPING_RATIOS = (0.02, 0.05, 0.1)
 ROLL_DAMPING_CELLS = {
