@@ -223,9 +223,9 @@ OUTSIDE_ROLL_BY_PRECESSION = 241
 OUTSIDE_ROLL_MAX_DEG = ("135", "91")  # roll, pitch
 OUTSIDE_ROLL_BY_RPM = {5000: 0, 10000: 20, 40000: 460}
 OUTSIDE_ROLL_FROM_OMEGA = "1.77"
-ROLL_CHAOTIC = 742  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
+ROLL_CHAOTIC = 757  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
 ROLL_INSIDE_STEPS_AGREE = 1e-4  # "inside it the two steps agree within 1e-4"
-ROLL_CHAOTIC_OF = 7072
+ROLL_CHAOTIC_OF = 7068
 ROLL_FIGURES_MOVE_BELOW = 0.001  # "the figures above move by < 0.1 % between the two steps"
 
 
