@@ -945,7 +945,7 @@ MATCH_K_BELOW = "0.15"
 SMALL_WAVE_CASES = {(4.76, 0.5): {"linear": {0.0001: "100.4", 0.001: "100.3", 0.01: "43"},
                                   "tuned": (0.01, "100.1", "17100")},
                     (4.0, 0.6): {"linear": {0.001: "69", 0.01: "3.8"},
-                                 "tuned": (0.01, "16.5", None)}}
+                                 "tuned": (0.01, "16.7", None)}}
 
 
 def test_theory_small_waves_precession_at_the_match(cols):
@@ -999,10 +999,10 @@ def test_theory_small_waves_tuner(table):
 
 
 # "On the 40 000 rpm plane ... the literal reading has none outside (pitch <= 5.8°), the
-#  published one 774 of 1 000 (764 by pitch, 30 by the precession) ... best cell inside the
+#  published one 774 of 1 000 (764 by pitch, 32 by the precession) ... best cell inside the
 #  model is 20.8 W at (5.21, 0.886), and 29 of the cells inside still beat the absorption
 #  limit (30 of all 1 000)"
-PLANE_OUTSIDE = {"literal": (0, 0, 0), "published": (774, 764, 30)}
+PLANE_OUTSIDE = {"literal": (0, 0, 0), "published": (774, 764, 32)}
 PLANE_LITERAL_MAX_PITCH_DEG = "5.8"
 PLANE_PUBLISHED_BEST = ("20.8", {"wave.omega": "5.21", "pto.damping": "0.886"})
 PLANE_PUBLISHED_ABOVE_LIMIT = (29, 30)  # inside the model, all
