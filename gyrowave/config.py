@@ -72,6 +72,28 @@ def stated_value(resolved: str, value: float) -> tuple[str, float] | None:
     return stated, _STATED_OF[stated](value)
 
 
+def wave_text(wave, leave_out: str | tuple[str, ...] | None = None, fmt: str = ".4g") -> str:
+    """A wave as it was stated, beside what the model reads: 'omega 3.142 rad/s (T = 2 s),
+    H = 0.3 m' or 'omega 4.76 rad/s, a = 0.1 m' (``wave``: a :class:`WaveConfig`; omega
+    in ``fmt``). ``leave_out``: keys a line already states (a schedule's per key, a
+    cube's axes): a stated one's pair is given by its resolved value alone
+    (``wave.period`` -> 'omega 3.142 rad/s'), a resolved one's pair is left out; '' where
+    nothing is left to say."""
+    out = {leave_out} if isinstance(leave_out, str) else set(leave_out or ())
+    parts = []
+    if not out & {"wave.omega", "wave.period"}:
+        parts.append(f"omega {wave.omega:{fmt}} rad/s" + (f" (T = {wave.period:g} s)"
+                                                        if wave.period is not None else ""))
+    elif "wave.period" in out and "wave.omega" not in out:
+        parts.append(f"omega {wave.omega:{fmt}} rad/s")
+    if not out & {"wave.amplitude", "wave.height"}:
+        parts.append(f"H = {wave.height:g} m" if wave.height is not None
+                     else f"a = {wave.amplitude:g} m")
+    elif "wave.height" in out and "wave.amplitude" not in out:
+        parts.append(f"a = {wave.amplitude:g} m")
+    return ", ".join(parts)
+
+
 @dataclass(frozen=True)
 class AUVConfig:
     """The hull and its rigid-body pitch properties (Table I).
@@ -178,7 +200,10 @@ class SimulationConfig:
     dt: float = _key(0.05, "s", "output step (not the integration step)", lo=0.0,
                      lo_open=True)
     ramp: float = _key(40.0, "s", "length of the linear excitation ramp", lo=0.0)
-    average_from: float = _key(100.0, "s", "start of the statistics window", lo=0.0)
+    average_from: float = _key(100.0, "s", "earliest start of the statistics window: each "
+                               "cell averages over the largest even number of whole wave "
+                               "periods that ends at simulation.duration and starts at or "
+                               "after this (docs/theory.md section 4)", lo=0.0)
     coupling: str = _key("conservative", "", "gyroscopic coupling reading",
                          choices=("conservative", "published", "literal"))
     solver: str = _key("exprk4", "", "integrator: 'exprk4' (fixed-step exponential, "
@@ -200,6 +225,10 @@ class SimulationConfig:
                                  "status 'outside the model' (default 10: sin and cos "
                                  "within 0.5 % and 1.5 % of their linearisation; "
                                  "docs/theory.md section 3.6)", lo=0.0, lo_open=True, hi=90.0)
+    start: str = _key("rest", "", "initial state: 'rest' (at rest, the forcing ramped over "
+                      "simulation.ramp) or 'steady' (the linear steady state of pitch and "
+                      "precession at the cell's omega, the forcing at full amplitude from "
+                      "t = 0: simulation.ramp is not applied)", choices=("rest", "steady"))
 
 
 @dataclass(frozen=True)

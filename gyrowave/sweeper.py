@@ -65,8 +65,8 @@ from .solve import (
     STATUS_OUTSIDE_MODEL,
     STATUS_TEXT,
     STORED_STATUSES,
-    TRANSIENT_FLAG,
     SolverSettings,
+    not_settled,
 )
 
 # sweep.chunk_size = 0: exprk4's per-step cost falls with the lanes of a call (258 ns at 128,
@@ -530,13 +530,20 @@ def summarize(path: str | Path, wall: float | None = None, computed: int | None 
     and the limit there): the best over the cells of status ok only."""
     counts: dict[int, int] = {}
     best = (-np.inf, None)
-    n = not_settled = 0
-    for sl, d in cube.blocks(path, ("status", "mean_power", "transient_share")):
+    n = unsettled = partial = 0
+    drift_max = 0.0  # the largest |power_drift_share| of the cells not settled
+    for sl, d in cube.blocks(path, ("status", "mean_power", "transient_share",
+                                    "power_drift_share", "window_periods")):
         status, power = d["status"], d["mean_power"]  # one HDF5 chunk: bounded memory
         n += status.size
-        # cells whose statistics window has not settled (|transient share| > 1 %)
-        not_settled += int(np.sum((status == STATUS_OK)
-                                  & (np.abs(d["transient_share"]) > TRANSIENT_FLAG)))
+        # cells whose statistics window has not settled (solve.not_settled)
+        flag = (status == STATUS_OK) & not_settled(d["transient_share"], d["power_drift_share"])
+        unsettled += int(np.sum(flag))
+        if flag.any():
+            drift_max = max(drift_max, float(np.nanmax(np.abs(d["power_drift_share"][flag]),
+                                                       initial=0.0)))
+        # cells whose window holds fewer than two wave periods (not whole periods)
+        partial += int(np.sum((status == STATUS_OK) & (d["window_periods"] == 0)))
         for k, c in zip(*np.unique(status, return_counts=True)):
             counts[int(k)] = counts.get(int(k), 0) + int(c)
         power = np.where(status == STATUS_OK, power, np.nan)  # results only
@@ -550,13 +557,19 @@ def summarize(path: str | Path, wall: float | None = None, computed: int | None 
     summary = dict(cells=n, ok=counts.get(STATUS_OK, 0), failed=failed,
                    outside_model=counts.get(STATUS_OUTSIDE_MODEL, 0),
                    not_computed=counts.get(cube.NOT_COMPUTED, 0), wall_s=wall,
-                   computed=computed, not_settled=not_settled)
+                   computed=computed, not_settled=unsettled, not_settled_drift=drift_max,
+                   not_whole_periods=partial)
     if best[1] is not None:
         with cube.open_h5(path) as f:
             keys = [k for k, _ in json.loads(f.attrs["sweep"])["axes"]]
             summary["best"] = dict(mean_power=best[0],
                                    power_bound=float(f["power_bound"][best[1]]),
                                    at={k: float(f[k][i]) for k, i in zip(keys, best[1])})
+            # the best cell's wave as stated (H = 0.3 m), the axes' keys left out
+            from .config import config_from_toml, wave_text
+
+            at_best = config_from_toml(f.attrs["config"]).replace(**summary["best"]["at"])
+            summary["best"]["wave"] = wave_text(at_best.wave, tuple(keys))
     return summary
 
 
@@ -574,16 +587,21 @@ def summary_line(summary: dict, out: str | Path) -> str:
                      f"amplitude > simulation.max_hull_angle, or precession leaving (0, pi); "
                      "metrics kept, not used as results)")
     if summary.get("not_settled"):
-        parts.append(f"{summary['not_settled']} not settled (|transient share| > "
-                     f"{TRANSIENT_FLAG:.0%})")
+        parts.append(f"{summary['not_settled']} not settled: their halves' means within "
+                     f"{summary.get('not_settled_drift', float('nan')):.2%} (power_drift); "
+                     "try simulation.start = 'steady'")
+    if summary.get("not_whole_periods"):
+        parts.append(f"{summary['not_whole_periods']} averaged over less than two wave "
+                     "periods (lengthen simulation.duration)")
     if summary.get("wall_s") is not None and summary.get("computed"):
         parts.append(f"{summary['computed']} computed in {summary['wall_s']:.1f} s "
                      f"({summary['computed'] / summary['wall_s']:.1f} cells/s)")
     if "best" in summary:
         b = summary["best"]
         where = ", ".join(f"{k}={v:g}" for k, v in b["at"].items())
+        wave = f"{b['wave']}; " if b.get("wave") else ""
         parts.append(f"best mean power {b['mean_power']:.4g} W at {where} "
-                     f"(absorption limit there {b['power_bound']:.4g} W)")
+                     f"({wave}absorption limit there {b['power_bound']:.4g} W)")
     if summary.get("step_note"):
         parts.append(summary["step_note"])
     return "; ".join(parts) + f" -> {out}"
@@ -600,8 +618,15 @@ def _samples_per_lane(spec: SweepSpec, settings: SolverSettings) -> int:
 
 def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, *,
                    resume: bool = False, workers: int | None = None,
-                   table: HydroTable | None = None, calibrate: bool = True) -> dict:
+                   table: HydroTable | None = None, calibrate: bool = True,
+                   overwrite: bool = False) -> dict:
     """What a sweep will cost, without writing anything (``gyrowave sweep --dry-run``).
+
+    First the refusals of the real command (:func:`run_sweep`), so that a dry run does not
+    estimate what would be refused: an ``out`` that exists without ``resume`` or
+    ``overwrite``, a ``resume`` without ``out``, of a cube that does not exist or does not
+    match the grid, a grid the disk cannot hold (:class:`ConfigError`). With ``resume``,
+    only the chunks left are counted and timed.
 
     Returns a dict: ``cells``, ``todo_cells`` (all, or those a ``resume`` of ``out`` still
     computes), ``chunks``, ``todo_chunks``, ``chunk_size`` (cells), ``lanes_per_call``,
@@ -620,14 +645,30 @@ def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, 
     """
     from .model import N_STATE
 
+    if resume and out is None:
+        raise ConfigError("--dry-run --resume: needs --out CUBE.h5 (the cube to complete, "
+                          "whose chunks left are estimated)")
+    out = Path(out) if out is not None else None
+    if out is not None and not resume:  # as run_sweep refuses them, before any planning
+        if out.exists() and not overwrite:
+            raise ConfigError(f"{out} exists; pass --resume to complete it or --overwrite "
+                              "to replace it")
+        n_t = 0
+        if spec.series_every:
+            n_t = len(SolverSettings.from_config(cfg).ts[::spec.series_every])
+        cube.check_space(out, spec, n_t)
+    if resume and not out.exists():
+        raise ConfigError(f"--resume: {out} does not exist; run without --resume first")
     t_plan = time.perf_counter()
     plan = plan_sweep(cfg, spec, table)
     planning_s = time.perf_counter() - t_plan
+    if resume:  # a cube of another grid or model is refused, as the real resume does
+        cube.check_resumable(out, cfg, spec, plan.provenance())
     settings = plan.settings
     n_t = 0 if plan.series_times is None else len(plan.series_times)
     todo_chunks = plan.n_chunks
     todo_cells = spec.n_cells
-    if resume and out is not None and Path(out).exists():
+    if resume:
         pending = cube.pending_chunks(out)
         last = plan.n_chunks - 1
         todo_chunks = len(pending)
@@ -687,8 +728,11 @@ def estimate_lines(est: dict, spec: SweepSpec, out: str | Path | None = None) ->
     lines = [f"cells: {est['cells']} = {axes}"
              + (f"; {est['todo_cells']} still to compute" if est["todo_cells"] !=
                 est["cells"] else ""),
-             f"chunks: {est['todo_chunks']} of {est['chunk_size']} cells to run (calls of "
-             f"{est['lanes_per_call']} lanes), on {est['threads']} thread(s)",
+             f"chunks: {est['todo_chunks']}"
+             + (f" of {est['chunks']} still to run" if est["todo_chunks"] != est["chunks"]
+                else "")
+             + f" ({est['chunk_size']} cell{'s' if est['chunk_size'] != 1 else ''} each; "
+             f"calls of {est['lanes_per_call']} lanes), on {est['threads']} thread(s)",
              f"memory: about {_size(est['memory_bytes'])} ({est['threads']} call(s) at once "
              f"x {_size(est['call_bytes'])}: {est['lanes_per_call']} lanes x "
              f"{est['samples']} samples x {est['states']} states x 8 B x 4 working copies, "

@@ -60,7 +60,8 @@ def test_cube_metrics_and_status_codes_are_read_from_the_file(cube3, tmp_path):
     path = tmp_path / "more.h5"
     shutil.copy(cube3, path)
     with h5py.File(path, "r+") as f:
-        d = f.create_dataset("power_drift", data=np.full(f["mean_power"].shape, 0.25))
+        # (a name no engine metric has: power_drift, once this test's example, now is one)
+        d = f.create_dataset("power_trend", data=np.full(f["mean_power"].shape, 0.25))
         d.attrs["units"] = "W/s"
         codes = json.loads(f.attrs["status_codes"])
         codes["9"] = "outside the model"
@@ -70,7 +71,8 @@ def test_cube_metrics_and_status_codes_are_read_from_the_file(cube3, tmp_path):
         f["status"][...] = st
     s = gyrowave.summary(path, per="wave.omega")
     units = dict(zip(s.columns, s.units))
-    assert units["power_drift"] == "W/s" and s.column("power_drift") == [0.25, 0.25]
+    assert units["power_trend"] == "W/s" and s.column("power_trend") == [0.25, 0.25]
+    assert units["power_drift"] == "W"  # the engine's own metric, with its own unit
     assert s.column("cells")[0] == "5 ok, 1 outside the model"
 
 
@@ -160,3 +162,56 @@ def test_api_errors_name_keyword_arguments(tmp_path, capsys):
     # the command line keeps its flags
     assert main(["tune", "--tune", "pto.damping=10:0.1", "--out", str(tmp_path / "t.h5")]) == 2
     assert "--tune pto.damping=10:0.1: LOW must be < HIGH" in capsys.readouterr().err
+
+
+def test_summary_csv_errors_name_csv(cube3, tmp_path, capsys):
+    """Issue 16 review of point 9: a --csv in a folder that does not exist, or one that
+    exists, is refused naming --csv (it said --out); from Python, csv= in a missing folder
+    is a ConfigError naming csv = (it was a bare FileNotFoundError), before any work."""
+    missing = tmp_path / "nodir" / "out.csv"
+    assert main(["summary", str(cube3), "--csv", str(missing)]) == 2
+    err = capsys.readouterr().err
+    assert f"--csv {missing}: folder {missing.parent} does not exist" in err
+    assert "--out" not in err
+    there = tmp_path / "t.csv"
+    there.write_text("x\n")
+    assert main(["summary", str(cube3), "--csv", str(there)]) == 2
+    err = capsys.readouterr().err
+    assert f"--csv {there} exists; pass --overwrite to replace it" in err
+    assert "--out" not in err
+    assert main(["summary", str(cube3), "--csv", str(there), "--overwrite"]) == 0
+    assert there.read_text().startswith("wave.omega [rad/s]")
+    with pytest.raises(ConfigError, match=rf"^csv = '{missing}': folder {missing.parent} "
+                                          "does not exist"):
+        gyrowave.summary(cube3, csv=missing)
+    with pytest.raises(ConfigError, match=r"^csv = .*: is a folder"):
+        gyrowave.summary(cube3, csv=tmp_path)
+
+
+def test_runs_and_sweeps_echo_the_wave_as_stated(tmp_path, capsys):
+    """Issue 16 review of point 4: a run given wave.period = 2 and wave.height = 0.3 said
+    "omega 3.14159 rad/s" alone in its summary line, its repr, `gyrowave summary` and a
+    sweep's line; each now states T and H beside omega (one helper,
+    gyrowave.config.wave_text, as the tuner's lines)."""
+    import math
+
+    sets = [f"{k}={v}" for k, v in SHORT_RUN.items()] + ["wave.period=2", "wave.height=0.3"]
+    run = gyrowave.simulate(None, sets)
+    assert run.config.wave.omega == 2 * math.pi / 2 and run.config.wave.amplitude == 0.15
+    stated = f"omega {math.pi:g} rad/s (T = 2 s), H = 0.3 m, B_g "
+    assert run.summary_line().startswith(stated)
+    assert repr(run).startswith(f"<RunResult: {stated}")
+    path = tmp_path / "run.h5"
+    assert main(["simulate", *sum((["--set", s] for s in sets), []), "--out", str(path)]) == 0
+    assert capsys.readouterr().out.startswith(stated)
+    assert main(["summary", str(path)]) == 0
+    assert capsys.readouterr().out.startswith(
+        f"run.h5: a run file (one trajectory), omega {math.pi:g} rad/s (T = 2 s), H = 0.3 m\n")
+    # a run stated by amplitude and omega keeps them
+    plain = gyrowave.simulate(None, [f"{k}={v}" for k, v in SHORT_RUN.items()])
+    assert plain.summary_line().startswith("omega 4.76 rad/s, a = 0.1 m, B_g ")
+    # a sweep over omega with wave.height fixed: its line states H at the best cell
+    ds = gyrowave.sweep(axes={"wave.omega": [4.0, 4.76]},
+                        overrides={**SHORT_RUN, "wave.height": 0.3}, progress=False)
+    line = ds.attrs["summary_line"]
+    assert " at wave.omega=" in line and "(H = 0.3 m; absorption limit there " in line, line

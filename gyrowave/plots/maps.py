@@ -102,14 +102,19 @@ CELL_MARKS = {
 def _cell_flags(sel, order, values, panels) -> dict:
     """Flag -> (mask shaped like ``values``, legend label) of the cells each flag marks."""
     flags = {}
-    if "transient_share" in sel:  # section 4: the window has not settled
-        from ..solve import TRANSIENT_FLAG
+    if "transient_share" in sel:  # section 4: the window has not settled (solve.not_settled)
+        from ..solve import DRIFT_FLAG, TRANSIENT_FLAG, not_settled
 
-        share = sel["transient_share"].transpose(*order).values
-        share = share if panels else share[None]
-        with np.errstate(invalid="ignore"):
-            mask = np.isfinite(values) & (np.abs(share) > TRANSIENT_FLAG)
-        flags["not_settled"] = (mask, f"not settled (|transient share| > {TRANSIENT_FLAG:.0%})")
+        def grid(name):
+            if name not in sel:  # a cube written before power_drift_share: share alone
+                return np.full(values.shape, np.nan)
+            v = sel[name].transpose(*order).values
+            return v if panels else v[None]
+
+        mask = np.isfinite(values) & not_settled(grid("transient_share"),
+                                                 grid("power_drift_share"))
+        flags["not_settled"] = (mask, f"not settled (|transient share| > {TRANSIENT_FLAG:.0%} "
+                                      f"or |power drift| > {DRIFT_FLAG:.0%})")
     if "status" in sel:  # theory.md section 3.6: metrics kept, not a result (drawn grey)
         from ..solve import STATUS_OUTSIDE_MODEL
 
@@ -184,7 +189,7 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     """``metric`` (mean_power or rms_power, [W]) over two axes of any cube with two or more,
     one panel per value of a third; the best cell is starred; white lines: where the power
     reaches 10 % of the absorption limit; flagged cells hatched (:data:`CELL_MARKS`: not
-    settled, |transient_share| above the flag), each mark named in the legend with its
+    settled: solve.not_settled), each mark named in the legend with its
     count; failed cells grey. A last panel gives the best power over y (and the panels) at
     each x against the absorption limit there. An axis is drawn log where its values are
     positive and log-spaced or span more than a decade (:func:`style.scale_axis`).
