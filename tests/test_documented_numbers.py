@@ -872,8 +872,8 @@ def test_theory_literal_exprk4_against_the_reference(table):
 # ---- docs/theory.md section 3.5: the roll inertia and the viscous roll damping ----------------
 # "| I44 | 0.45 | 0.62 | 0.79 | 1.24 |": the headline by simulate (W; None where outside)
 ROLL_INERTIAS = (0.45, 0.62, 0.79, 1.24)  # kg m^2
-ROLL_INERTIA_HEADLINE_W = ("1.065", "1.784", "1.655", "1.450")
-ROLL_INERTIA_HEADLINE_CHANGE_PERCENT = (None, "37", "27", "12")
+ROLL_INERTIA_HEADLINE_W = ("1.033", "1.779", "1.650", "1.446")
+ROLL_INERTIA_HEADLINE_CHANGE_PERCENT = (None, "37", "27", "11")
 ROLL_INERTIA_HEADLINE_OUTSIDE_DEG = ("19", "42")  # pitch, roll at 0.45 kg m^2
 # the 40 000 rpm plane: cells outside, maximum inside [W], at the 1-DOF best cell [W]
 ROLL_INERTIA_PLANE = {0.45: (659, "3.124", "2.905", "39"), 0.62: (460, "3.678", "3.529", None),
@@ -883,19 +883,19 @@ ROLL_INERTIA_MAX_CHANGE_PERCENT = ("-40", "-30", "-26", "-20")
 # "at the headline case 1.786 W -> 1.777 / 1.767 / 1.750 W at zeta = 2 / 5 / 10 %" ...
 ROLL_DAMPING_RATIOS = (0.02, 0.05, 0.1)
 ROLL_DAMPING_CELLS = {
-    "headline": (HEADLINE, "1.784", ("1.774", "1.764", "1.748"), ("-0.5", "-1.1", "-2.0")),
+    "headline": (HEADLINE, "1.779", ("1.769", "1.759", "1.742"), ("-0.6", "-1.1", "-2.0")),
     "best": ({"wave.omega": 4.716326530612245, "pto.damping": 2.3357214690901213,
-              "flywheel.spin_rpm": 40000.0}, "3.529", ("3.518", "3.504", "3.483"),
+              "flywheel.spin_rpm": 40000.0}, "3.532", ("3.521", "3.507", "3.486"),
              ("-0.3", "-0.7", "-1.3")),
     "roll max": ({"wave.omega": 4.716326530612245, "pto.damping": 2.9763514416313175,
-                  "flywheel.spin_rpm": 40000.0}, "3.678", ("3.665", "3.649", "3.625"),
+                  "flywheel.spin_rpm": 40000.0}, "3.681", ("3.668", "3.652", "3.628"),
                  ("-0.3", "-0.8", "-1.4")),
 }
 # "(3.0, 1.0, 20 000) pitches 30° and rolls 38° undamped (0.471 W, outside the model), still
 #  13.5° / 33° at zeta = 2 %, and settles inside at zeta = 5 % (0.323 W, pitch 4.1°, roll 3.1°)"
 ROLL_DAMPING_CHAOTIC_CELL = {"wave.omega": 3.0, "pto.damping": 1.0, "flywheel.spin_rpm": 20000.0}
-ROLL_DAMPING_CHAOTIC = {0.0: ("0.511", "31", "38", False), 0.02: (None, "13.5", "33", False),
-                        0.05: ("0.322", "4.1", "3.1", True)}
+ROLL_DAMPING_CHAOTIC = {0.0: ("0.513", "31", "38", False), 0.02: (None, "13.5", "33", False),
+                        0.05: ("0.320", "4.1", "3.1", True)}
 
 
 @pytest.mark.slow
@@ -985,10 +985,10 @@ MATCH_PRECESSION_RAD = {4.76: "25", 5.7: "9.4"}
 MATCH_K_BELOW = "0.15"
 # the linear case of tests/test_tune.py (80 s runs): the analytic linear optimum's share
 # of the limit at a = 0.1 mm, 1 mm, 1 cm and the tuner's at 1 cm
-SMALL_WAVE_CASES = {(4.76, 0.5): {"linear": {0.0001: "100.4", 0.001: "100.3", 0.01: "43"},
-                                  "tuned": (0.01, "100.1", "17100")},
+SMALL_WAVE_CASES = {(4.76, 0.5): {"linear": {0.0001: "100.0", 0.001: "99.9", 0.01: "44"},
+                                  "tuned": (0.01, "99.6", "17100")},
                     (4.0, 0.6): {"linear": {0.001: "69", 0.01: "3.8"},
-                                 "tuned": (0.01, "16.7", None)}}
+                                 "tuned": (0.01, "49.9", "11800")}}
 
 
 def test_theory_small_waves_precession_at_the_match(cols):

@@ -161,7 +161,7 @@ def test_roll_changes_the_harvest_at_the_headline_case(solved, table):
     """Free roll takes the reaction the 1-DOF model drops: at the headline case the
     harvest rises from 1.30 W to 1.79 W (Tsit5, the shipped roll coefficients)."""
     _, ts, _ = solved
-    assert ts["mean_power"][0] == pytest.approx(1.7840, rel=1e-3)  # 1.7864 before the spline
+    assert ts["mean_power"][0] == pytest.approx(1.7788, rel=1e-3)  # whole periods (1.7840 before)
 
 
 def test_roll_needs_table_coefficients_and_the_conservative_reading(pitch_only_table):
