@@ -12,7 +12,7 @@ implementation)::
     gyrowave.open_cube(path) -> Dataset, gyrowave.open_run(path) -> Dataset (dim t)
     gyrowave.HydroTable, gyrowave.load_table(cfg)
     gyrowave.STATUS_OK, STATUS_SOLVER_FAILED, STATUS_NON_FINITE, STATUS_MAX_STEPS,
-    STATUS_INACCURATE, NOT_COMPUTED, STATUS_TEXT
+    STATUS_INACCURATE, STATUS_OUTSIDE_MODEL, NOT_COMPUTED, STATUS_TEXT
     gyrowave.summary(path_or_result, per=None, csv=None) -> Summary   a table with units
     gyrowave.plots.<figure>(...) -> matplotlib Figure      (imported on first use)
 
@@ -46,6 +46,7 @@ _LAZY = {
     "HydroTable": "hydro.table", "load_table": "hydro.table",
     "STATUS_OK": "solve", "STATUS_SOLVER_FAILED": "solve", "STATUS_NON_FINITE": "solve",
     "STATUS_MAX_STEPS": "solve", "STATUS_INACCURATE": "solve", "STATUS_TEXT": "solve",
+    "STATUS_OUTSIDE_MODEL": "solve",
     "NOT_COMPUTED": "cube",
     "tune": "tuner", "TuneResult": "tuner",
     "summary": "report", "Summary": "report",

@@ -125,6 +125,11 @@ class AUVConfig:
                                lo=0.0, lo_open=True)
     roll_restoring: float = _key(9.4137, "N m/rad", "roll restoring C44 = rho g V BG "
                                  "(= C55 for a submerged hull)", lo=0.0)
+    roll_damping_ratio: float = _key(0.0, "", "viscous roll damping as a fraction of "
+                                     "critical, zeta: B44 + 2 zeta sqrt(C44 (I44 + A44)) "
+                                     "(an estimate: potential flow alone gives <= 0.003, "
+                                     "real hulls with fins 0.02 to 0.10; 0: radiation only)",
+                                     lo=0.0, hi=1.0, hi_open=True)
 
 
 @dataclass(frozen=True)
@@ -213,6 +218,13 @@ class SimulationConfig:
                          "h <= 1/60 s (conservative) or 1/240 s (published): 3 or 12 at "
                          "dt 0.05, more where the fastest cell of the run, sweep or tuned "
                          "box needs them (at most 64, said in one line)", lo=0)
+    max_hull_angle: float = _key(10.0, "deg", "largest pitch (and, with auv.roll, roll) "
+                                 "amplitude of a result inside the model: the small-angle "
+                                 "premise of linear seakeeping; a cell beyond it, or whose "
+                                 "precession leaves the gimbal's range (0, pi), gets the "
+                                 "status 'outside the model' (default 10: sin and cos "
+                                 "within 0.5 % and 1.5 % of their linearisation; "
+                                 "docs/theory.md section 3.6)", lo=0.0, lo_open=True, hi=90.0)
     start: str = _key("rest", "", "initial state: 'rest' (at rest, the forcing ramped over "
                       "simulation.ramp) or 'steady' (the linear steady state of pitch and "
                       "precession at the cell's omega, the forcing at full amplitude from "

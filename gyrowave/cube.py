@@ -6,7 +6,8 @@ Layout (h5py; opens with ``xarray.open_dataset(path, engine="h5netcdf")``)::
                          attribute ``units``
     /<metric>            N-D over the axes (mean_power, rms_power, peak_power, power_bound,
                          energy_residual, energy_created, wave_work, precession_min,
-                         precession_max, pitch_amplitude: float64, NaN where not ok;
+                         precession_max, pitch_amplitude, roll_amplitude: float64, NaN
+                         where failed (kept where outside the model);
                          status: int8; num_steps: int64), attribute ``units``
     /series_<name>       optional (sweep.series_every > 0): (*axes, time) histories of
                          precession [rad] and power [W]; /time is its scale [s]
@@ -21,7 +22,7 @@ Layout (h5py; opens with ``xarray.open_dataset(path, engine="h5netcdf")``)::
                          timings (time_*), cells_computed, runs, executor, status_codes
 
 Status codes: -1 not computed yet, 0 ok, 1 solver failure, 2 non-finite, 3 max steps,
-4 inaccurate (energy audit).
+4 inaccurate (energy audit), 5 outside the model (metrics kept; gyrowave.solve.outside_model).
 
 What a resume must match (:func:`check_resumable`): the config (but for the swept keys, the
 keys whose metadata says ``informational``, and ``hydro.source``, which is compared by the

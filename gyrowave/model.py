@@ -5,7 +5,8 @@ State ``y = (phi, phi_dot, beta, beta_dot, W, D, E_pto, Q, G[, theta, theta_dot]
     phi [rad], phi_dot [rad/s]     hull pitch and pitch rate
     beta [rad], beta_dot [rad/s]   gimbal precession angle (pi/2 at rest) and rate
     W [J]      wave work on the hull,            integral of M(t) phi_dot
-    D [J]      radiated energy,                  integral of B55 phi_dot^2 (+ B44 theta_dot^2)
+    D [J]      radiated energy,                  integral of B55 phi_dot^2 (+ B44 theta_dot^2;
+               with auv.roll_damping_ratio > 0 B44 includes the viscous roll damping)
     E_pto [J]  energy absorbed by the PTO,       integral of P = B_g beta_dot^2
     Q [W^2 s]  integral of P^2 (for the rms power)
     G [J]      net work of the coupling terms,   integral of (1 + s) h sin(beta) phi_dot beta_dot
@@ -82,7 +83,8 @@ class SystemParams(eqx.Module):
     omega : wave frequency [rad/s];  amplitude : wave amplitude [m]
     ramp : excitation ramp length [s];  coupling_sign : s, -1 conservative/literal,
     +1 published [-];  transverse_sign : k in J = I_g + k I_zz, -1 literal, else +1 [-]
-    roll_inertia : I44 [kg m^2];  roll_restoring : C44 [N m/rad] (used with ``roll`` only)
+    roll_inertia : I44 [kg m^2];  roll_restoring : C44 [N m/rad];  roll_damping_ratio :
+    zeta, viscous roll damping as a fraction of critical [-] (used with ``roll`` only)
     restoring_law : 'sine' | 'linear' | 'none' (static: it is structure, not a value)
     first_order : the literal reading with J = 0 (static): first-order precession
     roll : free roll (static): the state has 11 components instead of 9
@@ -103,6 +105,7 @@ class SystemParams(eqx.Module):
     transverse_sign: jax.Array = eqx.field(converter=_as_leaf, default=1.0)
     roll_inertia: jax.Array = eqx.field(converter=_as_leaf, default=0.62)
     roll_restoring: jax.Array = eqx.field(converter=_as_leaf, default=9.4137)
+    roll_damping_ratio: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
     restoring_law: str = eqx.field(static=True, default="sine")
     first_order: bool = eqx.field(static=True, default=False)
     roll: bool = eqx.field(static=True, default=False)
@@ -123,6 +126,7 @@ CONFIG_FIELDS = {
     "simulation.ramp": "ramp",
     "auv.roll_inertia": "roll_inertia",
     "auv.roll_restoring": "roll_restoring",
+    "auv.roll_damping_ratio": "roll_damping_ratio",
 }
 
 
@@ -205,7 +209,8 @@ class ModelParams(eqx.Module):
     restoring_coefficient: jax.Array = _leaf()  # c [N m]
     coupling_sign: jax.Array = _leaf()  # s [-]
     roll_inertia: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # R = I44 + A44
-    roll_damping: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # B44 [N m s]
+    # B44 [N m s]: radiation, plus the viscous estimate of auv.roll_damping_ratio
+    roll_damping: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
     roll_restoring: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # C44 [N m/rad]
     restoring_law: str = eqx.field(static=True, default="sine")
     first_order: bool = eqx.field(static=True, default=False)  # literal, J = 0
@@ -260,8 +265,12 @@ def resolve(p: SystemParams, table: HydroTable) -> ModelParams:
     roll = {}
     if p.roll:  # static: the 1-DOF path never interpolates the roll columns
         a44, b44 = table.roll_at(p.omega)
-        roll = dict(roll_inertia=p.roll_inertia + a44, roll_damping=b44,
-                    roll_restoring=p.roll_restoring)
+        r = p.roll_inertia + a44
+        # radiation B44(omega) plus the viscous estimate 2 zeta sqrt(C44 R) (adds exactly
+        # 0.0 at zeta = 0: the radiation-only model bit for bit)
+        roll = dict(roll_inertia=r, roll_restoring=p.roll_restoring,
+                    roll_damping=b44 + 2.0 * p.roll_damping_ratio
+                    * jnp.sqrt(p.roll_restoring * r))
     return ModelParams(
         inertia=p.pitch_inertia + a55,
         damping=b55,
@@ -485,6 +494,9 @@ WINDOW_EXTREMA = {
     "precession_min": (lambda y, mp: y[..., 2], jnp.minimum),
     "precession_max": (lambda y, mp: y[..., 2], jnp.maximum),
     "pitch_amplitude": (lambda y, mp: jnp.abs(y[..., 0]), jnp.maximum),
+    # |theta| with free roll; 0 in the 1-DOF model, which holds roll at zero
+    "roll_amplitude": (lambda y, mp: jnp.abs(y[..., ROLL]) if mp.roll
+                       else jnp.zeros_like(y[..., 0]), jnp.maximum),
 }
 
 # The sums the statistics take over the output samples of the window, for rms values by the

@@ -34,10 +34,12 @@ from .solve import (
     STATUS_MAX_STEPS,
     STATUS_NON_FINITE,
     STATUS_OK,
+    STATUS_OUTSIDE_MODEL,
     STATUS_SOLVER_FAILED,
     STATUS_TEXT,
     SolverSettings,
     not_settled,
+    outside_reason,
 )
 
 SERIES = {"t": "s", "pitch": "rad", "pitch_rate": "rad/s", "precession": "rad",
@@ -127,7 +129,11 @@ class RunResult:
         head = (f"{wave_text(c.wave, fmt='g')}, B_g {c.pto.damping:g} N m s, "
                 f"{c.flywheel.spin_rpm:g} rpm, {c.simulation.coupling}")
         status = int(s["status"])
-        if not self.ok:
+        outside = ""
+        if status == STATUS_OUTSIDE_MODEL:  # its metrics, marked: not a result
+            outside = (f"OUTSIDE THE MODEL ({outside_reason(s, c.simulation.max_hull_angle)};"
+                       " not a result): ")
+        elif not self.ok:
             hint = FAILURE_HINTS.get(status)
             return (f"{head}: FAILED ({STATUS_TEXT.get(status, status)})"
                     + (f"; {hint}" if hint else ""))
@@ -140,7 +146,7 @@ class RunResult:
             transient += (", NOT WHOLE PERIODS (the window holds fewer than two wave periods: "
                           "lengthen simulation.duration)")
         note = precession_note(s)
-        return (f"{head}: mean power {s['mean_power']:.4g} W (rms {s['rms_power']:.4g} W, "
+        return (f"{head}: {outside}mean power {s['mean_power']:.4g} W (rms {s['rms_power']:.4g} W, "
                 f"peak {s['peak_power']:.4g} W), absorption limit {s['power_bound']:.4g} W, "
                 f"energy residual {s['energy_residual']:.2e}{transient}"
                 + (f"; note: {note}" if note else ""))

@@ -49,9 +49,16 @@ STATUS_SOLVER_FAILED = 1
 STATUS_NON_FINITE = 2
 STATUS_MAX_STEPS = 3
 STATUS_INACCURATE = 4
+# A trajectory that integrated well but lies outside the model (:func:`outside_model`): its
+# metrics are kept (so a user sees how far outside), its status marks them; maps, best
+# cells, summaries and the tuner take only STATUS_OK cells as results.
+STATUS_OUTSIDE_MODEL = 5
 STATUS_TEXT = {STATUS_OK: "ok", STATUS_SOLVER_FAILED: "solver failure",
                STATUS_NON_FINITE: "non-finite result", STATUS_MAX_STEPS: "max steps reached",
-               STATUS_INACCURATE: "inaccurate (energy audit)"}
+               STATUS_INACCURATE: "inaccurate (energy audit)",
+               STATUS_OUTSIDE_MODEL: "outside the model"}
+# The statuses whose metrics (and series) are stored; every other one has NaN metrics.
+STORED_STATUSES = (STATUS_OK, STATUS_OUTSIDE_MODEL)
 # |integration_error| above this marks a trajectory inaccurate (status 4, NaN). In the
 # validated settings it stays below 4e-5 (exprk4) or 1e-8 (tsit5 at rtol 1e-8).
 AUDIT_LIMIT = 1e-3
@@ -75,6 +82,11 @@ class SolverSettings:
     atol: float = 1e-9
     max_steps: int = 2_000_000
     substeps: int = 3
+    # the model's validity check (:func:`outside_model`): the largest pitch or roll
+    # amplitude [deg] (simulation.max_hull_angle); check_model False leaves it out (the
+    # tuner's iterations, whose result it checks)
+    max_hull_angle: float = 10.0
+    check_model: bool = True
     start: str = "rest"  # 'rest' or 'steady' (simulation.start)
 
     @property
@@ -90,7 +102,7 @@ class SolverSettings:
             substeps = max(substeps, roll_substeps(cfg))
         return cls(duration=s.duration, dt=s.dt, average_from=s.average_from,
                    solver=s.solver, rtol=s.rtol, atol=s.atol, max_steps=s.max_steps,
-                   substeps=substeps, start=s.start)
+                   substeps=substeps, max_hull_angle=s.max_hull_angle, start=s.start)
 
     @property
     def n_out(self) -> int:
@@ -109,8 +121,10 @@ class SolverSettings:
         return int(np.searchsorted(self.ts, self.average_from - 1e-9 * self.dt))
 
     def as_attrs(self) -> dict:
-        """Settings as flat attributes for result files."""
-        return {f"solver_{k}": v for k, v in dataclasses.asdict(self).items()}
+        """Settings as flat attributes for result files (a flag as 0 or 1: netCDF has no
+        booleans)."""
+        return {f"solver_{k}": int(v) if isinstance(v, bool) else v
+                for k, v in dataclasses.asdict(self).items()}
 
 
 # Largest omega h [rad] of the free-roll model's fastest oscillation at which exprk4 is
@@ -129,6 +143,34 @@ def roll_substeps(cfg) -> int:
     f = roll_frequencies(system_params(cfg))
     fastest = float(max(np.max(v) for v in f.values()))
     return max(1, math.ceil(fastest * cfg.simulation.dt / MAX_PHASE_PER_STEP_ROLL - 1e-9))
+
+
+def outside_model(stats, max_hull_angle: float):
+    """True where a result lies outside the model (numpy or JAX arrays of the metrics of
+    :func:`statistics`; a mapping missing ``roll_amplitude`` counts it 0).
+
+    The model is linear seakeeping (small hull angles: docs/theory.md section 3.6) with a
+    gimbal that works in (0, pi): outside it is a pitch or roll amplitude above
+    ``max_hull_angle`` [deg], or a precession that reaches 0 or pi within the window.
+    """
+    bound = math.radians(max_hull_angle)
+    return ((stats["pitch_amplitude"] > bound) | (stats.get("roll_amplitude", 0.0) > bound)
+            | (stats["precession_min"] <= 0.0) | (stats["precession_max"] >= math.pi))
+
+
+def outside_reason(stats, max_hull_angle: float) -> str:
+    """Why one result (floats of :func:`statistics`) lies outside the model, in words:
+    'pitch 31.2 deg > 10 deg', 'precession 3.21 rad >= pi' ('' inside)."""
+    parts = []
+    for name in ("pitch", "roll"):
+        v = stats.get(f"{name}_amplitude")
+        if v is not None and math.degrees(v) > max_hull_angle:
+            parts.append(f"{name} {math.degrees(v):.3g} deg > {max_hull_angle:g} deg")
+    if stats["precession_min"] <= 0.0:
+        parts.append(f"precession {stats['precession_min']:.3g} rad <= 0")
+    if stats["precession_max"] >= math.pi:
+        parts.append(f"precession {stats['precession_max']:.3g} rad >= pi")
+    return ", ".join(parts)
 
 
 def window_times(omega, duration: float, average_from: float):
@@ -265,6 +307,7 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
         precession_min=window["precession_min"],
         precession_max=window["precession_max"],
         pitch_amplitude=window["pitch_amplitude"],
+        roll_amplitude=window["roll_amplitude"],
         roll_moment_rms=_sampled_rms(window, "roll_moment_sq", mp, s),
         drive_power_rms=_sampled_rms(window, "drive_power_sq", mp, s),
         # undefined (NaN) where the harvest is nil: below 1e-9 of the energy in play (at
@@ -280,12 +323,13 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
 
 METRICS = ("mean_power", "rms_power", "peak_power", "power_bound", "energy_residual",
            "energy_created", "integration_error", "wave_work", "precession_min", "precession_max",
-           "pitch_amplitude", "roll_moment_rms", "drive_power_rms", "transient_share",
-           "power_drift", "power_drift_share", "window_periods")
+           "pitch_amplitude", "roll_amplitude", "roll_moment_rms", "drive_power_rms",
+           "transient_share", "power_drift", "power_drift_share", "window_periods")
 METRIC_UNITS = {"mean_power": "W", "rms_power": "W", "peak_power": "W", "power_bound": "W",
                 "energy_residual": "1", "energy_created": "J", "integration_error": "1",
                 "wave_work": "J",
                 "precession_min": "rad", "precession_max": "rad", "pitch_amplitude": "rad",
+                "roll_amplitude": "rad",
                 "roll_moment_rms": "N m", "drive_power_rms": "W", "transient_share": "1",
                 "power_drift": "W", "power_drift_share": "1", "window_periods": "1",
                 "status": "1"}
@@ -361,6 +405,9 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
     status = jnp.where((status == STATUS_OK) & (jnp.abs(stats["integration_error"]) > AUDIT_LIMIT),
                        STATUS_INACCURATE, status)
     stats = {k: jnp.where(status == STATUS_OK, v, jnp.nan) for k, v in stats.items()}
+    if s.check_model:  # outside the model: its metrics kept, its status marks them
+        status = jnp.where((status == STATUS_OK) & outside_model(stats, s.max_hull_angle),
+                           STATUS_OUTSIDE_MODEL, status)
     out = dict(status=status, num_steps=num_steps, **stats)
     if full_series:
         out["ys"] = ys

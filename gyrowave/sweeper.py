@@ -59,7 +59,15 @@ from .grid import SweepSpec
 from .hydro.table import COLUMNS, HydroTable, load_table
 from .model import SystemParams, system_params
 from .progress import Progress
-from .solve import METRICS, STATUS_OK, STATUS_TEXT, SolverSettings, not_settled
+from .solve import (
+    METRICS,
+    STATUS_OK,
+    STATUS_OUTSIDE_MODEL,
+    STATUS_TEXT,
+    STORED_STATUSES,
+    SolverSettings,
+    not_settled,
+)
 
 # sweep.chunk_size = 0: exprk4's per-step cost falls with the lanes of a call (258 ns at 128,
 # 170 at 1 024, one call); an adaptive solver's lanes wait for the slowest one of their
@@ -254,7 +262,7 @@ def compute_chunk(base: SystemParams, table: HydroTable, settings: SolverSetting
     if series_every:
         ys = out.pop("ys")[:, ::series_every]
         damping = np.asarray(sps.pto_damping)[:, None]
-        ok = (out["status"] == STATUS_OK)[:, None]
+        ok = np.isin(out["status"], STORED_STATUSES)[:, None]  # stored with the metrics
         out["series"] = {"precession": np.where(ok, ys[..., 2], np.nan),
                          "power": np.where(ok, damping * ys[..., 3] ** 2, np.nan)}
     return out
@@ -518,7 +526,8 @@ def _record(writer, prior, plan, executor, wall, compile_s, cells, first_chunk_s
 
 
 def summarize(path: str | Path, wall: float | None = None, computed: int | None = None) -> dict:
-    """Counts, failures and the best mean power of a cube (where, and the limit there)."""
+    """Counts, failures, cells outside the model and the best mean power of a cube (where,
+    and the limit there): the best over the cells of status ok only."""
     counts: dict[int, int] = {}
     best = (-np.inf, None)
     n = unsettled = partial = 0
@@ -537,14 +546,16 @@ def summarize(path: str | Path, wall: float | None = None, computed: int | None 
         partial += int(np.sum((status == STATUS_OK) & (d["window_periods"] == 0)))
         for k, c in zip(*np.unique(status, return_counts=True)):
             counts[int(k)] = counts.get(int(k), 0) + int(c)
+        power = np.where(status == STATUS_OK, power, np.nan)  # results only
         if np.any(np.isfinite(power)):
             j = np.unravel_index(int(np.nanargmax(power)), power.shape)
             if power[j] > best[0]:
                 best = (float(power[j]), tuple((s.start or 0) + i for s, i in
                                                zip(sl, j)) if sl else j)
     failed = {STATUS_TEXT.get(k, str(k)): c for k, c in sorted(counts.items())
-              if k not in (STATUS_OK, cube.NOT_COMPUTED)}
+              if k not in (STATUS_OK, STATUS_OUTSIDE_MODEL, cube.NOT_COMPUTED)}
     summary = dict(cells=n, ok=counts.get(STATUS_OK, 0), failed=failed,
+                   outside_model=counts.get(STATUS_OUTSIDE_MODEL, 0),
                    not_computed=counts.get(cube.NOT_COMPUTED, 0), wall_s=wall,
                    computed=computed, not_settled=unsettled, not_settled_drift=drift_max,
                    not_whole_periods=partial)
@@ -571,6 +582,10 @@ def summary_line(summary: dict, out: str | Path) -> str:
     if summary.get("not_computed"):
         parts[0] += (f", {summary['not_computed']} NOT COMPUTED (complete them with "
                      "--resume)")
+    if summary.get("outside_model"):
+        parts.append(f"{summary['outside_model']} OUTSIDE THE MODEL (pitch or roll "
+                     f"amplitude > simulation.max_hull_angle, or precession leaving (0, pi); "
+                     "metrics kept, not used as results)")
     if summary.get("not_settled"):
         parts.append(f"{summary['not_settled']} not settled: their halves' means within "
                      f"{summary.get('not_settled_drift', float('nan')):.2%} (power_drift); "

@@ -49,7 +49,7 @@ import numpy as np
 
 from .config import STATED, Config, ConfigError, load_config, parse_set, read_toml
 from .model import CONFIG_FIELDS, WINDOW_EXTREMA, SystemParams, resolve, system_params
-from .solve import trajectory
+from .solve import outside_model, trajectory
 from .spelling import python_names
 
 # a stated key (wave.period) -> the key the model reads (wave.omega)
@@ -334,7 +334,11 @@ class Problem(eqx.Module):
         obj = out[self.objective]
         loss = -obj / scale
         aux = {"objective": obj, "status": out["status"].astype(jnp.float64),
-               "power_bound": out["power_bound"]}
+               "power_bound": out["power_bound"],
+               # the iterations run unchecked (settings.check_model False); the result is
+               # reported outside the model where its lane is
+               "outside_model": outside_model(out, self.settings.max_hull_angle
+                                              ).astype(jnp.float64)}
         if self.limits:
             mp = resolve(sp, table)
             window = out["ys"][self.settings.window_start:]
@@ -913,6 +917,9 @@ class TuneResult:
     from_cube: np.ndarray | None = None
     # how the exprk4 step was chosen when simulation.substeps = 0 (automatic): one line
     step_note: str = ""
+    # per group: the result lies outside the model (gyrowave.solve.outside_model: hull
+    # angle above simulation.max_hull_angle, or precession leaving (0, pi)): not a result
+    outside_model: np.ndarray | None = None
 
     @property
     def config(self) -> Config:
@@ -943,7 +950,8 @@ class TuneResult:
         def first(v, kind):
             return None if v is None else kind(np.asarray(v).ravel()[0])
         kinds = {"limits_met": bool, "converged": bool, "trustworthy": bool,
-                 "iterations": int, "best_start": int, "from_cube": bool, "best_seen": int}
+                 "iterations": int, "best_start": int, "from_cube": bool, "best_seen": int,
+                 "outside_model": bool}
         return dataclasses.replace(
             self, values={k: first(v, float) for k, v in self.values.items()},
             limit_values={k: first(v, float) for k, v in self.limit_values.items()},
@@ -1031,6 +1039,10 @@ class TuneResult:
         bad = [] if all(self.limits_met) else ["LIMITS NOT MET"]
         if not all(self.trustworthy):
             bad.append("UNTRUSTWORTHY")
+        if self.outside_model is not None and np.any(self.outside_model):
+            n = int(np.sum(self.outside_model))
+            bad.append("OUTSIDE THE MODEL" + (f" ({n} of {len(self.outside_model)})"
+                                              if self.per is not None else ""))
         flag = f" [{'; '.join(bad)}]" if bad else ""
         if self.per is None:
             # the absorption limit bounds the mean power, not the rms: the share is the mean's
@@ -1066,7 +1078,8 @@ class TuneResult:
 
 # TuneResult's per-group fields besides values, limit_values, stop_reason and reason
 _GROUPED = ("objective", "mean_power", "power_bound", "limits_met", "converged",
-            "trustworthy", "iterations", "best_start", "cube_best", "from_cube", "best_seen")
+            "trustworthy", "iterations", "best_start", "cube_best", "from_cube", "best_seen",
+            "outside_model")
 
 
 def _split_overrides(overrides) -> tuple[list[str], dict[str, Any]]:
@@ -1224,7 +1237,7 @@ def tune(config: Config | str | Path | None = None,
     scale = _power_scale(sps, table)
     y0 = np.stack([t.to_internal(starts[:, :, j].reshape(-1)) for j, t in enumerate(tuned)],
                   axis=1)
-    problem = Problem(tuned=tuned, settings=solver_settings, objective=objective,
+    problem = Problem(tuned=tuned, settings=_unchecked(solver_settings), objective=objective,
                       limits=lims, smoothing=ts.smoothing)
     with jax.enable_x64(True):
         args = (jax.tree.map(jnp.asarray, sps), table, jnp.asarray(scale), None, None)
@@ -1246,6 +1259,12 @@ def tune(config: Config | str | Path | None = None,
     return result if per_axis is not None else result._as_point()
 
 
+def _unchecked(settings):
+    """The tuner's lanes: the settings without the model's validity status (an iteration
+    may pass outside the model on its way; the result is checked, ``outside_model``)."""
+    return dataclasses.replace(settings, check_model=False)
+
+
 def warm_up(config: Config | None, tune: Mapping[str, tuple[float, float]] | Sequence[str], *,
             lanes: int, objective: str = "mean_power") -> None:
     """Compile, ahead of :func:`tune`, the forward-mode evaluation that a tune of ``config``
@@ -1259,8 +1278,8 @@ def warm_up(config: Config | None, tune: Mapping[str, tuple[float, float]] | Seq
 
     cfg = config if isinstance(config, Config) else load_config(config)
     tuned = parse_tune(tune, cfg)
-    problem = Problem(tuned=tuned, settings=SolverSettings.from_config(cfg), objective=objective,
-                      limits=(), smoothing=TuneSettings().smoothing)
+    problem = Problem(tuned=tuned, settings=_unchecked(SolverSettings.from_config(cfg)),
+                      objective=objective, limits=(), smoothing=TuneSettings().smoothing)
     sps = broadcast_params(system_params(cfg), {}, n=lanes)
     with jax.enable_x64(True):  # as _optimise's first round passes them
         args = (jax.tree.map(jnp.asarray, sps), load_table(cfg), jnp.ones(lanes),
@@ -1283,6 +1302,8 @@ def _keep_best_cell(result: TuneResult, plan) -> None:
         for j, t in enumerate(result.tuned):
             result.values[t.key][g] = best_cell[g, j]
         result.objective[g] = cube_best[g]
+        if result.outside_model is not None:  # a cube's best cell is a result (status ok)
+            result.outside_model[g] = False
         result.configs[g] = result.configs[g].replace(
             **{t.key: float(best_cell[g, j]) for j, t in enumerate(result.tuned)})
         for m in result.limit_values:
@@ -1307,9 +1328,11 @@ def _collect(run: _Run, problem, cfg, tuned, lims, objective, per_axis, per_valu
         met &= lim.met(v)  # "as gyrowave simulate measures it, to 1 %"
     stop = np.asarray(run.stop, dtype=object).reshape(n_groups, n_starts)
     trust = run.trustworthy.reshape(n_groups, n_starts)
-    # the best start per group: ok first, then limits met, then trustworthy, then power
+    # the best start per group: ok first, then limits met, then inside the model, then
+    # trustworthy, then power
     rank = np.where(np.isfinite(obj) & (stop != "failed"), obj, -np.inf)
-    key = rank + np.where(met, 0, -1e30) + np.where(trust, 0, -1e20)
+    outside = aux["outside_model"].reshape(n_groups, n_starts) > 0
+    key = rank + np.where(met, 0, -1e30) + np.where(outside, -1e25, 0) + np.where(trust, 0, -1e20)
     best = np.argmax(np.where(np.isfinite(key), key, -np.inf), axis=1)
     g = np.arange(n_groups)
     lane = g * n_starts + best
@@ -1339,7 +1362,8 @@ def _collect(run: _Run, problem, cfg, tuned, lims, objective, per_axis, per_valu
         reason=[run.reasons[i] for i in lane], iterations=run.iterations[lane],
         best_seen=run.best_seen[lane] if run.best_seen is not None else np.full(n_groups, -1),
         best_start=best, starts=starts, history=history, configs=configs, settings=ts,
-        source=source, evaluations=run.evaluations, probes=run.probes, wall_time=wall)
+        source=source, evaluations=run.evaluations, probes=run.probes, wall_time=wall,
+        outside_model=outside[g, best])
 
 
 def _mean_power_at(configs: list[Config]) -> np.ndarray:

@@ -12,12 +12,13 @@ Layout::
                              (measured window extrema), ``loss``; a start that
                              stopped repeats its final values
     /<key>, /mean_power, /power_bound, /objective, /converged, /trustworthy, /iterations,
-    /limits_met, /stop_reason, /reason, /rerun
+    /limits_met, /outside_model, /stop_reason, /reason, /rerun
                              schedule only: the result over the per axis
     attributes               mean_power, objective, one per tuned key named by the key
                              (final value), limit_<metric> (measured), converged,
                              iterations, stop_reason,
-                             trustworthy, reason, limits_met, rerun (the command that
+                             trustworthy, reason, limits_met, outside_model (any
+                             result outside the model), rerun (the command that
                              simulates the tuned point) -- for a schedule the first
                              value's; config (resolved TOML, tuned values in place),
                              tuned (JSON bounds), limits, settings (JSON), gyrowave_version,
@@ -98,6 +99,8 @@ def write(result, path: str | Path) -> None:
                         "converged": result.converged.astype(np.int8),
                         "trustworthy": result.trustworthy.astype(np.int8),
                         "limits_met": result.limits_met.astype(np.int8),
+                        **({"outside_model": np.asarray(result.outside_model, np.int8)}
+                           if result.outside_model is not None else {}),
                         "iterations": np.asarray(result.iterations, dtype=np.int64),
                         **({"cube_best": result.cube_best}
                            if result.cube_best is not None else {}),
@@ -131,6 +134,8 @@ def write(result, path: str | Path) -> None:
         a["trustworthy"] = bool(np.all(result.trustworthy))
         a["reason"] = "; ".join(r for r in dict.fromkeys(result.reason) if r)
         a["limits_met"] = bool(np.all(result.limits_met))
+        if result.outside_model is not None:  # any group's result outside the model
+            a["outside_model"] = bool(np.any(result.outside_model))
         a["limits"] = json.dumps([str(lim) for lim in result.limits])
         a["tuned"] = json.dumps([[t.key, t.lo, t.hi, "log" if t.log else "linear"]
                                  for t in result.tuned])

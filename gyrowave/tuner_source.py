@@ -128,6 +128,8 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
         if key not in slices and key != per and key not in {t.key for t in tuned}:
             raise ConfigError(f"cube axis {key} is neither tuned, nor --per, nor fixed: "
                               f"use --per {key}, or --set {key}=VALUE (one of its values)")
+    # starts and the cube's best cell: results only (status ok: not a failed cell, nor one
+    # outside the model, whose metrics the cube keeps)
     ok = c["data"]["status"] == STATUS_OK
     values = np.where(ok, np.asarray(c["data"][objective], dtype=float), np.nan)
     keys = list(axes)

@@ -72,6 +72,14 @@ def test_to_toml_round_trip():
         ("hydro.submergence=0.1", "hull must be fully submerged"),
         ("nosection", "expected SECTION.KEY=VALUE"),
         ("foo.bar=1", "unknown configuration key 'foo.bar'"),
+        ("simulation.max_hull_angle=0",
+         "simulation.max_hull_angle = 0.0 is out of range; accepted: > 0 and <= 90 deg"),
+        ("simulation.max_hull_angle=91",
+         "simulation.max_hull_angle = 91.0 is out of range; accepted: > 0 and <= 90 deg"),
+        ("auv.roll_damping_ratio=1",
+         "auv.roll_damping_ratio = 1.0 is out of range; accepted: >= 0 and < 1"),
+        ("auv.roll_damping_ratio=-0.01",
+         "auv.roll_damping_ratio = -0.01 is out of range; accepted: >= 0 and < 1"),
     ],
 )
 def test_bad_values_are_refused_with_the_key(override, fragment):

@@ -27,7 +27,7 @@ from gyrowave.batch import broadcast_params
 from gyrowave.config import load_config
 from gyrowave.edge import derived
 from gyrowave.model import system_params
-from gyrowave.solve import SolverSettings
+from gyrowave.solve import STATUS_OK, STATUS_OUTSIDE_MODEL, STORED_STATUSES, SolverSettings
 
 # ---- README.md ---------------------------------------------------------------------------
 # "the energy-consistent model's best mean power is 5.24 W at ω = 4.72 rad/s, B_g = 2.34 N m s,
@@ -44,6 +44,7 @@ LOW_PUBLISHED_MEAN_W = "0.77"
 LOW_PUBLISHED_RMS_W = "4.8"
 LOW_CONSERVATIVE_MEAN_W = "6e-6"
 LOW_PUBLISHED_RESIDUAL = "2"
+LOW_PUBLISHED_PITCH_DEG = "315"  # "the hull pitches 315°: far outside the model"
 # "At the paper's headline case the energy-consistent equations harvest 1.30 W (absorption
 #  limit 34.2 W, energy balance closed to 2.5e-9 with Tsit5 at rtol 1e-8, 1.6e-5 with the
 #  default fixed-step integrator); the published ones give 6.45 W, 88 % of the dissipated
@@ -82,6 +83,7 @@ SEC4_40000_RESIDUAL = "-1.8e-9"  # was -1.8e-9: measured -1.88e-9, doc updated
 SEC4_40000_MEAN_W = "1.35"
 SEC4_40000_PUBLISHED_RESIDUAL = "1.05"
 SEC4_40000_PUBLISHED_MEAN_W = "13.0"
+SEC4_40000_PUBLISHED_PITCH_DEG = "10.9"  # "(outside the model, section 3.6: pitch 10.9°)"
 # "1e-14" (was 8e-15; measured 1.1e-14): round-off, pinned as its order
 SEC4_STIFF_RESIDUAL_BELOW = 1e-13
 # "The default cell with no restoring drifts to β = π ... (computed: β = π from about 60 s,
@@ -209,20 +211,34 @@ GRID_STEADY_MOVE_PERCENT = ("0.70", "0.011")
 ROLL_HEADLINE_MEAN_W = "1.779"  # simulate, auto substeps (README: 1.30 W -> 1.78 W)
 ROLL_HEADLINE_DRIVE_POWER_RMS = "135"  # W
 ROLL_GRID_SUBSTEPS = 26
-ROLL_BEST_CELL_W = "3.534"  # roll free at the 1-DOF best cell (README 3.53)
-ROLL_GRID_MAX_W = "3.764"  # README 3.76
-ROLL_GRID_MAX_AT = {"wave.omega": "4.72", "pto.damping": "3.79", "flywheel.spin_rpm": "40000"}
-ROLL_GRID_SUM_W = ("5248", "4561")  # 1-DOF, roll free
-ROLL_CHANGE_PERCENT = {"best": "-33", "max": "-28", "headline": "37", "sum": "-13",
-                       "sum40000": "-17"}
-ROLL_CELLS_ABOVE_1MW = 7063  # 1-DOF cells > 1 mW
-ROLL_MEDIAN_CHANGE_PERCENT = "-1.1"
-ROLL_MEDIAN_SIZE_PERCENT = "9.8"  # README "10 % either way"
-ROLL_DECILES_PERCENT = ("-29", "66")  # 10 % lose more than, 10 % gain more than
-ROLL_EXTREMES_PERCENT = ("-93", "5700")
-ROLL_CHAOTIC = 752  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
+ROLL_BEST_CELL_W = "3.529"  # roll free at the 1-DOF best cell (README 3.53)
+ROLL_GRID_MAX_W = "3.678"  # inside the model (README 3.68)
+ROLL_GRID_MAX_AT = {"wave.omega": "4.72", "pto.damping": "2.98", "flywheel.spin_rpm": "40000"}
+ROLL_GRID_MAX_ALL_W = "3.760"  # over every cell: "[... 3.761 W at (4.72, 3.79, 40 000), roll 24°]"
+ROLL_GRID_MAX_ALL_ROLL_DEG = "22"
+ROLL_GRID_SUM_W = ("3454", "3149")  # 1-DOF, roll free: over the cells inside the model
+ROLL_CHANGE_PERCENT = {"best": "-33", "max": "-30", "headline": "37", "sum": "-8.8",
+                       "sum40000": "-14"}
+ROLL_CHANGE_ALL_PERCENT = {"max": "-28", "sum": "-13"}  # over every cell (brackets)
+ROLL_CELLS_ABOVE_1MW = (7059, 5396)  # 1-DOF cells > 1 mW: all, inside the model with roll
+ROLL_MEDIAN_CHANGE_PERCENT = "-0.7"
+ROLL_MEDIAN_SIZE_PERCENT = "5.7"  # README "6 % either way"
+ROLL_DECILES_PERCENT = ("-19", "27")  # 10 % lose more than, 10 % gain more than
+ROLL_EXTREMES_PERCENT = ("-34", "436")
+ROLL_ALL_STATS_PERCENT = ("9.8", "-29", "64", "-93", "5700")  # over every cell > 1 mW
+# docs/theory.md section 3.6: cells outside the model on the paper grid (10 deg)
+OUTSIDE_1DOF = 0
+MAX_PITCH_1DOF_DEG = "6.0"
+OUTSIDE_ROLL = 1663  # every one by its roll amplitude
+OUTSIDE_ROLL_BY_PITCH = 1033
+OUTSIDE_ROLL_BY_PRECESSION = 241
+OUTSIDE_ROLL_MAX_DEG = ("135", "91")  # roll, pitch
+OUTSIDE_ROLL_BY_RPM = {5000: 0, 10000: 20, 40000: 460}
+OUTSIDE_ROLL_FROM_OMEGA = "1.77"
+ROLL_CHAOTIC = 757  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
+ROLL_INSIDE_STEPS_AGREE = 1e-4  # "inside it the two steps agree within 1e-4"
+ROLL_CHAOTIC_OF = 7068
 ROLL_SUM_MOVE_PERCENT = "0.11"  # the grid sum between 26 and 52 substeps
-ROLL_CHAOTIC_OF = 7071  # 7 072 over the former window
 ROLL_FIGURES_MOVE_BELOW = 0.001  # "the figures above move by < 0.1 % between the two steps"
 
 
@@ -281,7 +297,8 @@ def run(cell: dict, coupling: str = "conservative", **extra):
         overrides = {k: float(v) for k, v in cell.items()}
         _RUNS[key] = gyrowave.simulate(None, {**overrides, "simulation.coupling": coupling,
                                                **extra})
-        assert _RUNS[key].ok, key
+        # a documented cell may lie outside the model (its metrics kept): its test says so
+        assert _RUNS[key].summary["status"] in STORED_STATUSES, key
     return _RUNS[key]
 
 
@@ -302,6 +319,9 @@ def test_readme_low_frequency_cell():
     assert pub.rms_power == printed(LOW_PUBLISHED_RMS_W)
     assert cons.mean_power == printed(LOW_CONSERVATIVE_MEAN_W)
     assert pub.energy_residual == printed(LOW_PUBLISHED_RESIDUAL)
+    assert cons.summary["status"] == STATUS_OK
+    assert pub.summary["status"] == STATUS_OUTSIDE_MODEL
+    assert math.degrees(pub.pitch_amplitude) == printed(LOW_PUBLISHED_PITCH_DEG)
 
 
 def test_readme_published_beats_the_absorption_limit():
@@ -396,15 +416,19 @@ def test_paper_grid_steady_start_settles_every_cell(tmp_path_factory):
     assert np.median(move) == printed(GRID_STEADY_MOVE_PERCENT[1])
 
 
-def _roll_grid_comparison(one, free):
-    """The figures of theory.md section 3.5's table from two cubes of the paper grid."""
-    pa, pb = one["mean_power"], free["mean_power"]
-    i = np.unravel_index(np.argmax(pa), pa.shape)
-    j = np.unravel_index(np.argmax(pb), pb.shape)
-    return {"best": pb[i], "max": pb[j], "max_at": j, "sum": pb.sum(),
-            "sum40000": pb[..., -1].sum(), "best_change": pb[i] / pa[i] - 1,
-            "max_change": pb[j] / pa[i] - 1, "sum_change": pb.sum() / pa.sum() - 1,
-            "sum40000_change": pb[..., -1].sum() / pa[..., -1].sum() - 1}
+def _roll_grid_comparison(one, free, inside=None):
+    """The figures of theory.md section 3.5's table from two cubes of the paper grid, over
+    the cells ``inside`` (a mask; default every cell)."""
+    inside = np.ones(one["mean_power"].shape, bool) if inside is None else inside
+    pa = np.where(inside, one["mean_power"], np.nan)
+    pb = np.where(inside, free["mean_power"], np.nan)
+    i = np.unravel_index(np.nanargmax(pa), pa.shape)
+    j = np.unravel_index(np.nanargmax(pb), pb.shape)
+    return {"best": pb[i], "max": pb[j], "max_at": j, "sum": np.nansum(pb),
+            "sum40000": np.nansum(pb[..., -1]), "best_change": pb[i] / pa[i] - 1,
+            "max_change": pb[j] / pa[i] - 1, "sum_change": np.nansum(pb) / np.nansum(pa) - 1,
+            "sum40000_change": np.nansum(pb[..., -1]) / np.nansum(pa[..., -1]) - 1,
+            "sum_1dof": np.nansum(pa)}
 
 
 @pytest.mark.slow
@@ -423,31 +447,62 @@ def test_paper_grid_against_tsit5(tmp_path_factory):
 @pytest.mark.slow
 @pytest.mark.grid
 def test_theory_roll_free_paper_grid(tmp_path_factory):
-    """theory.md section 3.5's table and the README's roll bullet: the paper grid with roll
-    free at 26 substeps (~2 min on 2 cores) against the 1-DOF grid."""
-    _, one = _paper_grid(tmp_path_factory, "1dof")
+    """theory.md sections 3.5 and 3.6 and the README's roll bullet: the paper grid with roll
+    free at 26 substeps (~2 min on 2 cores) against the 1-DOF grid, over the cells inside
+    the model (and, in brackets, over every cell)."""
+    s1, one = _paper_grid(tmp_path_factory, "1dof")
     summary, free = _paper_grid(tmp_path_factory, "roll26", **{
         "auv.roll": True, "simulation.substeps": ROLL_GRID_SUBSTEPS})
-    assert summary["ok"] == 8000
-    c = _roll_grid_comparison(one, free)
+    # section 3.6: outside the model, counted apart from failures
+    assert s1["outside_model"] == OUTSIDE_1DOF and s1["ok"] == 8000
+    assert math.degrees(np.max(one["pitch_amplitude"])) == printed(MAX_PITCH_1DOF_DEG)
+    assert summary["failed"] == {} and summary["outside_model"] == OUTSIDE_ROLL
+    out = free["status"] == STATUS_OUTSIDE_MODEL
+    bound = math.radians(CFG.simulation.max_hull_angle)
+    assert np.array_equal(out, free["roll_amplitude"] > bound)  # every one by its roll
+    assert np.sum(free["pitch_amplitude"] > bound) == OUTSIDE_ROLL_BY_PITCH
+    assert np.sum((free["precession_min"] <= 0) | (free["precession_max"] >= np.pi)) == \
+        OUTSIDE_ROLL_BY_PRECESSION
+    assert math.degrees(np.max(free["roll_amplitude"])) == printed(OUTSIDE_ROLL_MAX_DEG[0])
+    assert math.degrees(np.max(free["pitch_amplitude"])) == printed(OUTSIDE_ROLL_MAX_DEG[1])
+    rpm = list(one["flywheel.spin_rpm"])
+    for r, n in OUTSIDE_ROLL_BY_RPM.items():
+        assert out[..., rpm.index(r)].sum() == n, r
+    assert one["wave.omega"][np.any(out, axis=(1, 2))].min() == printed(OUTSIDE_ROLL_FROM_OMEGA)
+    # section 3.5's table, inside the model
+    inside = ~out
+    c = _roll_grid_comparison(one, free, inside)
     assert c["best"] == printed(ROLL_BEST_CELL_W)
     assert c["max"] == printed(ROLL_GRID_MAX_W)
     at = dict(zip(("wave.omega", "pto.damping", "flywheel.spin_rpm"), c["max_at"]))
     for k, v in ROLL_GRID_MAX_AT.items():
         assert one[k][at[k]] == printed(v), k
-    assert one["mean_power"].sum() == printed(ROLL_GRID_SUM_W[0])
+    assert c["sum_1dof"] == printed(ROLL_GRID_SUM_W[0])
     assert c["sum"] == printed(ROLL_GRID_SUM_W[1])
     for k in ("best", "max", "sum", "sum40000"):
         assert c[f"{k}_change"] * 100 == printed(ROLL_CHANGE_PERCENT[k]), k
+    every = _roll_grid_comparison(one, free)  # the bracketed figures, every cell
+    assert every["max"] == printed(ROLL_GRID_MAX_ALL_W)
+    assert math.degrees(free["roll_amplitude"][every["max_at"]]) == \
+        printed(ROLL_GRID_MAX_ALL_ROLL_DEG)
+    assert out[every["max_at"]]
+    for k in ("max", "sum"):
+        assert every[f"{k}_change"] * 100 == printed(ROLL_CHANGE_ALL_PERCENT[k]), k
     live = one["mean_power"] > 1e-3
-    assert live.sum() == ROLL_CELLS_ABOVE_1MW
-    rel = (free["mean_power"][live] / one["mean_power"][live] - 1) * 100
+    assert (live.sum(), (live & inside).sum()) == ROLL_CELLS_ABOVE_1MW
+    rel_all = (free["mean_power"][live] / one["mean_power"][live] - 1) * 100
+    sel = live & inside
+    rel = (free["mean_power"][sel] / one["mean_power"][sel] - 1) * 100
     assert np.median(rel) == printed(ROLL_MEDIAN_CHANGE_PERCENT)
     assert np.median(abs(rel)) == printed(ROLL_MEDIAN_SIZE_PERCENT)
     assert np.quantile(rel, 0.1) == printed(ROLL_DECILES_PERCENT[0])
     assert np.quantile(rel, 0.9) == printed(ROLL_DECILES_PERCENT[1])
     assert rel.min() == printed(ROLL_EXTREMES_PERCENT[0])
     assert rel.max() == printed(ROLL_EXTREMES_PERCENT[1])
+    size, lo, hi, lo_x, hi_x = ROLL_ALL_STATS_PERCENT
+    assert np.median(abs(rel_all)) == printed(size)
+    assert np.quantile(rel_all, 0.1) == printed(lo) and np.quantile(rel_all, 0.9) == printed(hi)
+    assert rel_all.min() == printed(lo_x) and rel_all.max() == printed(hi_x)
     assert not np.any(free["mean_power"] > free["power_bound"])  # "No cell exceeds"
 
 
@@ -461,15 +516,23 @@ def test_theory_roll_free_paper_grid_chaotic_cells(tmp_path_factory):
         "auv.roll": True, "simulation.substeps": ROLL_GRID_SUBSTEPS})
     s52, r52 = _paper_grid(tmp_path_factory, "roll52", **{
         "auv.roll": True, "simulation.substeps": 2 * ROLL_GRID_SUBSTEPS})
-    assert s52["ok"] == 8000
+    assert s52["failed"] == {} and s52["outside_model"] == OUTSIDE_ROLL
     live = r26["mean_power"] > 1e-3
     assert live.sum() == ROLL_CHAOTIC_OF
     differ = abs(r52["mean_power"][live] / r26["mean_power"][live] - 1) > 0.01
     assert differ.sum() == ROLL_CHAOTIC
+    # "every one of them is outside the model (the same 1 663 cells at both steps), and
+    #  inside it the two steps agree within 1e-4 in every cell above 1 mW"
+    out26, out52 = (r["status"] == STATUS_OUTSIDE_MODEL for r in (r26, r52))
+    assert np.array_equal(out26, out52)
+    assert np.all(out26[live][differ])
+    inside = live & ~out26
+    assert np.max(abs(r52["mean_power"][inside] / r26["mean_power"][inside] - 1)) < \
+        ROLL_INSIDE_STEPS_AGREE
     rpm = np.broadcast_to(one["flywheel.spin_rpm"], live.shape)[live][differ]
     assert rpm.min() >= 15000.0 and np.mean(rpm >= 35000.0) > 0.5  # "most at 35-40 000"
-    a, b = _roll_grid_comparison(one, r26), _roll_grid_comparison(one, r52)
-    for k in ("best", "max"):
+    a, b = (_roll_grid_comparison(one, r, ~out26) for r in (r26, r52))  # inside the model
+    for k in ("best", "max", "sum"):
         assert abs(b[k] / a[k] - 1) < ROLL_FIGURES_MOVE_BELOW, k
     # the sum carries the chaotic cells' realizations: 0.11 % (under 0.1 % over the former
     # window [100, 200] s, whose realizations differed)
@@ -529,6 +592,10 @@ def test_theory_section_4_default_solver():
     pub40 = run(cell, "published")
     assert pub40.mean_power == printed(SEC4_40000_PUBLISHED_MEAN_W)
     assert pub40.energy_residual == printed(SEC4_40000_PUBLISHED_RESIDUAL)
+    assert pub40.summary["status"] == STATUS_OUTSIDE_MODEL
+    assert math.degrees(pub40.pitch_amplitude) == printed(SEC4_40000_PUBLISHED_PITCH_DEG)
+    for r in (cons, pub, run(cell)):
+        assert r.summary["status"] == STATUS_OK
 
 
 @pytest.mark.slow
@@ -681,6 +748,10 @@ def test_readings_table():
         assert pu.energy_residual == printed(created), name
         assert c.power_bound == printed(limit) == li.power_bound == pu.power_bound, name
         assert abs(li.energy_residual) < 1e-3 > abs(c.energy_residual), name  # passive
+        # theory.md section 3.4: "the published low-frequency cell is also outside the
+        # model ...; the other cells of the table are inside it in every reading"
+        outside = [r for r in (c, li, pu) if r.summary["status"] == STATUS_OUTSIDE_MODEL]
+        assert outside == ([pu] if name == "low" else []), name
     low = READINGS["low"][0]
     assert run(low).mean_power == printed(README_LOW_PASSIVE_W)
     assert run(low, "literal").mean_power == printed(README_LOW_PASSIVE_W)
@@ -796,6 +867,222 @@ def test_theory_literal_exprk4_against_the_reference(table):
     fastest = err[(5.7, 0.1, 40000.0)]
     assert fastest["mean_power"] == printed(LITERAL_FASTEST_MEAN_POWER_ERROR)
     assert fastest["roll_moment_rms"] == printed(LITERAL_FASTEST_ROLL_MOMENT_ERROR)
+
+
+# ---- docs/theory.md section 3.5: the roll inertia and the viscous roll damping ----------------
+# "| I44 | 0.45 | 0.62 | 0.79 | 1.24 |": the headline by simulate (W; None where outside)
+ROLL_INERTIAS = (0.45, 0.62, 0.79, 1.24)  # kg m^2
+ROLL_INERTIA_HEADLINE_W = ("1.033", "1.779", "1.650", "1.446")
+ROLL_INERTIA_HEADLINE_CHANGE_PERCENT = (None, "37", "27", "11")
+ROLL_INERTIA_HEADLINE_OUTSIDE_DEG = ("19", "42")  # pitch, roll at 0.45 kg m^2
+# the 40 000 rpm plane: cells outside, maximum inside [W], at the 1-DOF best cell [W]
+ROLL_INERTIA_PLANE = {0.45: (659, "3.124", "2.905", "39"), 0.62: (460, "3.678", "3.529", None),
+                      0.79: (318, "3.891", "3.685", None), 1.24: (220, "4.202", "3.978", None)}
+ROLL_INERTIA_SUBSTEPS = {0.45: 28}  # where the edge asks for more than ROLL_GRID_SUBSTEPS
+ROLL_INERTIA_MAX_CHANGE_PERCENT = ("-40", "-30", "-26", "-20")
+# "at the headline case 1.786 W -> 1.777 / 1.767 / 1.750 W at zeta = 2 / 5 / 10 %" ...
+ROLL_DAMPING_RATIOS = (0.02, 0.05, 0.1)
+ROLL_DAMPING_CELLS = {
+    "headline": (HEADLINE, "1.779", ("1.769", "1.759", "1.742"), ("-0.6", "-1.1", "-2.0")),
+    "best": ({"wave.omega": 4.716326530612245, "pto.damping": 2.3357214690901213,
+              "flywheel.spin_rpm": 40000.0}, "3.532", ("3.521", "3.507", "3.486"),
+             ("-0.3", "-0.7", "-1.3")),
+    "roll max": ({"wave.omega": 4.716326530612245, "pto.damping": 2.9763514416313175,
+                  "flywheel.spin_rpm": 40000.0}, "3.681", ("3.668", "3.652", "3.628"),
+                 ("-0.3", "-0.8", "-1.4")),
+}
+# "(3.0, 1.0, 20 000) pitches 30° and rolls 38° undamped (0.471 W, outside the model), still
+#  13.5° / 33° at zeta = 2 %, and settles inside at zeta = 5 % (0.323 W, pitch 4.1°, roll 3.1°)"
+ROLL_DAMPING_CHAOTIC_CELL = {"wave.omega": 3.0, "pto.damping": 1.0, "flywheel.spin_rpm": 20000.0}
+ROLL_DAMPING_CHAOTIC = {0.0: ("0.513", "31", "38", False), 0.02: (None, "13.5", "33", False),
+                        0.05: ("0.320", "4.1", "3.1", True)}
+
+
+@pytest.mark.slow
+def test_theory_roll_inertia_headline():
+    """The headline case with roll free at each inertia of section 3.5's sensitivity table."""
+    one = run(HEADLINE)
+    for i, inertia in enumerate(ROLL_INERTIAS):
+        r = run(HEADLINE, **{"auv.roll": True, "auv.roll_inertia": inertia})
+        assert r.mean_power == printed(ROLL_INERTIA_HEADLINE_W[i]), inertia
+        change = ROLL_INERTIA_HEADLINE_CHANGE_PERCENT[i]
+        if change is None:  # "1.118, outside (pitch 19°, roll 44°)"
+            assert r.summary["status"] == STATUS_OUTSIDE_MODEL
+            pitch, roll = ROLL_INERTIA_HEADLINE_OUTSIDE_DEG
+            assert math.degrees(r.pitch_amplitude) == printed(pitch)
+            assert math.degrees(r.roll_amplitude) == printed(roll)
+        else:
+            assert r.summary["status"] == STATUS_OK, inertia
+            assert (r.mean_power / one.mean_power - 1) * 100 == printed(change), inertia
+
+
+@pytest.mark.slow
+@pytest.mark.grid
+def test_theory_roll_inertia_plane(tmp_path_factory):
+    """Section 3.5's sensitivity table: the paper grid's 40 000 rpm plane with roll free at
+    each inertia (1 000 cells each, ~2 min each on 2 cores; 0.62 kg m^2 from the full grid)."""
+    from gyrowave.grid import sweep_spec
+    from gyrowave.sweeper import run_sweep
+
+    _, one = _paper_grid(tmp_path_factory, "1dof")
+    one40 = one["mean_power"][..., -1]
+    i1 = np.unravel_index(np.argmax(one40), one40.shape)
+    plane = {"wave.omega": {"start": 0.88, "stop": 5.7, "num": 50},
+             "pto.damping": {"start": 0.1, "stop": 10.0, "num": 20, "spacing": "log"}}
+    for k, inertia in enumerate(ROLL_INERTIAS):
+        n_out, best_in, at_best, outside_deg = ROLL_INERTIA_PLANE[inertia]
+        if inertia == CFG.auv.roll_inertia:
+            _, free = _paper_grid(tmp_path_factory, "roll26", **{
+                "auv.roll": True, "simulation.substeps": ROLL_GRID_SUBSTEPS})
+            free = {key: v[..., -1] for key, v in free.items() if np.ndim(v) == 3}
+        else:
+            cfg = CFG.replace(**{"auv.roll": True, "auv.roll_inertia": inertia,
+                                 "flywheel.spin_rpm": 40000.0, "simulation.substeps":
+                                 ROLL_INERTIA_SUBSTEPS.get(inertia, ROLL_GRID_SUBSTEPS)})
+            path = tmp_path_factory.mktemp("plane") / f"roll_{inertia}.h5"
+            run_sweep(cfg, sweep_spec({"axes": plane}, cfg), path, progress=False)
+            ds = gyrowave.open_cube(path)
+            free = {key: ds[key].transpose("wave.omega", "pto.damping").values
+                    for key in ("status", "mean_power", "roll_amplitude")}
+        out = free["status"] == STATUS_OUTSIDE_MODEL
+        assert out.sum() == n_out, inertia
+        inside = np.where(~out, free["mean_power"], np.nan)
+        assert np.nanmax(inside) == printed(best_in), inertia
+        assert (np.nanmax(inside) / one40[i1] - 1) * 100 == \
+            printed(ROLL_INERTIA_MAX_CHANGE_PERCENT[k]), inertia
+        assert free["mean_power"][i1] == printed(at_best), inertia
+        assert out[i1] == (outside_deg is not None), inertia
+        if outside_deg is not None:
+            assert math.degrees(free["roll_amplitude"][i1]) == printed(outside_deg)
+
+
+@pytest.mark.slow
+def test_theory_roll_damping_ratio_effect():
+    """Section 3.5's measured effect of auv.roll_damping_ratio (26 substeps)."""
+    roll = {"auv.roll": True, "simulation.substeps": ROLL_GRID_SUBSTEPS}
+    for name, (cell, base, values, changes) in ROLL_DAMPING_CELLS.items():
+        r0 = run(cell, **roll)
+        assert r0.mean_power == printed(base), name
+        for z, v, ch in zip(ROLL_DAMPING_RATIOS, values, changes):
+            r = run(cell, **roll, **{"auv.roll_damping_ratio": z})
+            assert r.summary["status"] == STATUS_OK, (name, z)
+            assert r.mean_power == printed(v), (name, z)
+            assert (r.mean_power / r0.mean_power - 1) * 100 == printed(ch), (name, z)
+    for z, (power, pitch, rl, inside) in ROLL_DAMPING_CHAOTIC.items():
+        r = run(ROLL_DAMPING_CHAOTIC_CELL, **roll, **{"auv.roll_damping_ratio": z})
+        assert (r.summary["status"] == STATUS_OK) == inside, z
+        if power is not None:
+            assert r.mean_power == printed(power), z
+        assert math.degrees(r.pitch_amplitude) == printed(pitch), z
+        assert math.degrees(r.roll_amplitude) == printed(rl), z
+
+
+# ---- docs/theory.md section 5: how small "small waves" are --------------------------------
+# "matching the limit at a = 0.1 m needs a precession amplitude of 25 rad at 4.76 rad/s
+#  (9.4 rad at 5.7 rad/s, the least on the paper grid's frequencies)"; "K < omega^2 J =
+#  0.15 N m at 4.76 rad/s"
+MATCH_PRECESSION_RAD = {4.76: "25", 5.7: "9.4"}
+MATCH_K_BELOW = "0.15"
+# the linear case of tests/test_tune.py (80 s runs): the analytic linear optimum's share
+# of the limit at a = 0.1 mm, 1 mm, 1 cm and the tuner's at 1 cm
+SMALL_WAVE_CASES = {(4.76, 0.5): {"linear": {0.0001: "100.0", 0.001: "99.9", 0.01: "44"},
+                                  "tuned": (0.01, "99.6", "17100")},
+                    (4.0, 0.6): {"linear": {0.001: "69", 0.01: "3.8"},
+                                 "tuned": (0.01, "49.9", "11800")}}
+
+
+def test_theory_small_waves_precession_at_the_match(cols):
+    """|beta_dot| = F5 sqrt(Im Z_i / (omega J)) / (2 B55) at the linear match, K = 0, Table
+    I's J, a = 0.1 m; as |beta_dot| / omega, the precession amplitude [rad]; computed here
+    from the match itself: B_g* = h^2 B55 / |Z_i|^2 and P = B_g* |beta_dot|^2 / 2 = limit."""
+    j = CFG.flywheel.transverse_inertia + CFG.pto.inertia
+    assert 4.76**2 * j == printed(MATCH_K_BELOW)
+    amp = {}
+    for w in np.linspace(0.88, 5.7, 50):
+        m = CFG.auv.pitch_inertia + _at(cols, "added_mass", w)
+        b55 = _at(cols, "radiation_damping", w)
+        zi = b55 + 1j * (w * m - CFG.auv.pitch_restoring / w)
+        if zi.imag <= 0:
+            continue
+        h2 = abs(zi) ** 2 * (w * j) / zi.imag  # K = 0
+        bg = h2 * b55 / abs(zi) ** 2
+        f5 = CFG.wave.amplitude * _at(cols, "excitation_amplitude", w)
+        amp[float(w)] = math.sqrt(2 * (f5**2 / (8 * b55)) / bg) / w
+    assert amp[5.7] == min(amp.values()) == printed(MATCH_PRECESSION_RAD[5.7])
+    m = CFG.auv.pitch_inertia + _at(cols, "added_mass", 4.76)
+    b55 = _at(cols, "radiation_damping", 4.76)
+    zi = b55 + 1j * (4.76 * m - CFG.auv.pitch_restoring / 4.76)
+    f5 = CFG.wave.amplitude * _at(cols, "excitation_amplitude", 4.76)
+    rate = f5 * math.sqrt(zi.imag / (4.76 * j)) / (2 * b55)
+    assert rate / 4.76 == printed(MATCH_PRECESSION_RAD[4.76])
+
+
+@pytest.mark.slow
+def test_theory_small_waves_tuner(table):
+    """Section 5: the linear optimum's and the tuner's share of the limit as the wave grows."""
+    import test_tune as tt
+
+    for (w, k), case in SMALL_WAVE_CASES.items():
+        base = [*tt.LINEAR[1:], f"wave.omega={w}", f"pto.restoring_coefficient={k}"]
+        rpm, bg, _ = tt.linear_optimum(load_config(overrides=[*tt.LINEAR, f"wave.omega={w}",
+                                       f"pto.restoring_coefficient={k}"]), table)
+        at_opt = [*base, f"pto.damping={bg}", f"flywheel.spin_rpm={rpm}"]
+        for a, share in case["linear"].items():
+            s = gyrowave.simulate(None, [*at_opt, f"wave.amplitude={a}"]).summary
+            assert s["mean_power"] / s["power_bound"] * 100 == printed(share), (w, a)
+        a, share, spin = case["tuned"]
+        res = gyrowave.tune(None, [*at_opt, f"wave.amplitude={a}"], tune=tt.LINEAR_BOUNDS,
+                            settings={"iterations": 60})
+        assert res.mean_power / res.power_bound * 100 == printed(share), (w, a)
+        if spin is not None:
+            assert res["flywheel.spin_rpm"] == printed(spin)
+            assert res.trustworthy and not res.outside_model
+        else:  # "its result is rough (untrustworthy) and ... outside the model"
+            assert not res.trustworthy and res.outside_model
+
+
+# "On the 40 000 rpm plane ... the literal reading has none outside (pitch <= 5.8°), the
+#  published one 774 of 1 000 (764 by pitch, 32 by the precession) ... best cell inside the
+#  model is 20.8 W at (5.21, 0.886), and 29 of the cells inside still beat the absorption
+#  limit (30 of all 1 000)"
+PLANE_OUTSIDE = {"literal": (0, 0, 0), "published": (774, 764, 32)}
+PLANE_LITERAL_MAX_PITCH_DEG = "5.8"
+PLANE_PUBLISHED_BEST = ("20.8", {"wave.omega": "5.21", "pto.damping": "0.886"})
+PLANE_PUBLISHED_ABOVE_LIMIT = (29, 30)  # inside the model, all
+
+
+@pytest.mark.slow
+@pytest.mark.grid
+def test_theory_readings_outside_the_model_on_the_40000_rpm_plane(tmp_path_factory):
+    """Section 3.6: the 40 000 rpm plane of the paper grid in the literal and published
+    readings (1 000 cells each, ~1 and ~3 min on 2 cores)."""
+    from gyrowave.grid import sweep_spec
+    from gyrowave.sweeper import run_sweep
+
+    plane = {"wave.omega": {"start": 0.88, "stop": 5.7, "num": 50},
+             "pto.damping": {"start": 0.1, "stop": 10.0, "num": 20, "spacing": "log"}}
+    bound = math.radians(CFG.simulation.max_hull_angle)
+    for coupling, (n_out, by_pitch, by_precession) in PLANE_OUTSIDE.items():
+        cfg = CFG.replace(**{"simulation.coupling": coupling, "flywheel.spin_rpm": 40000.0})
+        path = tmp_path_factory.mktemp("plane") / f"{coupling}.h5"
+        summary = run_sweep(cfg, sweep_spec({"axes": plane}, cfg), path, progress=False)
+        ds = gyrowave.open_cube(path).transpose("wave.omega", "pto.damping")
+        out = ds["status"].values == STATUS_OUTSIDE_MODEL
+        assert summary["outside_model"] == out.sum() == n_out, coupling
+        assert summary["failed"] == {}, coupling
+        assert np.sum(ds["pitch_amplitude"].values > bound) == by_pitch, coupling
+        assert np.sum((ds["precession_min"].values <= 0)
+                      | (ds["precession_max"].values >= np.pi)) == by_precession, coupling
+        if coupling == "literal":
+            assert math.degrees(float(ds["pitch_amplitude"].max())) == \
+                printed(PLANE_LITERAL_MAX_PITCH_DEG)
+            continue
+        best, at = PLANE_PUBLISHED_BEST
+        assert summary["best"]["mean_power"] == printed(best)
+        for k, v in at.items():
+            assert summary["best"]["at"][k] == printed(v), k
+        above = ds["mean_power"].values > ds["power_bound"].values
+        assert (np.sum(above & ~out), np.sum(above)) == PLANE_PUBLISHED_ABOVE_LIMIT
 
 
 # ---- the notebooks' text (tools/make_notebooks.py, tools/notebook_numbers.json) -------------

@@ -23,7 +23,7 @@ from gyrowave.expint import DEFAULT_STEP, MAX_PHASE_PER_STEP
 from gyrowave.grid import load_sweep
 from gyrowave.model import system_params
 from gyrowave.run import RunResult, precession_note
-from gyrowave.solve import SolverSettings
+from gyrowave.solve import STATUS_OUTSIDE_MODEL, SolverSettings
 from gyrowave.sweeper import plan_sweep
 
 # Short runs: every simulate below shares this compiled shape (80 output steps).
@@ -245,16 +245,21 @@ def test_a_failed_run_says_what_to_change(tmp_path, table):
 
 def test_a_locked_gimbal_is_reported(tmp_path):
     """pto.restoring_law = 'none': the gimbal drifts to beta = pi (docs/theory.md section 4)
-    and absorbs nothing; the summary line and the run file say so."""
+    and absorbs nothing; the summary line and the run file say so. At pi it has left the
+    gimbal's range (0, pi): outside the model, its metrics kept (status, exit code 1)."""
     out = tmp_path / "none.h5"
-    assert main(["simulate", "--set", "pto.restoring_law='none'", "--out", str(out)]) == 0
+    assert main(["simulate", "--set", "pto.restoring_law='none'", "--out", str(out)]
+                ) == EXIT_FAILED
     with h5py.File(out, "r") as f:
+        assert f.attrs["status"] == STATUS_OUTSIDE_MODEL
+        assert f.attrs["status_text"] == "outside the model"
         note = f.attrs["precession_note"]
         assert abs(f.attrs["precession_min"] - np.pi) < 1e-3
         assert f.attrs["mean_power"] < 1e-12
     assert note.startswith("gimbal locked at beta = pi")
     r = RunResult.from_hdf5(out)
     assert r.summary_line().endswith(f"; note: {note}")
+    assert "OUTSIDE THE MODEL (precession 3.14 rad >= pi; not a result)" in r.summary_line()
     # the default law holds it: no note
     assert precession_note({"precession_min": 0.96, "precession_max": 2.18}) == ""
     assert "left (0, pi)" in precession_note({"precession_min": -0.5,

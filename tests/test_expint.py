@@ -32,7 +32,7 @@ from gyrowave.model import (
     system_params,
     vector_field,
 )
-from gyrowave.solve import STATUS_INACCURATE, STATUS_OK, SolverSettings
+from gyrowave.solve import STATUS_INACCURATE, STATUS_OK, STORED_STATUSES, SolverSettings
 
 # (omega [rad/s], B_g [N m s], spin [rpm]): mild, the headline, the stiff corner, and the
 # cells where the paper grid's exprk4 error is largest (high frequency, spin and damping)
@@ -178,7 +178,9 @@ def test_energy_balance_closes_at_the_default_step(table, cell):
     except ConfigError:
         assume(False)
     out = solve_batch(broadcast_params(system_params(cfg), {}, n=1), table, SolverSettings())
-    assert out["status"][0] == STATUS_OK
+    # integrated well: ok, or outside the model (a random cell may pitch beyond 10 deg),
+    # whose metrics are kept
+    assert out["status"][0] in STORED_STATUSES
     assert abs(out["energy_residual"][0]) < 1e-4
     assert out["mean_power"][0] <= out["power_bound"][0]
 
@@ -241,7 +243,9 @@ def test_published_coupling_needs_and_gets_a_finer_step(table):
     auto = SolverSettings.from_config(cfg)
     assert auto.substeps == 12
     out = solve_batch(sps, table, auto)
-    assert np.all(out["status"] == STATUS_OK)
+    # integrated well (the published reading's cells may lie outside the model; their
+    # metrics are kept)
+    assert np.all(np.isin(out["status"], STORED_STATUSES))
     assert np.max(np.abs(out["mean_power"] / ref["mean_power"] - 1)) < 1e-3
     assert np.all(np.abs(out["integration_error"]) < 1e-5)
     coarse = solve_batch(sps, table, SolverSettings(substeps=1))

@@ -167,8 +167,13 @@ def test_coupling_draws_each_reading_on_one_grid(tmp_path):
     fig = plots.coupling(cubes)
     for k, name in enumerate(cubes):
         (mesh,) = _meshes(fig.axes[k])
-        expected = cubes[name]["mean_power"].transpose("pto.damping", "wave.omega").values
+        # results only: a cell outside the model (the published reading's at 3 rad/s, whose
+        # gimbal leaves (0, pi)) is drawn grey, not as a power
+        ds = cubes[name]
+        expected = ds["mean_power"].where(ds["status"] == gyrowave.STATUS_OK).transpose(
+            "pto.damping", "wave.omega").values
         np.testing.assert_array_equal(np.asarray(mesh.get_array()).reshape(2, 2), expected)
+    assert np.any(cubes["published"]["status"] == gyrowave.STATUS_OUTSIDE_MODEL)
     share = next(m for ax in fig.axes for m in _meshes(ax)
                  if ax.get_title("left").startswith("published (eq. 9)\ncreated"))
     np.testing.assert_array_equal(np.asarray(share.get_array()).reshape(2, 2),

@@ -19,7 +19,7 @@ from gyrowave.batch import broadcast_params, solve_batch
 from gyrowave.config import load_config
 from gyrowave.model import COUPLING_SIGN, resolve, system_params
 from gyrowave.reference import reference_solve
-from gyrowave.solve import STATUS_OK, SolverSettings
+from gyrowave.solve import STATUS_OK, STORED_STATUSES, SolverSettings
 
 # Table I: 200 s, dt 0.05, window from 100 s. The model is verified with the tight adaptive
 # solver (tsit5 at 1e-8/1e-9); the default fixed-step exprk4 is verified against it and the
@@ -103,7 +103,7 @@ def test_energy_balance_closes_for_the_conservative_coupling(table, cell):
     """dE = W - D - E_pto over the window (in-solve quadratures, not sampled), and the mean
     power never exceeds the absorption limit."""
     out = _run(table, **cell)
-    assert out["status"] == STATUS_OK
+    assert out["status"] in STORED_STATUSES  # ok, or outside the model: metrics kept
     assert abs(out["energy_residual"]) < 1e-6
     assert out["mean_power"] <= out["power_bound"]
     # G = 0 for this coupling: the same imbalance, over the dissipated plus the held energy
@@ -123,8 +123,10 @@ def grid(table, paper_config):
 
 
 def test_conservative_never_exceeds_the_bound_published_does(grid):
-    assert np.all(grid["status"] == STATUS_OK)
     cons = grid["sign"] == COUPLING_SIGN["conservative"]
+    # the published cells that pitch beyond 10 deg are outside the model, their metrics kept
+    assert np.all(grid["status"][cons] == STATUS_OK)
+    assert np.all(np.isin(grid["status"], STORED_STATUSES))
     assert np.all(grid["mean_power"][cons] <= grid["power_bound"][cons])
     assert np.all(np.abs(grid["energy_residual"][cons]) < 1e-6)
     pub = ~cons

@@ -22,6 +22,14 @@ def _dataset(cube):
     return open_cube(cube) if isinstance(cube, str | Path) else cube
 
 
+def _results(ds, metric: str):
+    """``ds[metric]`` where the cell is a result (status ok), NaN elsewhere: a failed cell,
+    and one outside the model, whose metrics the cube keeps (gyrowave.solve)."""
+    from ..solve import STATUS_OK
+
+    return ds[metric].where(ds["status"] == STATUS_OK) if "status" in ds else ds[metric]
+
+
 def map_axes(ds, x: str | None = None, y: str | None = None, panels: str | None = None
              ) -> tuple[str, str, str | None, dict]:
     """Choose the map's x, y and panel dimensions of a cube (x: wave.omega if swept, y:
@@ -46,7 +54,7 @@ def map_axes(ds, x: str | None = None, y: str | None = None, panels: str | None 
     rest = [d for d in rest if d != panels]
     fixed = {}
     if rest:  # further axes: the slice through the best cell
-        power = ds["mean_power"]
+        power = _results(ds, "mean_power")
         best = power.where(np.isfinite(power)).argmax(...) if np.any(np.isfinite(power)) \
             else {d: 0 for d in dims}
         fixed = {d: int(best[d]) for d in rest}
@@ -86,6 +94,8 @@ def draw_cells(ax, xs, ys, values, *, xspacing: str | None = None,
 # entry with its own hatch; :func:`_cell_flags` computes the masks.
 CELL_MARKS = {
     "not_settled": dict(hatch="//////", color="0.15", alpha=0.55),
+    # status outside the model (gyrowave.solve.outside_model): grey (no result), crossed
+    "outside_model": dict(hatch="xxxx", color="0.3", alpha=0.8),
 }
 
 
@@ -105,6 +115,12 @@ def _cell_flags(sel, order, values, panels) -> dict:
                                                  grid("power_drift_share"))
         flags["not_settled"] = (mask, f"not settled (|transient share| > {TRANSIENT_FLAG:.0%} "
                                       f"or |power drift| > {DRIFT_FLAG:.0%})")
+    if "status" in sel:  # theory.md section 3.6: metrics kept, not a result (drawn grey)
+        from ..solve import STATUS_OUTSIDE_MODEL
+
+        st = sel["status"].transpose(*order).values
+        mask = (st if panels else st[None]) == STATUS_OUTSIDE_MODEL
+        flags["outside_model"] = (mask, "outside the model (hull angle or precession)")
     return flags
 
 
@@ -189,8 +205,8 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     x, y, panels, fixed = map_axes(ds, x, y, panels)
     sel = ds.isel(fixed) if fixed else ds
     order = [d for d in (panels, y, x) if d]
-    da = sel[metric].transpose(*order)
-    ratio = (sel["mean_power"] / sel["power_bound"]).transpose(*order)
+    da = _results(sel, metric).transpose(*order)
+    ratio = (_results(sel, "mean_power") / sel["power_bound"]).transpose(*order)
     values = da.values if panels else da.values[None]
     ratios = ratio.values if panels else ratio.values[None]
     flags = _cell_flags(sel, order, values, panels)
@@ -358,8 +374,12 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
                                        "pto.damping" if "pto.damping" in ds.dims else None)
         sel = ds.isel(fixed) if fixed else ds
         if panels:  # a spin axis: the panel value holding the best cell
-            p = sel[metric].where(np.isfinite(sel[metric])).argmax(...)[panels]
+            r = _results(sel, metric)
+            # no result at all (every cell failed or outside the model): the first panel
+            p = r.where(np.isfinite(r)).argmax(...)[panels] if np.isfinite(r).any() else 0
             sel = sel.isel({panels: int(p)})
+        # results only: a cell outside the model (or failed) is not drawn as a power
+        sel = sel.assign({metric: _results(sel, metric)})
         grids[name] = (sel.transpose(y, x, ...), x, y)
     first = next(iter(grids.values()))
     for name, (g, x, y) in grids.items():
