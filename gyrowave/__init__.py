@@ -37,6 +37,10 @@ import os as _os  # noqa: E402
 if _os.environ.get("GYROWAVE_CACHE_DIR", "").lower() != "off":
     _os.environ.setdefault("EQX_ON_ERROR", "nan")
 
+from . import _moved  # noqa: E402
+
+_moved.install()  # old module paths (gyrowave.model, ...) import their new homes
+
 from .config import Config, ConfigError, load_config  # noqa: E402
 
 _LAZY = {
