@@ -30,7 +30,9 @@ import numpy as np
 # what says when, where or by which build a file was made, not what was computed
 VOLATILE = ("created", "gyrowave_version", "wall", "elapsed", "host", "path", "seconds",
             "git", "python", "jax_version", "platform", "started", "finished", "source_file",
-            "cpu", "compile")
+            "cpu", "compile", "time_",
+            # HDF5 object references (addresses); the scales they name are digested instead
+            "dimension_list", "reference_list")
 
 SWEEP = """
 [wave]
@@ -92,6 +94,9 @@ def _h5_lines(path: Path, case: str) -> list[str]:
         def visit(name, obj):
             if isinstance(obj, h5py.Dataset):
                 lines.append(f"{case} {name} {_digest(np.asarray(obj[()]))}")
+                scales = [[s.name for s in d.values()] for d in obj.dims]
+                if any(scales):
+                    lines.append(f"{case} {name}@dims {_digest(scales)}")
             attrs(name, obj)
 
         f.visititems(visit)
