@@ -3,7 +3,7 @@
     PYTHONPATH=$PWD nice python benchmarks/bench_tune.py [--cube /tmp/paper.h5] [--out tune.json]
 
 1. Gradient cost: 1 024 lanes of the paper's 200 s cells, two tuned keys: the tuner's
-   value-and-forward-mode-gradient evaluation (gyrowave.tuner.evaluate, 64-lane calls on
+   value-and-forward-mode-gradient evaluation (gyrowave.tuning.evaluate, 64-lane calls on
    two threads) against the forward solve of the same lanes (gyrowave.batch.solve_batch)
    done three ways: one call (a sweep chunk), two calls on two threads, 64-lane calls on
    two threads; the ratio is to the fastest. All compiled first. And the peak RSS of a
@@ -67,7 +67,7 @@ from gyrowave.config import load_config
 from gyrowave.hydro.table import default_table
 from gyrowave.model import system_params
 from gyrowave.solve import SolverSettings
-from gyrowave.tuner import Problem, evaluate, parse_tune
+from gyrowave.tuning import Problem, evaluate, parse_tune
 MODE = "{mode}"
 cfg = load_config(); table = default_table(); s = SolverSettings.from_config(cfg)
 n = 1024
@@ -113,7 +113,7 @@ print(json.dumps(out))
 SCHEDULE_CHILD = """
 import json, time, numpy as np
 t0 = time.perf_counter()
-from gyrowave.tuner import tune
+from gyrowave.tuning import tune
 kw = dict(tune={{"pto.damping": (0.1, 10.0), "flywheel.spin_rpm": (5000.0, 40000.0)}},
           source="{cube}", per="wave.omega")
 r = tune(None, **kw)
@@ -153,7 +153,7 @@ def reach_optimum() -> dict:
     from gyrowave.model import system_params
     from gyrowave.run import simulate
     from gyrowave.solve import SolverSettings
-    from gyrowave.tuner import tune
+    from gyrowave.tuning import tune
 
     cfg = load_config(overrides=LINEAR)
     start = cfg.replace(**{"pto.damping": 0.2, "flywheel.spin_rpm": 26000.0})

@@ -22,7 +22,7 @@ The entry points use JAX's persistent compilation cache like the CLI (opt out wi
 The heavy modules (JAX, equinox, diffrax) load on first use of a name that needs them, so
 the command line can configure them first (see :mod:`gyrowave.cli`).
 
-The sweep engine is the module :mod:`gyrowave.sweeper` (and the tuner :mod:`gyrowave.tuner`),
+The sweep engine is the module :mod:`gyrowave.sweeper` (and the tuner :mod:`gyrowave.tuning`),
 so that ``gyrowave.sweep`` and ``gyrowave.tune`` are the functions, never shadowed by a
 submodule of the same name.
 """
@@ -52,7 +52,7 @@ _LAZY = {
     "STATUS_MAX_STEPS": "solve", "STATUS_INACCURATE": "solve", "STATUS_TEXT": "solve",
     "STATUS_OUTSIDE_MODEL": "solve",
     "NOT_COMPUTED": "cube",
-    "tune": "tuner", "TuneResult": "tuner",
+    "tune": "tuning", "TuneResult": "tuning",
     "summary": "report", "Summary": "report",
     "mission": "budget", "Mission": "budget",
 }

@@ -15,7 +15,11 @@ import sys
 import warnings
 
 # old dotted path -> new dotted path
-MOVED: dict[str, str] = {}
+MOVED: dict[str, str] = {
+    "gyrowave.tuner": "gyrowave.tuning",
+    "gyrowave.tuner_source": "gyrowave.tuning.source",
+    "gyrowave.tuner_record": "gyrowave.tuning.record",
+}
 
 
 class _Finder(importlib.abc.MetaPathFinder, importlib.abc.Loader):

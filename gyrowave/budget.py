@@ -222,9 +222,9 @@ def _key_units(keys) -> dict[str, str]:
 def _from_file(m: MissionConfig, path: Path) -> Mission:
     import numpy as np
 
-    from . import tuner_record
     from .api import InputFileError, file_kind
     from .config import config_from_toml
+    from .tuning import record as tuner_record
 
     kind = file_kind(path)
     if kind == "run":

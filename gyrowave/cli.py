@@ -138,7 +138,7 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_tune(args) -> int:
-    from .tuner import tune
+    from .tuning import tune
 
     _check_output(args.out, args.overwrite)
     enable_compile_cache()

@@ -81,7 +81,7 @@ def _warm_up(readings: dict, per_values: int) -> None:
     schedule's forward-mode evaluation (``per_values`` lanes, one start each)."""
     from .batch import broadcast_params, precompile
     from .edge import prepare
-    from .tuner import warm_up
+    from .tuning import warm_up
 
     plan = prepare(readings["literal"])
     precompile(broadcast_params(plan.params, {}, n=CHUNK), plan.table, plan.settings)
@@ -89,7 +89,7 @@ def _warm_up(readings: dict, per_values: int) -> None:
 
 
 def _schedule(cube_path: Path, out: Path, stop: threading.Event):
-    from .tuner import tune
+    from .tuning import tune
 
     def check(*_):  # called every iteration
         if stop.is_set():

@@ -1,7 +1,7 @@
 """``gyrowave summary FILE.h5`` and ``gyrowave.summary(...)``: a table, with units, of any
 result: a run file, a sweep cube or a tune record (or the objects behind them:
 :class:`~gyrowave.run.RunResult`, the Dataset of :func:`gyrowave.sweep`,
-:class:`~gyrowave.tuner.TuneResult`).
+:class:`~gyrowave.tuning.TuneResult`).
 
     run file     one row: the cell (ω, B_g, spin, coupling), every metric, the share of the
                  absorption limit, the status
@@ -427,7 +427,7 @@ def build(source, per: str | None = None, *, per_flag: str = "per =") -> Summary
 
 def _from_object(obj):
     from .run import RunResult
-    from .tuner import TuneResult
+    from .tuning.result import TuneResult
 
     if isinstance(obj, RunResult):
         return "run", {}, obj.attributes(), "RunResult"

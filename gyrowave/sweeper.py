@@ -42,7 +42,6 @@ import contextlib
 import dataclasses
 import hashlib
 import json
-import os
 import signal
 import threading
 import time
@@ -54,6 +53,7 @@ import numpy as np
 from . import __version__, cube
 from .batch import broadcast_params, padded_lanes, precompile, solve_batch
 from .config import Config, ConfigError
+from .cpus import available_cpus
 from .edge import check_cells, check_wave, choose_step
 from .grid import SweepSpec
 from .hydro.table import COLUMNS, HydroTable, load_table
@@ -86,14 +86,6 @@ class SweepInterrupted(Exception):
         self.out, self.done, self.total = out, done, total
         super().__init__(f"interrupted: {out} holds {done} of {total} chunks; complete it "
                          "with the same command and --resume")
-
-
-def available_cpus() -> int:
-    """CPUs this process may run on (its affinity mask, e.g. under ``taskset``)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):  # not on Linux
-        return os.cpu_count() or 1
 
 
 def table_digest(table: HydroTable) -> str:

@@ -70,7 +70,7 @@ def tune_records(tmp_path_factory, cube3):
     iterations: ``point`` at ω = 4.76 rad/s from B_g = 1 N m s, 30 000 rpm, and
     ``schedule``, tuned per value of cube3's ω axis from its best cells. Returns
     {"point": path, "schedule": path}. Each costs one compile of the tuner (~12 s)."""
-    from gyrowave.tuner import tune
+    from gyrowave.tuning import tune
 
     d = tmp_path_factory.mktemp("tune")
     settings = {"iterations": 3, "starts": 1}

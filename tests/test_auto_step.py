@@ -28,7 +28,7 @@ def _picked(note: str) -> int:
 def test_tune_spin_bound_100000_rpm_automatic(table):
     """--tune flywheel.spin_rpm=5000:100000 used to be refused ("set simulation.substeps >=
     4"); automatic substeps pick what the box's fastest corner needs and say so."""
-    from gyrowave.tuner import tune
+    from gyrowave.tuning import tune
 
     start = {**SHORT_RUN, "pto.damping": 1.0, "flywheel.spin_rpm": 30000.0}
     result = tune(None, start, tune={"flywheel.spin_rpm": (5000.0, 100000.0)},

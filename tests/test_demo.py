@@ -78,7 +78,8 @@ def test_an_interrupted_demo_stops_its_helpers(small_grid, tmp_path, monkeypatch
     caller."""
     import threading
 
-    from gyrowave import run, tuner
+    from gyrowave import run
+    from gyrowave import tuning as tuner
 
     tuning = threading.Event()
     real_tune, real_simulate = tuner.tune, run.simulate

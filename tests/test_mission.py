@@ -323,7 +323,7 @@ def test_from_tune_and_schedule_records(tune_records):
     import numpy as np
 
     import gyrowave
-    from gyrowave import tuner_record
+    from gyrowave.tuning import record as tuner_record
 
     point = gyrowave.mission(source=tune_records["point"])
     rec = tuner_record.read(tune_records["point"])["attrs"]

@@ -254,7 +254,7 @@ def _labelled(ax, label):
 
 
 def _record(path):
-    from gyrowave.tuner_record import read
+    from gyrowave.tuning.record import read
 
     return read(path)
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from gyrowave.config import ConfigError, load_config
-from gyrowave.tuner import (
+from gyrowave.tuning import (
     Limit,
     TuneSettings,
     parse_limit,
@@ -92,11 +92,11 @@ def test_warm_up_compiles_what_the_tune_calls(table):
     """tuner.warm_up compiles the forward-mode evaluation ahead (one new program), and the
     tune of the same problem then compiles none: it finds it. (Short runs of their own,
     so that nothing else in the suite has compiled this program.)"""
-    from gyrowave import tuner
+    from gyrowave.tuning import lane, tuner
 
     cfg = load_config(overrides=[*LINEAR, "simulation.duration=24", "simulation.average_from=12",
                                  "wave.omega=4.76"])
-    cached = tuner._evaluate_batch._cached._cache_size
+    cached = lane.evaluate_batch._cached._cache_size
     before = cached()
     tuner.warm_up(cfg, LINEAR_BOUNDS, lanes=1)
     assert cached() == before + 1
@@ -281,7 +281,7 @@ def _grad_setup(table, cells, limits=()):
     from gyrowave.batch import broadcast_params
     from gyrowave.model import system_params
     from gyrowave.solve import SolverSettings
-    from gyrowave.tuner import Problem
+    from gyrowave.tuning import Problem
 
     cfg = load_config(overrides=SHORT)
     tuned = parse_tune({"pto.damping": (0.05, 20.0), "flywheel.spin_rpm": (4000.0, 45000.0)},
@@ -301,12 +301,12 @@ def test_gradients_match_finite_differences(table):
     """d mean_power / d u by forward mode against central differences of the same lane at
     six cells (the stiff corner included), with a step-size study; a failed lane (a
     frequency outside the table: NaN, status 2) leaves the other lanes' gradients as they
-    are without it; and the same lanes split over threads (tuner.evaluate: calls of 8
+    are without it; and the same lanes split over threads (gyrowave.tuning.evaluate: calls of 8
     lanes on a thread each) give the same float64 numbers as one call."""
     import jax
     import jax.numpy as jnp
 
-    from gyrowave.tuner import evaluate
+    from gyrowave.tuning import evaluate
 
     cells = [*GRAD_CELLS, (20.0, 1.0, 20000.0)]  # last: omega outside the table
     problem, u, args = _grad_setup(table, cells)
@@ -363,14 +363,14 @@ def test_smooth_limits_bound_the_sampled_extrema(table):
     import jax
     import jax.numpy as jnp
 
-    from gyrowave.tuner import _ARG_AXES
+    from gyrowave.tuning.lane import ARG_AXES
 
     values = {"peak_power": 10.0, "pitch_amplitude": 0.1, "precession_max": math.pi / 2 + 1,
               "precession_min": math.pi / 2 - 1}
     limits = [Limit(m, upper, v) for upper in (True, False) for m, v in values.items()]
     problem, u, args = _grad_setup(table, GRAD_CELLS[:2], limits)
     args = (*args[:3], jnp.zeros((len(u), len(limits))), 10.0)
-    _, aux = jax.jit(jax.vmap(problem._evaluate, in_axes=(0, _ARG_AXES)))(jnp.asarray(u), args)
+    _, aux = jax.jit(jax.vmap(problem._evaluate, in_axes=(0, ARG_AXES)))(jnp.asarray(u), args)
     # the gimbal swings by far more than the smoothing: the wrong extremum would show
     swing = np.asarray(aux["limit_precession_max"] - aux["limit_precession_min"])
     assert np.all(swing > 10 * problem.smoothing)
@@ -613,7 +613,7 @@ def test_limit_never_worse_than_the_best_feasible_cell(cube3):
 
     from gyrowave.plots.tuning import schedule
     from gyrowave.run import simulate
-    from gyrowave.tuner import BOUND_MARGIN
+    from gyrowave.tuning import BOUND_MARGIN
 
     c, (mean, peak) = _cube_arrays(cube3, "mean_power", "peak_power")
     best = np.unravel_index(np.nanargmax(mean[1]), mean[1].shape)
@@ -679,7 +679,7 @@ def test_bounds_map_exactly():
     linear keys alike: exp(log LOW + 1 (log HIGH - log LOW)) and LOW + (HIGH - LOW) miss
     HIGH by an ulp below it, where the clip did not catch them (40 000 rpm read 39 999.96
     where a start on the bound sat START_MARGIN inside it)."""
-    from gyrowave.tuner import ON_BOUND_U, Tuned
+    from gyrowave.tuning import ON_BOUND_U, Tuned
 
     bounds = [(0.1, 10.0, True), (0.3, 7.0, True), (1e-3, 10.0, True), (0.7, 3.1, False),
               (5000.0, 40000.0, False), (0.1, 0.7, False)]
@@ -701,7 +701,7 @@ def test_schedule_over_stated_periods(tmp_path):
 
     import gyrowave
     from gyrowave.run import simulate
-    from gyrowave.tuner_record import read
+    from gyrowave.tuning.record import read
 
     path = tmp_path / "periods.h5"
     periods = [2.0, 1.32]
@@ -748,7 +748,7 @@ def test_limit_result_near_a_bound_is_on_it_and_its_reason_is_its_own(tmp_path, 
     import gyrowave
     from gyrowave.report import summary
     from gyrowave.run import simulate
-    from gyrowave.tuner import BOUND_MARGIN
+    from gyrowave.tuning import BOUND_MARGIN
 
     path = tmp_path / "cube.h5"
     gyrowave.sweep(axes={"wave.omega": [3.5, 4.19, 4.76], "pto.damping": [0.3, 1, 3, 10],
@@ -806,7 +806,7 @@ def test_iterations_count_the_setting_and_values_print_exactly():
 
     from conftest import SHORT_RUN
 
-    from gyrowave.tuner import Tuned, value_text
+    from gyrowave.tuning import Tuned, value_text
 
     seen = []
     result = tune(None, SHORT_RUN, tune={"pto.damping": (0.1, 10.0)},

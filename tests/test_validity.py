@@ -116,8 +116,8 @@ def test_power_map_draws_cells_outside_apart(cube_path):
 
 
 def test_tuner_starts_only_from_cells_inside(cube_path):
-    from gyrowave.tuner import TuneSettings
-    from gyrowave.tuner_source import plan_from_cube
+    from gyrowave.tuning import TuneSettings
+    from gyrowave.tuning.source import plan_from_cube
 
     plan = plan_from_cube(cube_path, None, [], ["wave.amplitude=0.01:0.1"], "pto.damping",
                           "mean_power", TuneSettings())

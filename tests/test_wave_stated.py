@@ -211,7 +211,7 @@ def test_the_tuner_rerun_command_repeats_a_stated_wave():
     resolved omega beside the stated period, which agree exactly and so are accepted."""
     import shlex
 
-    from gyrowave.tuner_record import rerun_command
+    from gyrowave.tuning.record import rerun_command
 
     cfg = load_config(None, {**SHORT, "wave.height": H, "wave.period": T})
     words = shlex.split(rerun_command(cfg))

@@ -20,7 +20,7 @@ SCHEDULE_HINT = "`gyrowave tune --from CUBE.h5 --per AXIS`"
 
 
 def load_record(record, *, schedule: bool | None = None) -> dict:
-    """A tune record as :func:`gyrowave.tuner_record.read` gives it, plus ``path``, ``tuned``
+    """A tune record as :func:`gyrowave.tuning.record.read` gives it, plus ``path``, ``tuned``
     (key -> (low, high, log)) and ``per`` (the schedule axis or None).
 
     ``record``: a TUNE.h5 path or a :class:`gyrowave.TuneResult`. ``schedule``: True
@@ -33,7 +33,7 @@ def load_record(record, *, schedule: bool | None = None) -> dict:
     if isinstance(record, str | Path):
         rec, name = _read(record), str(record)
     else:
-        from ..tuner import TuneResult
+        from ..tuning.result import TuneResult
 
         if not isinstance(record, TuneResult):
             raise InputFileError(f"record = {type(record).__name__}: expected a TUNE.h5 path "
@@ -52,10 +52,10 @@ def load_record(record, *, schedule: bool | None = None) -> dict:
 
 
 def _read(path) -> dict:
-    """:func:`gyrowave.tuner_record.read` of a file checked to be a tune record, with
+    """:func:`gyrowave.tuning.record.read` of a file checked to be a tune record, with
     ``tuned``: key -> (low, high, log) (raises InputFileError)."""
-    from .. import tuner_record
     from ..api import TUNE, InputFileError, _expect
+    from ..tuning import record as tuner_record
 
     path = _expect(path, "tune")
     try:

@@ -25,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import STATED, Config, ConfigError, config_from_toml, load_config, read_toml
-from .config import _flatten as flatten_doc
-from .tuner import LIMIT_MET, Tuned, TuneSettings, parse_tune
+from ..config import STATED, Config, ConfigError, config_from_toml, load_config, read_toml
+from ..config import _flatten as flatten_doc
+from .spec import LIMIT_MET, Tuned, TuneSettings, parse_tune
 
 
 @dataclasses.dataclass
@@ -54,7 +54,7 @@ class Plan:
 
 
 def _given_values(config, overrides, base: Config | None) -> dict:
-    from .config import parse_set
+    from ..config import parse_set
 
     given = {}
     if base is not None:
@@ -72,11 +72,9 @@ def _given_values(config, overrides, base: Config | None) -> dict:
 def plan_from_cube(source, config, overrides, tune_items, per, objective,
                    ts: TuneSettings, base: Config | None = None, limits=()) -> Plan:
     """The base config, tuned keys and starts for ``--from source`` (raises ConfigError).
-    ``limits``: :class:`gyrowave.tuner.Limit` objects; the starts are the best cells that
-    meet them."""
-    from . import cube
-    from .model import CONFIG_FIELDS
-    from .solve import STATUS_OK
+    ``limits``: :class:`gyrowave.tuning.spec.Limit` objects; the starts are the best cells
+    that meet them."""
+    from .. import cube
 
     path = Path(source)
     try:
@@ -92,9 +90,36 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
     for item in (tune_items if isinstance(tune_items, dict) else
                  [s.split("=", 1)[0].strip() for s in tune_items]):
         tuned_keys.add(item)
+    slices = _slices(cube_cfg, axes, _given_values(config, overrides, base), tuned_keys, per,
+                     base, path)
+    cfg = cube_cfg.replace(**slices) if slices else cube_cfg
+    tuned = parse_tune(tune_items, cfg)
+    _check_axes(axes, slices, tuned, per, path)
+    cells = _Cells(c, axes, slices, tuned, per, objective, limits)
+    fixed = {}
+    for t in tuned:
+        if t.key not in axes:
+            section, name = t.key.split(".")
+            v = float(getattr(getattr(cfg, section), name))
+            if not t.lo <= v <= t.hi:
+                raise ConfigError(f"{t.key} = {v:g} (the start, not a cube axis) lies outside "
+                                  f"--tune {t.key}={t.lo:g}:{t.hi:g}")
+            fixed[t.key] = v
+    plan = _starts(cells, tuned, fixed, ts, per, axes, path)
+    per_values = None if per is None else np.asarray(axes[per], dtype=float)
+    return dataclasses.replace(
+        plan, cfg=cfg, per_values=per_values,
+        per_resolved=None if per is None else resolved_values(per, per_values),
+        cube_substeps=int(c["attrs"].get("solver_substeps", 0))
+        if c["attrs"].get("solver_solver", "exprk4") == "exprk4" else 0)
+
+
+def _slices(cube_cfg: Config, axes, given: dict, tuned_keys, per, base, path) -> dict:
+    """The cube axes fixed by a given value (one of the axis's values) or of one value
+    only; a given value that contradicts the cube's config refused (ConfigError)."""
     slices: dict[str, float] = {}
     flat_cube = {f"{s}.{k}": v for s, b in cube_cfg.to_dict().items() for k, v in b.items()}
-    for key, value in _given_values(config, overrides, base).items():
+    for key, value in given.items():
         if key in tuned_keys or key == per:
             continue
         if key in axes:
@@ -115,8 +140,13 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
     for key in axes:  # an axis of one value is that value
         if len(axes[key]) == 1 and key not in slices and key != per and key not in tuned_keys:
             slices[key] = float(axes[key][0])
-    cfg = cube_cfg.replace(**slices) if slices else cube_cfg
-    tuned = parse_tune(tune_items, cfg)
+    return slices
+
+
+def _check_axes(axes, slices, tuned, per, path) -> None:
+    """Every cube axis tuned, the ``per`` axis, or fixed (raises ConfigError)."""
+    from ..model import CONFIG_FIELDS
+
     if per is not None and per not in axes:
         raise ConfigError(f"--per {per}: not an axis of {path}; axes: {', '.join(axes)}")
     if per is not None and per in {t.key for t in tuned}:
@@ -128,51 +158,59 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
         if key not in slices and key != per and key not in {t.key for t in tuned}:
             raise ConfigError(f"cube axis {key} is neither tuned, nor --per, nor fixed: "
                               f"use --per {key}, or --set {key}=VALUE (one of its values)")
-    # starts and the cube's best cell: results only (status ok: not a failed cell, nor one
-    # outside the model, whose metrics the cube keeps)
-    ok = c["data"]["status"] == STATUS_OK
-    values = np.where(ok, np.asarray(c["data"][objective], dtype=float), np.nan)
-    keys = list(axes)
-    # slice, then order the dimensions (per, tuned axes in --tune order)
-    index = tuple(int(np.flatnonzero(axes[k] == slices[k])[0]) if k in slices else slice(None)
-                  for k in keys)
-    kept = [k for k in keys if k not in slices]
-    tuned_axes = [t for t in tuned if t.key in axes]
-    order = ([kept.index(per)] if per else []) + [kept.index(t.key) for t in tuned_axes]
 
-    def arrange(a):  # a cube dataset as (group, tuned axes...)
-        a = np.transpose(np.asarray(a)[index], order)
-        return a[None] if per is None else a
 
-    values = arrange(values)
-    # the worst relative miss of a limit per cell (<= 0.01: met, as the tuner's result is)
-    miss = np.zeros(values.shape)
-    measured = {}
-    for lim in limits:
-        measured[lim.metric] = arrange(np.where(ok, np.asarray(c["data"][lim.metric],
-                                                               dtype=float), np.nan))
-        miss = np.maximum(miss, np.nan_to_num(lim.violation(measured[lim.metric]), nan=np.inf))
-    mean = arrange(np.where(ok, np.asarray(c["data"]["mean_power"], dtype=float), np.nan))
+class _Cells:
+    """The cube's cells as (group, tuned axes...): ``values`` (the objective, NaN where the
+    status is not ok: a failed cell, or one outside the model, whose metrics the cube
+    keeps), ``miss`` (the worst relative miss of a limit, <= 0.01: met, as the tuner's
+    result is), ``measured`` (the limited metrics), ``mean`` (mean power), ``grid`` (the
+    tuned axes' values), ``inside`` (the cells inside the tuned bounds)."""
+
+    def __init__(self, c, axes, slices, tuned, per, objective, limits):
+        from ..solve import STATUS_OK
+
+        ok = c["data"]["status"] == STATUS_OK
+        keys = list(axes)
+        # slice, then order the dimensions (per, tuned axes in --tune order)
+        index = tuple(int(np.flatnonzero(axes[k] == slices[k])[0]) if k in slices
+                      else slice(None) for k in keys)
+        kept = [k for k in keys if k not in slices]
+        self.tuned_axes = [t for t in tuned if t.key in axes]
+        order = ([kept.index(per)] if per else []) + [kept.index(t.key)
+                                                      for t in self.tuned_axes]
+
+        def arrange(name):  # a cube dataset as (group, tuned axes...), status ok only
+            a = np.where(ok, np.asarray(c["data"][name], dtype=float), np.nan)
+            a = np.transpose(np.asarray(a)[index], order)
+            return a[None] if per is None else a
+
+        self.values = arrange(objective)
+        self.miss = np.zeros(self.values.shape)
+        self.measured = {}
+        for lim in limits:
+            self.measured[lim.metric] = arrange(lim.metric)
+            self.miss = np.maximum(self.miss, np.nan_to_num(
+                lim.violation(self.measured[lim.metric]), nan=np.inf))
+        self.mean = arrange("mean_power")
+        self.grid = [np.asarray(axes[t.key], dtype=float) for t in self.tuned_axes]
+        self.inside = np.ones(self.values.shape[1:], bool)
+        for d, (t, g) in enumerate(zip(self.tuned_axes, self.grid)):
+            shape = [1] * len(self.grid)
+            shape[d] = len(g)
+            self.inside &= ((g >= t.lo) & (g <= t.hi)).reshape(shape)
+
+
+def _starts(cells: _Cells, tuned, fixed: dict, ts: TuneSettings, per, axes, path) -> Plan:
+    """Per group, the best feasible cells' distinct local maxima as starts (the next best
+    cells where there are fewer), and the best feasible cell: a :class:`Plan` without its
+    config and per values."""
+    values, miss, measured, mean = cells.values, cells.miss, cells.measured, cells.mean
     n_groups = values.shape[0]
-    grid = [np.asarray(axes[t.key], dtype=float) for t in tuned_axes]
-    inside = np.ones(values.shape[1:], bool)
-    for d, (t, g) in enumerate(zip(tuned_axes, grid)):
-        shape = [1] * len(grid)
-        shape[d] = len(g)
-        inside &= ((g >= t.lo) & (g <= t.hi)).reshape(shape)
-    fixed = {}
-    for t in tuned:
-        if t.key not in axes:
-            section, name = t.key.split(".")
-            v = float(getattr(getattr(cfg, section), name))
-            if not t.lo <= v <= t.hi:
-                raise ConfigError(f"{t.key} = {v:g} (the start, not a cube axis) lies outside "
-                                  f"--tune {t.key}={t.lo:g}:{t.hi:g}")
-            fixed[t.key] = v
     masked = []
     feasible = np.zeros(n_groups, bool)
     for gi in range(n_groups):
-        v = np.where(inside, values[gi], np.nan)
+        v = np.where(cells.inside, values[gi], np.nan)
         if not np.isfinite(v).any():
             raise ConfigError(f"--from {path}: no computed cell inside the tuned bounds"
                               + (f" at {per} = {axes[per][gi]:g}" if per else ""))
@@ -189,26 +227,22 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
     best_limits = {m: np.zeros(n_groups) for m in measured}
     best_mean = np.zeros(n_groups)
     for gi, v in enumerate(masked):
-        cells = _starting_cells(v, n_starts)
-        # cells[0] is the best (feasible) cell
-        best[gi] = values[gi][cells[0]] if feasible[gi] else np.nan
-        best_mean[gi] = mean[gi][cells[0]]
+        chosen = _starting_cells(v, n_starts)
+        # chosen[0] is the best (feasible) cell
+        best[gi] = values[gi][chosen[0]] if feasible[gi] else np.nan
+        best_mean[gi] = mean[gi][chosen[0]]
         for m, a in measured.items():
-            best_limits[m][gi] = a[gi][cells[0]]
-        for si, cell in enumerate(cells):
+            best_limits[m][gi] = a[gi][chosen[0]]
+        for si, cell in enumerate(chosen):
             for j, t in enumerate(tuned):
                 if t.key in fixed:
                     starts[gi, si, j] = fixed[t.key]
                 else:
-                    d = tuned_axes.index(t)
-                    starts[gi, si, j] = grid[d][cell[d]]
-    per_values = None if per is None else np.asarray(axes[per], dtype=float)
-    return Plan(cfg=cfg, tuned=tuned, per=per, per_values=per_values,
-                starts=starts, cube_best=best, best_cell=starts[:, 0, :].copy(),
-                per_resolved=None if per is None else resolved_values(per, per_values),
-                best_feasible=feasible, best_limits=best_limits, best_mean_power=best_mean,
-                cube_substeps=int(c["attrs"].get("solver_substeps", 0))
-                if c["attrs"].get("solver_solver", "exprk4") == "exprk4" else 0)
+                    d = cells.tuned_axes.index(t)
+                    starts[gi, si, j] = cells.grid[d][cell[d]]
+    return Plan(cfg=None, tuned=tuned, per=per, per_values=None, starts=starts,
+                cube_best=best, best_cell=starts[:, 0, :].copy(), best_feasible=feasible,
+                best_limits=best_limits, best_mean_power=best_mean)
 
 
 def resolved_values(key: str, values) -> np.ndarray:

@@ -37,8 +37,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from . import __version__
-from .config import Config, config_from_toml, key_info
+from .. import __version__
+from ..config import Config, config_from_toml, key_info
+from .stops import stop_kind
 
 
 def rerun_command(cfg: Config, out: str = "RUN.h5") -> str:
@@ -62,8 +63,8 @@ def _scale(f: h5py.File, name: str, values, units: str = "1") -> h5py.Dataset:
 
 
 def write(result, path: str | Path) -> None:
-    """Write ``result`` (a :class:`gyrowave.tuner.TuneResult`) to ``path``."""
-    from .solve import METRIC_UNITS
+    """Write ``result`` (a :class:`gyrowave.tuning.TuneResult`) to ``path``."""
+    from ..solve import METRIC_UNITS
 
     path = Path(path)
     result = result.grouped()  # a point tune's scalars as arrays of one group
@@ -126,8 +127,7 @@ def write(result, path: str | Path) -> None:
             a[f"limit_{m}"] = float(v[0])
         a["converged"] = bool(np.all(result.converged))
         a["iterations"] = int(np.max(result.iterations))
-        from .tuner import stop_kind  # a schedule's count per kind (each value's in full below)
-
+        # a schedule's count per kind (each value's in full below)
         kinds = [stop_kind(r) for r in result.stop_reason]
         a["stop_reason"] = result.stop_reason[0] if not schedule else ", ".join(
             f"{kinds.count(r)} {r}" for r in dict.fromkeys(kinds))
