@@ -32,7 +32,13 @@ from gyrowave.model import (
     system_params,
     vector_field,
 )
-from gyrowave.solve import STATUS_INACCURATE, STATUS_OK, STORED_STATUSES, SolverSettings
+from gyrowave.solve import (
+    AUDIT_LIMIT,
+    STATUS_INACCURATE,
+    STATUS_OK,
+    STORED_STATUSES,
+    SolverSettings,
+)
 
 # (omega [rad/s], B_g [N m s], spin [rpm]): mild, the headline, the stiff corner, and the
 # cells where the paper grid's exprk4 error is largest (high frequency, spin and damping)
@@ -170,19 +176,31 @@ def test_stable_far_beyond_the_explicit_limit(cells, table):
           derandomize=True)
 @given(cell=random_cells(pto_inertia_min=0.003))
 def test_energy_balance_closes_at_the_default_step(table, cell):
-    """For the conservative coupling the residual is pure integration error: at most 3.9e-5
-    on the paper grid; here below 1e-4 wherever the resolution guard accepts the step."""
+    """For the conservative coupling the residual is pure integration error (at most 3.9e-5
+    on the paper grid): wherever the resolution guard accepts the step it is within the
+    audit's limit, and where it is above 1e-5, at twice the substeps it falls as exprk4's
+    fourth order says (by 16x; at least 8x asked).
+
+    The guard reads the linear frequencies, so a cell whose precession swings across most of
+    the gimbal's range sits nearer the limit: (4 rad/s, B_g 0.1, 34 096 rpm, a 0.156 m, sine
+    law 0.5, J 0.003) has 1.00e-4 at 3 substeps, 5.8e-6 at 6 (the same mean power to 4
+    digits)."""
     cfg = load_config(None).replace(**cell)
     try:
         check_cells(system_params(cfg), table, SolverSettings(), "conservative")
     except ConfigError:
         assume(False)
-    out = solve_batch(broadcast_params(system_params(cfg), {}, n=1), table, SolverSettings())
+    sps = broadcast_params(system_params(cfg), {}, n=1)
+    out = solve_batch(sps, table, SolverSettings())
     # integrated well: ok, or outside the model (a random cell may pitch beyond 10 deg),
     # whose metrics are kept
     assert out["status"][0] in STORED_STATUSES
-    assert abs(out["energy_residual"][0]) < 1e-4
+    assert abs(out["energy_residual"][0]) < AUDIT_LIMIT
     assert out["mean_power"][0] <= out["power_bound"][0]
+    res = abs(out["energy_residual"][0])
+    if res > 1e-5:  # below, terms of up to ~1e-7 that do not scale with h^4 show
+        fine = solve_batch(sps, table, SolverSettings(substeps=2 * SolverSettings().substeps))
+        assert abs(fine["energy_residual"][0]) < res / 8, (res, fine["energy_residual"][0])
 
 
 def test_a_step_too_coarse_for_the_gyroscopic_oscillation_is_refused(table):
