@@ -69,7 +69,9 @@ def _volatile(name: str) -> bool:
 
 
 def _digest(obj) -> str:
-    if isinstance(obj, np.ndarray):
+    if isinstance(obj, np.ndarray) and obj.dtype == object:  # strings: values, not pointers
+        data = repr(obj.tolist()).encode() + str(obj.shape).encode()
+    elif isinstance(obj, np.ndarray):
         data = (np.ascontiguousarray(obj).tobytes() + str(obj.dtype).encode()
                 + str(obj.shape).encode())
     elif isinstance(obj, bytes):
