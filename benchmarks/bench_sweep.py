@@ -165,10 +165,10 @@ def main(argv=None) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    from gyrowave.grid import load_sweep
     from gyrowave.hydro.table import load_table
     from gyrowave.reference import reference_solve
     from gyrowave.solve import SolverSettings
+    from gyrowave.study.grid import load_sweep
 
     results: dict = {"machine": machine(), "grid": str(args.grid)}
     tmp = Path(tempfile.mkdtemp(prefix="gyrowave-bench-"))

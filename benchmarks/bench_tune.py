@@ -151,8 +151,8 @@ def reach_optimum() -> dict:
     from gyrowave.config import load_config
     from gyrowave.hydro.table import default_table
     from gyrowave.model import system_params
-    from gyrowave.run import simulate
     from gyrowave.solve import SolverSettings
+    from gyrowave.study.run import simulate
     from gyrowave.tuner import tune
 
     cfg = load_config(overrides=LINEAR)

@@ -22,7 +22,7 @@ The entry points use JAX's persistent compilation cache like the CLI (opt out wi
 The heavy modules (JAX, equinox, diffrax) load on first use of a name that needs them, so
 the command line can configure them first (see :mod:`gyrowave.cli`).
 
-The sweep engine is the module :mod:`gyrowave.sweeper` (and the tuner :mod:`gyrowave.tuner`),
+The sweep engine is the module :mod:`gyrowave.study.sweeper` (and the tuner :mod:`gyrowave.tuner`),
 so that ``gyrowave.sweep`` and ``gyrowave.tune`` are the functions, never shadowed by a
 submodule of the same name.
 """
@@ -44,14 +44,14 @@ _moved.install()  # old module paths (gyrowave.model, ...) import their new home
 from .config import Config, ConfigError, load_config  # noqa: E402
 
 _LAZY = {
-    "simulate": "run", "RunResult": "run",
+    "simulate": "study.run", "RunResult": "study.run",
     "sweep": "api", "open_cube": "api", "open_run": "api", "InputFileError": "api",
-    "load_sweep": "grid", "SweepSpec": "grid",
+    "load_sweep": "study.grid", "SweepSpec": "study.grid",
     "HydroTable": "hydro.table", "load_table": "hydro.table",
     "STATUS_OK": "solve", "STATUS_SOLVER_FAILED": "solve", "STATUS_NON_FINITE": "solve",
     "STATUS_MAX_STEPS": "solve", "STATUS_INACCURATE": "solve", "STATUS_TEXT": "solve",
     "STATUS_OUTSIDE_MODEL": "solve",
-    "NOT_COMPUTED": "cube",
+    "NOT_COMPUTED": "study.cube",
     "tune": "tuner", "TuneResult": "tuner",
     "summary": "report", "Summary": "report",
     "mission": "budget", "Mission": "budget",

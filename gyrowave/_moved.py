@@ -15,7 +15,12 @@ import sys
 import warnings
 
 # old dotted path -> new dotted path
-MOVED: dict[str, str] = {}
+MOVED: dict[str, str] = {
+    "gyrowave.grid": "gyrowave.study.grid",
+    "gyrowave.sweeper": "gyrowave.study.sweeper",
+    "gyrowave.cube": "gyrowave.study.cube",
+    "gyrowave.run": "gyrowave.study.run",
+}
 
 
 class _Finder(importlib.abc.MetaPathFinder, importlib.abc.Loader):

@@ -4,8 +4,8 @@
     gyrowave.open_cube(path) -> Dataset       (dimensions: the swept config keys)
     gyrowave.open_run(path) -> Dataset        (dimension: t [s])
 
-They are thin: the grid is validated by :func:`gyrowave.grid.sweep_spec`, the cells are
-computed by :func:`gyrowave.sweeper.run_sweep` (the engine of ``gyrowave sweep``), so a
+They are thin: the grid is validated by :func:`gyrowave.study.grid.sweep_spec`, the cells are
+computed by :func:`gyrowave.study.sweeper.run_sweep` (the engine of ``gyrowave sweep``), so a
 Dataset from :func:`sweep` holds exactly what the cube file of the same sweep holds.
 
 A missing, corrupt or wrong kind of file raises :class:`InputFileError` (a ``ConfigError``)
@@ -39,7 +39,7 @@ class InputFileError(ConfigError):
 def file_kind(path: str | Path) -> str:
     """'cube', 'run', 'tune' (a tune record) or 'hdf5' (another HDF5 file); raises
     :class:`InputFileError` for a missing file or one that is not HDF5."""
-    from .cube import open_h5
+    from .study.cube import open_h5
 
     p = Path(path)
     if not p.exists():
@@ -81,7 +81,7 @@ def open_cube(path: str | Path, *, lazy: bool = False):
     it, or use it as a context manager). While a sweep writes the cube, it holds the
     cells committed so far (the others read as not computed: status -1, NaN).
     """
-    from .cube import open_dataset
+    from .study.cube import open_dataset
 
     p = _expect(path, "cube")
     try:  # while a sweep writes it: the cells committed so far
@@ -100,7 +100,7 @@ def open_run(path: str | Path):
     import h5py
     import xarray as xr
 
-    from .run import SERIES
+    from .study.run import SERIES
 
     p = _expect(path, "run")
     try:
@@ -145,7 +145,7 @@ def config_of(config, pairs) -> Config:
 
 
 def _config_and_section(config, overrides) -> tuple[Config, dict[str, Any]]:
-    from .grid import _set_nested
+    from .study.grid import _set_nested
 
     pairs = override_pairs(overrides)
     section: dict[str, Any] = {}
@@ -177,10 +177,10 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
     overrides : ``{"simulation.duration": 60.0}`` or ``["simulation.duration=60"]``.
     settings : ``chunk_size``, ``memory_mb``, ``series_every`` (as in ``[sweep]``) and
         ``resume``, ``overwrite``, ``executor``, ``scheduler``, ``workers``, ``progress``,
-        ``table`` (as :func:`gyrowave.sweeper.run_sweep`).
+        ``table`` (as :func:`gyrowave.study.sweeper.run_sweep`).
 
     dry_run : True: compute nothing into a cube; return the dict of
-        :func:`gyrowave.sweeper.estimate_sweep` (cells, chunks, memory, cube size and an
+        :func:`gyrowave.study.sweeper.estimate_sweep` (cells, chunks, memory, cube size and an
         estimated wall time from one timed chunk, ``lines`` the report of ``gyrowave
         sweep --dry-run``).
 
@@ -189,9 +189,9 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
     xarray.Dataset over the axes, loaded in memory, with the run summary in
     ``attrs["summary_line"]``. Raises :class:`ConfigError` on bad input.
     """
-    from . import sweeper as engine
     from .compile_cache import enable_compile_cache
-    from .grid import refuse_axis_overrides, sweep_spec
+    from .study import sweeper as engine
+    from .study.grid import refuse_axis_overrides, sweep_spec
 
     enable_compile_cache()  # as the CLI (gyrowave.compile_cache)
     dry_run = bool(settings.pop("dry_run", False))

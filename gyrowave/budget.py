@@ -188,9 +188,9 @@ def _cell_power(path: Path) -> tuple[float, Config, dict[str, Any]]:
     """The best cell of status OK of a cube: (mean power [W], its config, where)."""
     import numpy as np
 
-    from . import cube
     from .config import config_from_toml
     from .solve import STATUS_OK
+    from .study import cube
 
     c = cube.read(path)
     power = np.where(c["data"]["status"] == STATUS_OK, c["data"]["mean_power"], np.nan)
@@ -228,8 +228,8 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
 
     kind = file_kind(path)
     if kind == "run":
-        from .cube import open_h5
         from .solve import STATUS_OK
+        from .study.cube import open_h5
 
         with open_h5(path) as f:
             a = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
@@ -331,7 +331,7 @@ def mission(config: Config | str | Path | None = None, overrides=None,
         src = dict(kind="given", description=f"mission.harvested_power = {p:g} W (given); "
                    f"flywheel from {where}")
     else:
-        from .run import simulate
+        from .study.run import simulate
 
         if on_simulate is not None:
             on_simulate()

@@ -66,7 +66,7 @@ def _check_output(out: str, overwrite: bool, flag: str = "--out",
 
 
 def _cmd_simulate(args) -> int:
-    from .run import simulate
+    from .study.run import simulate
 
     doc = read_toml(args.config) if args.config is not None else None
     cfg = load_config(args.config, args.overrides, doc=doc)
@@ -89,8 +89,8 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .grid import load_sweep
-    from .sweeper import SweepInterrupted, run_sweep, summary_line
+    from .study.grid import load_sweep
+    from .study.sweeper import SweepInterrupted, run_sweep, summary_line
 
     cfg, spec = load_sweep(args.config, args.overrides)
     if args.scheduler and args.workers:
@@ -102,7 +102,7 @@ def _cmd_sweep(args) -> int:
         raise ConfigError(f"--workers {args.workers}: expected an integer >= 1")
     enable_compile_cache()
     if args.dry_run:  # the cost, measured on this machine; nothing written
-        from .sweeper import estimate_lines, estimate_sweep
+        from .study.sweeper import estimate_lines, estimate_sweep
 
         startup_s = time.perf_counter() - _T0  # imports and reading the config so far
         est = estimate_sweep(cfg, spec, args.out, resume=args.resume, workers=args.workers,

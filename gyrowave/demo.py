@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import ConfigError, load_config
-from .grid import sweep_spec
+from .study.grid import sweep_spec
 
 # cells per compiled call of every demo sweep: the grid and the published plane (250 cells)
 # then share one compiled program
@@ -63,7 +63,7 @@ def _phase(progress, i: int) -> None:
 
 
 def _sweep(cfg, spec, path: Path, progress):
-    from .sweeper import run_sweep
+    from .study.sweeper import run_sweep
 
     try:
         return run_sweep(cfg, spec, path, resume=path.exists(), progress=progress)
@@ -133,8 +133,8 @@ def run_demo(out: Path, progress: bool | None = None) -> int:
 def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
     from . import plots
     from .api import open_cube
-    from .run import simulate
-    from .sweeper import summary_line
+    from .study.run import simulate
+    from .study.sweeper import summary_line
 
     cfg = load_config()
     readings = {c: cfg.replace(**{"simulation.coupling": c}) for c in READINGS}

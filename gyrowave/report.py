@@ -1,6 +1,6 @@
 """``gyrowave summary FILE.h5`` and ``gyrowave.summary(...)``: a table, with units, of any
 result: a run file, a sweep cube or a tune record (or the objects behind them:
-:class:`~gyrowave.run.RunResult`, the Dataset of :func:`gyrowave.sweep`,
+:class:`~gyrowave.study.run.RunResult`, the Dataset of :func:`gyrowave.sweep`,
 :class:`~gyrowave.tuner.TuneResult`).
 
     run file     one row: the cell (ω, B_g, spin, coupling), every metric, the share of the
@@ -153,7 +153,7 @@ def _text(v) -> str:
 def _status_texts(attrs: Mapping) -> dict[int, str]:
     raw = attrs.get("status_codes")
     if raw is None:
-        from .cube import STATUS_CODES
+        from .study.cube import STATUS_CODES
 
         return dict(STATUS_CODES)
     return {int(k): v for k, v in json.loads(_text(raw)).items()}
@@ -166,7 +166,7 @@ def _read_h5(path: Path) -> tuple[dict, dict]:
     """(datasets as {name: (array, attrs)}, file attributes) of a result file."""
     import h5py
 
-    from .cube import open_h5
+    from .study.cube import open_h5
 
     data = {}
     # open_h5: also a cube that a sweep is writing (SWMR read). Status first: a sweep
@@ -426,7 +426,7 @@ def build(source, per: str | None = None, *, per_flag: str = "per =") -> Summary
 
 
 def _from_object(obj):
-    from .run import RunResult
+    from .study.run import RunResult
     from .tuner import TuneResult
 
     if isinstance(obj, RunResult):

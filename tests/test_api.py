@@ -126,7 +126,8 @@ def test_public_surface_is_lazy_and_complete():
     code = ("import sys, gyrowave; assert 'jax' not in sys.modules; "
             "names = [n for n in gyrowave.__all__ if n != '__version__']; "
             "[getattr(gyrowave, n) for n in names]; "
-            "import gyrowave.api, gyrowave.sweeper; assert gyrowave.sweep is gyrowave.api.sweep; "
+            "import gyrowave.api, gyrowave.study.sweeper; "
+            "assert gyrowave.sweep is gyrowave.api.sweep; "
             "assert gyrowave.STATUS_OK == 0 and gyrowave.NOT_COMPUTED == -1; print('ok')")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.stdout.strip() == "ok", out.stderr

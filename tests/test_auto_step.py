@@ -16,7 +16,7 @@ from conftest import SHORT_RUN
 
 from gyrowave.config import ConfigError, load_config
 from gyrowave.edge import MAX_AUTO_SUBSTEPS, prepare
-from gyrowave.run import simulate
+from gyrowave.study.run import simulate
 
 
 def _picked(note: str) -> int:

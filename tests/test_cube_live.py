@@ -20,12 +20,12 @@ import numpy as np
 import pytest
 
 import gyrowave
-from gyrowave import cube
 from gyrowave.cli import main
 from gyrowave.config import ConfigError
-from gyrowave.cube import CHUNK_DONE, IN_USE, NOT_COMPUTED
-from gyrowave.grid import load_sweep
-from gyrowave.sweeper import run_sweep, summarize
+from gyrowave.study import cube
+from gyrowave.study.cube import CHUNK_DONE, IN_USE, NOT_COMPUTED
+from gyrowave.study.grid import load_sweep
+from gyrowave.study.sweeper import run_sweep, summarize
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]
@@ -44,10 +44,10 @@ def _writer_script(tmp_path: Path) -> Path:
     p.write_text(textwrap.dedent("""
         import sys
         import numpy as np
-        from gyrowave import cube
-        from gyrowave.grid import load_sweep
+        from gyrowave.study import cube
+        from gyrowave.study.grid import load_sweep
         from gyrowave.solve import METRICS
-        from gyrowave.sweeper import plan_sweep
+        from gyrowave.study.sweeper import plan_sweep
 
         config, out, *sets = sys.argv[1:]
         cfg, spec = load_sweep(config, sets)
@@ -207,7 +207,7 @@ def test_the_final_attributes_are_written_while_a_reader_holds_the_cube(
     """The run's timings are written at its end while a reader (say a lazy Dataset in a
     notebook) holds the file open: in SWMR mode (HDF5 >= 2.0), or by reopening without
     HDF5's file lock (earlier HDF5): either way the writer does not fail."""
-    from gyrowave.sweeper import plan_sweep
+    from gyrowave.study.sweeper import plan_sweep
 
     cfg, spec = load_sweep(config_file, SHORT)
     plan = plan_sweep(cfg, spec)
@@ -215,7 +215,7 @@ def test_the_final_attributes_are_written_while_a_reader_holds_the_cube(
     cube.create(out, cfg, spec, plan.settings, plan.n_chunks, "default", None,
                 plan.provenance())
     monkeypatch.setattr(cube, "SWMR_ATTRS", swmr_attrs)
-    code = (f"from gyrowave import cube\nf = cube.open_h5({str(out)!r})\n"
+    code = (f"from gyrowave.study import cube\nf = cube.open_h5({str(out)!r})\n"
             "print(f.swmr_mode, flush=True)\ninput()\nprint(f['status'].shape, flush=True)")
     with cube.CubeWriter(out, spec) as w:
         assert w.swmr

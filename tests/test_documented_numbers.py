@@ -359,8 +359,8 @@ def _paper_grid(tmp_path_factory, name, **overrides):
     import h5py
 
     from gyrowave.demo import PAPER_GRID
-    from gyrowave.grid import sweep_spec
-    from gyrowave.sweeper import run_sweep
+    from gyrowave.study.grid import sweep_spec
+    from gyrowave.study.sweeper import run_sweep
 
     if name not in _RUNS:
         cfg = CFG.replace(**overrides) if overrides else CFG
@@ -921,8 +921,8 @@ def test_theory_roll_inertia_headline():
 def test_theory_roll_inertia_plane(tmp_path_factory):
     """Section 3.5's sensitivity table: the paper grid's 40 000 rpm plane with roll free at
     each inertia (1 000 cells each, ~2 min each on 2 cores; 0.62 kg m^2 from the full grid)."""
-    from gyrowave.grid import sweep_spec
-    from gyrowave.sweeper import run_sweep
+    from gyrowave.study.grid import sweep_spec
+    from gyrowave.study.sweeper import run_sweep
 
     _, one = _paper_grid(tmp_path_factory, "1dof")
     one40 = one["mean_power"][..., -1]
@@ -1056,8 +1056,8 @@ PLANE_PUBLISHED_ABOVE_LIMIT = (29, 30)  # inside the model, all
 def test_theory_readings_outside_the_model_on_the_40000_rpm_plane(tmp_path_factory):
     """Section 3.6: the 40 000 rpm plane of the paper grid in the literal and published
     readings (1 000 cells each, ~1 and ~3 min on 2 cores)."""
-    from gyrowave.grid import sweep_spec
-    from gyrowave.sweeper import run_sweep
+    from gyrowave.study.grid import sweep_spec
+    from gyrowave.study.sweeper import run_sweep
 
     plane = {"wave.omega": {"start": 0.88, "stop": 5.7, "num": 50},
              "pto.damping": {"start": 0.1, "stop": 10.0, "num": 20, "spacing": "log"}}

@@ -20,11 +20,11 @@ from gyrowave.batch import broadcast_params
 from gyrowave.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, main
 from gyrowave.config import ConfigError, load_config
 from gyrowave.expint import DEFAULT_STEP, MAX_PHASE_PER_STEP
-from gyrowave.grid import load_sweep
 from gyrowave.model import system_params
-from gyrowave.run import RunResult, precession_note
 from gyrowave.solve import STATUS_OUTSIDE_MODEL, SolverSettings
-from gyrowave.sweeper import plan_sweep
+from gyrowave.study.grid import load_sweep
+from gyrowave.study.run import RunResult, precession_note
+from gyrowave.study.sweeper import plan_sweep
 
 # Short runs: every simulate below shares this compiled shape (80 output steps).
 SHORT = {"simulation.duration": 4.0, "simulation.average_from": 2.0, "simulation.ramp": 1.0}
@@ -308,12 +308,12 @@ def test_simulate_says_it_ignores_the_sweep_axes(tmp_path, capsys):
 
 def test_a_bug_is_not_reported_as_bad_input(tmp_path, capsys, monkeypatch):
     """Only ConfigError and file-system errors are the user's; anything else is ours."""
-    import gyrowave.run
+    import gyrowave.study.run
 
     def broken(*args, **kwargs):
         raise ValueError("an internal inconsistency")
 
-    monkeypatch.setattr(gyrowave.run, "simulate", broken)
+    monkeypatch.setattr(gyrowave.study.run, "simulate", broken)
     rc = main(["simulate", "--out", str(tmp_path / "r.h5")])
     err = capsys.readouterr().err
     assert rc == EXIT_INTERNAL != EXIT_BAD_INPUT
@@ -323,7 +323,7 @@ def test_a_bug_is_not_reported_as_bad_input(tmp_path, capsys, monkeypatch):
     def no_permission(*args, **kwargs):
         raise PermissionError(13, "Permission denied", str(tmp_path / "r.h5"))
 
-    monkeypatch.setattr(gyrowave.run, "simulate", no_permission)
+    monkeypatch.setattr(gyrowave.study.run, "simulate", no_permission)
     rc = main(["simulate", "--out", str(tmp_path / "r.h5")])
     err = capsys.readouterr().err
     assert rc == EXIT_BAD_INPUT and err.count("\n") == 1

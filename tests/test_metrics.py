@@ -19,7 +19,6 @@ from gyrowave.batch import broadcast_params, solve_batch
 from gyrowave.config import load_config
 from gyrowave.model import resolve, system_params
 from gyrowave.reference import reference_solve
-from gyrowave.run import RunResult
 from gyrowave.solve import (
     METRIC_UNITS,
     METRICS,
@@ -28,7 +27,8 @@ from gyrowave.solve import (
     SolverSettings,
     not_settled,
 )
-from gyrowave.sweeper import summary_line
+from gyrowave.study.run import RunResult
+from gyrowave.study.sweeper import summary_line
 
 # the headline case, the low-frequency cell whose pitch mode has not decayed by 100 s, and
 # the cell whose window gains energy

@@ -10,8 +10,8 @@ import pytest
 import gyrowave
 from gyrowave.cli import main
 from gyrowave.config import ConfigError, config_from_toml
-from gyrowave.run import RunResult
 from gyrowave.solve import METRIC_UNITS, METRICS
+from gyrowave.study.run import RunResult
 
 HEADLINE = ["wave.omega=4.76", "pto.damping=0.3", "flywheel.spin_rpm=30000"]
 HEADLINE_DICT = {"wave.omega": 4.76, "pto.damping": 0.3, "flywheel.spin_rpm": 30000.0}
@@ -44,7 +44,7 @@ def test_run_file_schema(run_file):
         assert (cfg.wave.omega, cfg.pto.damping, cfg.flywheel.spin_rpm) == (4.76, 0.3, 30000.0)
 
 
-# Every attribute the README (Results) and gyrowave.run's docstring document for a run file.
+# Every attribute the README (Results) and gyrowave.study.run's docstring document for a run file.
 DOCUMENTED_ATTRS = {
     *METRICS, "status", "status_text", "num_steps", "config", "gyrowave_version",
     "hydro_source", "created", "precession_note",

@@ -12,12 +12,12 @@ import pytest
 import xarray as xr
 
 import gyrowave
-from gyrowave import cube
 from gyrowave.config import ConfigError
-from gyrowave.cube import CHUNK_DONE, NOT_COMPUTED
-from gyrowave.grid import load_sweep
 from gyrowave.solve import METRICS, STATUS_MAX_STEPS, STATUS_NON_FINITE, STATUS_OK
-from gyrowave.sweeper import plan_sweep, run_sweep
+from gyrowave.study import cube
+from gyrowave.study.cube import CHUNK_DONE, NOT_COMPUTED
+from gyrowave.study.grid import load_sweep
+from gyrowave.study.sweeper import plan_sweep, run_sweep
 
 # Short trajectories keep the suite fast; every test below shares this one compiled shape.
 SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]
@@ -299,7 +299,7 @@ def test_a_sweep_compiles_once_not_per_chunk(reference_cube, config_file, tmp_pa
 def test_cell_writes_land_where_numpy_puts_them(tmp_path, kind):
     """The writer turns runs of neighbouring cells into hyperslabs and scattered cells into a
     point selection; both must put every value at its cell (checked against numpy)."""
-    from gyrowave.cube import _write_cells
+    from gyrowave.study.cube import _write_cells
 
     shape = (4, 5, 7)
     rng = np.random.default_rng(3)

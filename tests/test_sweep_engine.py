@@ -20,15 +20,15 @@ import pytest
 import xarray as xr
 
 import gyrowave
-from gyrowave import cube
-from gyrowave import sweeper as sweep
 from gyrowave.cli import main
 from gyrowave.config import ConfigError, config_from_toml, load_config
-from gyrowave.cube import CHUNK_DONE, NOT_COMPUTED
-from gyrowave.grid import MAX_CELLS, load_sweep, sweep_spec
 from gyrowave.hydro.table import default_table, write_csv
 from gyrowave.solve import METRICS, STATUS_OK
-from gyrowave.sweeper import plan_sweep, run_sweep, summarize, summary_line
+from gyrowave.study import cube
+from gyrowave.study import sweeper as sweep
+from gyrowave.study.cube import CHUNK_DONE, NOT_COMPUTED
+from gyrowave.study.grid import MAX_CELLS, load_sweep, sweep_spec
+from gyrowave.study.sweeper import plan_sweep, run_sweep, summarize, summary_line
 
 SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]
 CONFIG = """

@@ -449,8 +449,8 @@ def test_shipped_table_convergence_provenance_is_self_consistent(table):
 def test_table_digest_names_the_interpolation(table, monkeypatch):
     """A cube's ``hydro_sha256`` covers how the table is interpolated, not only its
     columns: a cube computed with another interpolant is not taken for this one's."""
-    from gyrowave import sweeper
     from gyrowave.hydro import table as tb
+    from gyrowave.study import sweeper
 
     before = sweeper.table_digest(table)
     monkeypatch.setattr(tb, "INTERPOLATION", "linear")

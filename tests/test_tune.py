@@ -75,7 +75,7 @@ def linear_free(table):
     """The unlimited mean-power tuner on the linear case at omega 4.76 rad/s, K 0.5 N m from
     far away, shared by the linear-theory, rms and limit tests: (result, spin [rpm], B_g
     [N m s], limit [W], the start config, gyrowave simulate's summary at the result)."""
-    from gyrowave.run import simulate
+    from gyrowave.study.run import simulate
 
     start, rpm, bg, bound = _linear_start(4.76, 0.5, table)
     result = tune(start, tune=LINEAR_BOUNDS, settings={"iterations": 60})
@@ -178,7 +178,7 @@ def _tune_linear_cli(tmp_path, table, *options):
 
 def _rerun(attrs):
     """gyrowave simulate by the record's documented ``rerun`` command."""
-    from gyrowave.run import simulate
+    from gyrowave.study.run import simulate
 
     rerun = attrs["rerun"].split()
     assert rerun[:2] == ["gyrowave", "simulate"]
@@ -245,7 +245,7 @@ def test_rms_and_mean_optima_part_when_nonlinear(table):
     P is no longer a pure sin^2 and rms / mean leaves sqrt(3/2): the two optima part (B_g by
     about 3 %). Each tuner must then find more of its own objective than the other's
     optimum gives, as gyrowave simulate measures both points."""
-    from gyrowave.run import simulate
+    from gyrowave.study.run import simulate
 
     cfg = load_config(overrides=[*LINEAR, "wave.omega=4.76", "pto.restoring_coefficient=0.5",
                                  "wave.amplitude=0.01"])
@@ -400,8 +400,8 @@ CUBE_BOUNDS = {"pto.damping": (0.1, 10.0), "flywheel.spin_rpm": (5000.0, 35000.0
 @pytest.fixture(scope="module")
 def small_cube(tmp_path_factory):
     """The paper's regime (0.1 m waves, sine law), 2 x 5 x 4 cells of 60 s."""
-    from gyrowave.grid import load_sweep
-    from gyrowave.sweeper import run_sweep
+    from gyrowave.study.grid import load_sweep
+    from gyrowave.study.sweeper import run_sweep
 
     d = tmp_path_factory.mktemp("cube")
     (d / "c.toml").write_text(CUBE_TOML)
@@ -413,9 +413,9 @@ def small_cube(tmp_path_factory):
 def test_from_cube_refuses_contradictions(tmp_path):
     """A CONFIG or --set that contradicts the cube is refused naming the key; agreeing
     values and a value of a cube axis (a slice) pass the check."""
-    from gyrowave import cube
-    from gyrowave.grid import load_sweep
     from gyrowave.solve import SolverSettings
+    from gyrowave.study import cube
+    from gyrowave.study.grid import load_sweep
 
     (tmp_path / "c.toml").write_text(CUBE_TOML)
     cfg, spec = load_sweep(tmp_path / "c.toml")
@@ -440,8 +440,8 @@ def test_from_cube_refuses_contradictions(tmp_path):
 
 @pytest.mark.slow
 def test_from_cube_beats_best_cell_confirmed_by_simulate(small_cube):
-    from gyrowave import cube
-    from gyrowave.run import simulate
+    from gyrowave.study import cube
+    from gyrowave.study.run import simulate
 
     path, toml = small_cube
     c = cube.read(path)
@@ -481,7 +481,7 @@ def test_limits_binding_and_not(linear_free):
     """A binding peak_power limit is met at the result as gyrowave simulate measures it
     (to 1 %) with less power than the unlimited optimum; limits that do not bind, a `<=`
     and a `>=` one, leave the result where the unlimited tuner puts it."""
-    from gyrowave.run import simulate
+    from gyrowave.study.run import simulate
 
     free, _, _, _, cfg, unlimited = linear_free
     limit = 0.6 * unlimited["peak_power"]
@@ -514,7 +514,7 @@ def test_lower_limit_binds(linear_free):
     inertia (the matching spin, 4 x 13 100 rpm, lies beyond the 40 000 rpm bound) and three
     times the wave, where both optima sit on the spin bound. A start stopped at a bound once
     sat out the multipliers' later rounds and ended 19 % of X past the stop."""
-    from gyrowave.run import simulate
+    from gyrowave.study.run import simulate
 
     free, _, _, _, cfg, unlimited = linear_free
     x = 0.6 * (math.pi / 2 - unlimited["precession_min"])
@@ -574,7 +574,7 @@ def test_roughness_check_fires_on_a_rough_case():
 def test_adaptive_solver_gradient_forward_mode():
     """tsit5 through diffrax.ForwardMode: the tuner's gradient agrees with a central
     difference of gyrowave.simulate (an independent path: the plain batched solve)."""
-    from gyrowave.run import simulate
+    from gyrowave.study.run import simulate
 
     sets = ["simulation.duration=10", "simulation.average_from=5", "simulation.ramp=2",
             "simulation.solver='tsit5'", "simulation.rtol=1e-10", "simulation.atol=1e-12",
@@ -593,8 +593,8 @@ def test_adaptive_solver_gradient_forward_mode():
 
 def _cube_arrays(path, *keys):
     """cube datasets with failed cells (status not ok) as NaN, as numpy arrays."""
-    from gyrowave import cube
     from gyrowave.solve import STATUS_OK
+    from gyrowave.study import cube
 
     c = cube.read(path)
     ok = c["data"]["status"] == STATUS_OK
@@ -612,7 +612,7 @@ def test_limit_never_worse_than_the_best_feasible_cell(cube3):
     from conftest import TUNE_BOUNDS
 
     from gyrowave.plots.tuning import schedule
-    from gyrowave.run import simulate
+    from gyrowave.study.run import simulate
     from gyrowave.tuner import BOUND_MARGIN
 
     c, (mean, peak) = _cube_arrays(cube3, "mean_power", "peak_power")
@@ -700,7 +700,7 @@ def test_schedule_over_stated_periods(tmp_path):
     from conftest import SHORT_RUN, TUNE_BOUNDS
 
     import gyrowave
-    from gyrowave.run import simulate
+    from gyrowave.study.run import simulate
     from gyrowave.tuner_record import read
 
     path = tmp_path / "periods.h5"
@@ -747,7 +747,7 @@ def test_limit_result_near_a_bound_is_on_it_and_its_reason_is_its_own(tmp_path, 
     point seen says so (and what the final iterate was), "bound" only where a key is."""
     import gyrowave
     from gyrowave.report import summary
-    from gyrowave.run import simulate
+    from gyrowave.study.run import simulate
     from gyrowave.tuner import BOUND_MARGIN
 
     path = tmp_path / "cube.h5"

@@ -83,7 +83,7 @@ def test_sweep_cube_marks_and_keeps_cells_outside(cube_path):
         assert codes[str(STATUS_OUTSIDE_MODEL)] == "outside the model"
         assert codes["-1"] == "not computed"
     # the summary: counted apart from failures; the best cell is a result
-    from gyrowave.sweeper import summarize, summary_line
+    from gyrowave.study.sweeper import summarize, summary_line
 
     s = summarize(cube_path)
     assert s["outside_model"] == 2 and s["failed"] == {} and s["ok"] == 4

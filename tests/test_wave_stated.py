@@ -182,7 +182,7 @@ def test_stated_keys_as_sweep_axes(stated_cube, runs):
 
 
 def test_stated_axis_refusals(stated_cube, tmp_path):
-    from gyrowave.grid import load_sweep
+    from gyrowave.study.grid import load_sweep
 
     with pytest.raises(ConfigError, match='sweep axes "wave.period" and "wave.omega" are both '
                                           'given; sweep one of them'):

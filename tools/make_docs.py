@@ -4,7 +4,7 @@
     python tools/make_docs.py --check    # exit 1 if the page differs from the schema
 
 The schema is the dataclasses of :mod:`gyrowave.config` (each field's metadata: unit,
-meaning, accepted range or choices) and the ``[sweep]`` keys of :mod:`gyrowave.grid`;
+meaning, accepted range or choices) and the ``[sweep]`` keys of :mod:`gyrowave.study.grid`;
 tests/test_docs.py fails when the committed page drifts from it.
 """
 
@@ -31,7 +31,7 @@ def _fmt(v) -> str:
 def config_reference() -> str:
     """The Markdown text of docs/config-reference.md."""
     from gyrowave.config import SECTIONS, _range_text, _type_of
-    from gyrowave.grid import DEFAULT_CHUNK_SIZE, DEFAULT_MEMORY_MB
+    from gyrowave.study.grid import DEFAULT_CHUNK_SIZE, DEFAULT_MEMORY_MB
 
     lines = [
         "# Configuration reference",

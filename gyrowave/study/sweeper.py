@@ -51,15 +51,14 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, cube
-from .batch import broadcast_params, padded_lanes, precompile, solve_batch
-from .config import Config, ConfigError
-from .edge import check_cells, check_wave, choose_step
-from .grid import SweepSpec
-from .hydro.table import COLUMNS, HydroTable, load_table
-from .model import SystemParams, system_params
-from .progress import Progress
-from .solve import (
+from .. import __version__
+from ..batch import broadcast_params, padded_lanes, precompile, solve_batch
+from ..config import Config, ConfigError
+from ..edge import check_cells, check_wave, choose_step
+from ..hydro.table import COLUMNS, HydroTable, load_table
+from ..model import SystemParams, system_params
+from ..progress import Progress
+from ..solve import (
     METRICS,
     STATUS_OK,
     STATUS_OUTSIDE_MODEL,
@@ -68,6 +67,8 @@ from .solve import (
     SolverSettings,
     not_settled,
 )
+from . import cube
+from .grid import SweepSpec
 
 # sweep.chunk_size = 0: exprk4's per-step cost falls with the lanes of a call (258 ns at 128,
 # 170 at 1 024, one call); an adaptive solver's lanes wait for the slowest one of their
@@ -99,7 +100,7 @@ def available_cpus() -> int:
 def table_digest(table: HydroTable) -> str:
     """SHA-256 of the table's content (its five float64 columns) and of how it is
     interpolated (:data:`gyrowave.hydro.table.INTERPOLATION`), not of its path."""
-    from .hydro.table import INTERPOLATION
+    from ..hydro.table import INTERPOLATION
 
     h = hashlib.sha256()
     h.update(INTERPOLATION.encode())
@@ -566,7 +567,7 @@ def summarize(path: str | Path, wall: float | None = None, computed: int | None 
                                    power_bound=float(f["power_bound"][best[1]]),
                                    at={k: float(f[k][i]) for k, i in zip(keys, best[1])})
             # the best cell's wave as stated (H = 0.3 m), the axes' keys left out
-            from .config import config_from_toml, wave_text
+            from ..config import config_from_toml, wave_text
 
             at_best = config_from_toml(f.attrs["config"]).replace(**summary["best"]["at"])
             summary["best"]["wave"] = wave_text(at_best.wave, tuple(keys))
@@ -638,12 +639,12 @@ def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, 
     this process has it), ``round_s`` (one round: ``threads`` chunks of real cells from the
     middle of the processing order computed at once, one a thread, as the sweep runs them,
     timed after compiling), ``calibration_chunks``, ``commit_s`` (committing one such chunk,
-    timed in memory: :func:`gyrowave.cube.commit_seconds`), ``wall_s`` (the estimate:
+    timed in memory: :func:`gyrowave.study.cube.commit_seconds`), ``wall_s`` (the estimate:
     ``planning_s`` (planning the grid, measured now, with JAX's import if it came first) +
     ``compile_s`` + ceil(``todo_chunks`` / ``threads``) x ``round_s`` + ``todo_chunks`` x
     ``commit_s``, the commits counted as if they did not overlap the computing) [s].
     """
-    from .model import N_STATE
+    from ..model import N_STATE
 
     if resume and out is None:
         raise ConfigError("--dry-run --resume: needs --out CUBE.h5 (the cube to complete, "

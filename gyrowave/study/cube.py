@@ -74,10 +74,10 @@ import h5py
 import numpy as np
 import tomli_w
 
-from . import __version__
-from .config import STATED, Config, ConfigError, config_from_toml, key_info
+from .. import __version__
+from ..config import STATED, Config, ConfigError, config_from_toml, key_info
+from ..solve import METRIC_UNITS, METRICS, STATUS_TEXT, SolverSettings
 from .grid import SweepSpec, partner
-from .solve import METRIC_UNITS, METRICS, STATUS_TEXT, SolverSettings
 
 NOT_COMPUTED = -1
 STATUS_CODES = {NOT_COMPUTED: "not computed", **STATUS_TEXT}
@@ -374,7 +374,8 @@ def create(path: str | Path, cfg: Config, spec: SweepSpec, settings: SolverSetti
            provenance: dict | None = None) -> None:
     """Write an empty cube (NaN / not computed everywhere; no memory over the grid).
 
-    ``provenance``: the :data:`PROVENANCE` attributes (from :func:`gyrowave.sweeper.plan_sweep`).
+    ``provenance``: the :data:`PROVENANCE` attributes (from
+    :func:`gyrowave.study.plan.plan_sweep`).
     Raises :class:`OSError` with one line naming the path and the reason if the file cannot
     be created, or if the disk cannot hold the finished cube.
     """
@@ -454,7 +455,7 @@ def not_compared_keys(spec: SweepSpec) -> set[str]:
     ``hydro_sha256``), every key whose config metadata is ``informational`` (it does not
     enter the results) and the stated ``wave.height`` and ``wave.period`` (the resolved
     ``wave.amplitude`` and ``wave.omega`` they set are compared)."""
-    from .config import all_keys
+    from ..config import all_keys
 
     skip = set(spec.keys) | {p for p in map(partner, spec.keys) if p} | {"hydro.source"}
     skip |= {k for k in all_keys() if key_info(k).get("informational")}

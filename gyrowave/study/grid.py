@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import (
+from ..config import (
     RESOLVED,
     STATED,
     Config,
@@ -45,10 +45,10 @@ from .config import (
     parse_set,
     read_toml,
 )
-from .model import CONFIG_FIELDS
+from ..model import CONFIG_FIELDS
 
 SWEEP_KEYS = {"axes", "chunk_size", "memory_mb", "series_every"}
-DEFAULT_CHUNK_SIZE = 0  # automatic: see gyrowave.sweeper.AUTO_CHUNK_SIZE
+DEFAULT_CHUNK_SIZE = 0  # automatic: see gyrowave.study.sweeper.AUTO_CHUNK_SIZE
 DEFAULT_MEMORY_MB = 1024
 # int64 cell indices with room to spare; a grid this large also cannot be stored (the cube
 # holds about 100 bytes a cell)

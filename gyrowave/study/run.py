@@ -1,6 +1,6 @@
 """Single runs: ``gyrowave.simulate(...)`` and the run file of ``gyrowave simulate``.
 
-(The module is ``gyrowave.run``; ``gyrowave.simulate`` is the function.)
+(The module is ``gyrowave.study.run``; ``gyrowave.simulate`` is the function.)
 
 A run file (HDF5) holds the time series ``t`` [s], ``pitch`` [rad], ``pitch_rate`` [rad/s],
 ``precession`` [rad], ``precession_rate`` [rad/s] and ``power`` [W] at every
@@ -22,12 +22,12 @@ import h5py
 import jax
 import numpy as np
 
-from . import __version__, edge
-from .batch import broadcast_params, solve_batch
-from .compile_cache import enable_compile_cache
-from .config import Config, ConfigError, config_from_toml, load_config, parse_overrides
-from .hydro.table import HydroTable
-from .solve import (
+from .. import __version__, edge
+from ..batch import broadcast_params, solve_batch
+from ..compile_cache import enable_compile_cache
+from ..config import Config, ConfigError, config_from_toml, load_config, parse_overrides
+from ..hydro.table import HydroTable
+from ..solve import (
     METRIC_UNITS,
     METRICS,
     STATUS_INACCURATE,
@@ -114,7 +114,7 @@ class RunResult:
         return f"<RunResult: {self.summary_line()}>"
 
     def _repr_html_(self) -> str:
-        from .report import run_summary
+        from ..report import run_summary
 
         return run_summary(self.attributes(), "RunResult")._repr_html_()
 
@@ -123,7 +123,7 @@ class RunResult:
         return int(self.summary["status"]) == STATUS_OK
 
     def summary_line(self) -> str:
-        from .config import wave_text  # the wave as stated: T and H beside omega
+        from ..config import wave_text  # the wave as stated: T and H beside omega
 
         s, c = self.summary, self.config
         head = (f"{wave_text(c.wave, fmt='g')}, B_g {c.pto.damping:g} N m s, "
