@@ -29,14 +29,6 @@ submodule of the same name.
 
 __version__ = "0.1.0"
 
-import os as _os  # noqa: E402
-
-# The API uses JAX's persistent compilation cache as the CLI does (gyrowave.compile_cache);
-# equinox's checks must then compile to NaN, not to host callbacks the cache will not
-# store. Before equinox's first import; never where the cache is off or the user chose.
-if _os.environ.get("GYROWAVE_CACHE_DIR", "").lower() != "off":
-    _os.environ.setdefault("EQX_ON_ERROR", "nan")
-
 from . import _moved  # noqa: E402
 
 _moved.install()  # old module paths (gyrowave.model, ...) import their new homes
@@ -66,6 +58,12 @@ __all__ = ["Config", "ConfigError", "load_config", "__version__", *_LAZY, *_SUBM
 def __getattr__(name):
     if name in _LAZY:
         import importlib
+
+        from .compile_cache import set_error_mode
+
+        # the API's entry: before its modules import equinox, which reads EQX_ON_ERROR
+        # once (gyrowave.compile_cache: NaN checks where the cache is on)
+        set_error_mode()
 
         return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
     if name in _SUBMODULES:

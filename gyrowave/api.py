@@ -21,54 +21,19 @@ from typing import Any
 
 import numpy as np
 
-from .config import Config, ConfigError, read_toml
+from .config import Config, ConfigError, assemble
 from .spelling import python_names
+from .study.files import (  # noqa: F401  (gyrowave.InputFileError; api.file_kind as before)
+    CUBE,
+    RUN,
+    TUNE,
+    InputFileError,
+    expect_kind,
+    file_kind,
+)
 
-CUBE = "a gyrowave sweep cube (HDF5 written by `gyrowave sweep` or gyrowave.sweep)"
-RUN = "a gyrowave run file (HDF5 written by `gyrowave simulate` or RunResult.to_hdf5)"
-TUNE = "a gyrowave tune record (HDF5 written by `gyrowave tune` or TuneResult.to_hdf5)"
 SPEC_KEYS = ("chunk_size", "memory_mb", "series_every")  # the [sweep] settings
 RUN_KEYS = ("resume", "overwrite", "executor", "scheduler", "workers", "progress", "table")
-
-
-class InputFileError(ConfigError):
-    """An input file is missing, unreadable, or not the kind of gyrowave file expected (bad
-    input like a bad config value: the CLI prints its one line and exits with status 2)."""
-
-
-def file_kind(path: str | Path) -> str:
-    """'cube', 'run', 'tune' (a tune record) or 'hdf5' (another HDF5 file); raises
-    :class:`InputFileError` for a missing file or one that is not HDF5."""
-    from .study.cube import open_h5
-
-    p = Path(path)
-    if not p.exists():
-        raise InputFileError(f"{p}: no such file")
-    try:
-        with open_h5(p) as f:  # also a cube a sweep is writing (its committed cells)
-            if "sweep" in f.attrs and "config" in f.attrs:
-                return "cube"
-            if "t" in f and "config" in f.attrs:
-                return "run"
-            if "tuned" in f.attrs and "config" in f.attrs:
-                return "tune"
-            return "hdf5"
-    except OSError:
-        raise InputFileError(f"{p}: not a readable HDF5 file (corrupt or another format)"
-                             ) from None
-
-
-def _expect(path: str | Path, kind: str) -> Path:
-    expected = {"cube": CUBE, "run": RUN, "tune": TUNE}[kind]
-    try:
-        found = file_kind(path)
-    except InputFileError as e:
-        raise InputFileError(f"{e}; expected {expected}") from None
-    if found != kind:
-        what = {"cube": "a sweep cube", "run": "a run file", "tune": "a tune record",
-                "hdf5": "an HDF5 file of another kind"}[found]
-        raise InputFileError(f"{path}: is {what}; expected {expected}")
-    return Path(path)
 
 
 def open_cube(path: str | Path, *, lazy: bool = False):
@@ -83,7 +48,7 @@ def open_cube(path: str | Path, *, lazy: bool = False):
     """
     from .study.cube import open_dataset
 
-    p = _expect(path, "cube")
+    p = expect_kind(path, "cube")
     try:  # while a sweep writes it: the cells committed so far
         return open_dataset(p, load=not lazy)
     except (OSError, ValueError) as e:
@@ -102,7 +67,7 @@ def open_run(path: str | Path):
 
     from .study.run import SERIES
 
-    p = _expect(path, "run")
+    p = expect_kind(path, "run")
     try:
         with h5py.File(p, "r") as f:
             series = {k: (f[k][()], dict(f[k].attrs)) for k in SERIES}
@@ -114,49 +79,6 @@ def open_run(path: str | Path):
             for k, (v, a) in series.items()}
     return xr.Dataset(data, coords={"t": ("t", t, {"units": t_attrs.get("units", "s")})},
                       attrs=attrs)
-
-
-def override_pairs(overrides) -> list[tuple[str, Any]]:
-    """``{"section.key": value}`` or ``["section.key=value", ...]`` as (key, value) pairs
-    (list items are parsed like ``--set``; mapping values are taken as they are)."""
-    from .config import parse_set
-
-    if overrides is None:
-        return []
-    if isinstance(overrides, Mapping):
-        return [(str(k), v) for k, v in overrides.items()]
-    if isinstance(overrides, str):
-        raise ConfigError(f"overrides = {overrides!r}: expected a mapping "
-                          "{'section.key': value} or a list of 'section.key=value'")
-    return [parse_set(o) for o in overrides]
-
-
-def config_of(config, pairs) -> Config:
-    """A Config from a Config, a TOML path or None, with the (key, value) ``pairs`` that are
-    not ``sweep.*`` applied and validated (raises ConfigError)."""
-    from .config import load_config
-
-    if config is not None and not isinstance(config, Config | str | Path):
-        raise ConfigError(f"config = {config!r}: expected a Config, a path to a TOML file "
-                          "or None")
-    base = config if isinstance(config, Config) else load_config(config)
-    plain = {k: v for k, v in pairs if not k.startswith("sweep.")}
-    return base.replace(**plain) if plain else base
-
-
-def _config_and_section(config, overrides) -> tuple[Config, dict[str, Any]]:
-    from .study.grid import _set_nested
-
-    pairs = override_pairs(overrides)
-    section: dict[str, Any] = {}
-    if isinstance(config, str | Path):
-        section = dict(read_toml(config).get("sweep", {}))
-        section["axes"] = dict(section.get("axes", {}))
-    cfg = config_of(config, pairs)
-    for k, v in pairs:
-        if k.startswith("sweep."):
-            _set_nested(section, k, v)
-    return cfg, section
 
 
 @python_names  # a Python caller's error names overwrite=, resume=, not the CLI's flags
@@ -207,7 +129,8 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
                           f"a config key goes in overrides= (overrides={example}); the "
                           f"keywords: config, axes, out, overrides and the settings "
                           f"{', '.join((*SPEC_KEYS, *RUN_KEYS, 'dry_run'))}")
-    cfg, section = _config_and_section(config, overrides)
+    inputs = assemble(config, overrides, ("sweep",))  # the file's [sweep] and sweep.* too
+    cfg, section = inputs.config, inputs.section("sweep")
     if axes is not None:
         if not isinstance(axes, Mapping):
             raise ConfigError(f"axes = {axes!r}: expected a mapping of config key to a list "
@@ -217,8 +140,7 @@ def sweep(config: Config | str | Path | None = None, axes: Mapping[str, Any] | N
         if k in settings:
             section[k] = settings.pop(k)
     spec = sweep_spec(section, cfg)
-    refuse_axis_overrides([k for k, _ in override_pairs(overrides) if not k.startswith("sweep.")],
-                          spec, python=True)
+    refuse_axis_overrides(list(inputs.config_overrides), spec, python=True)
     if dry_run:  # the cost, measured here, nothing written (gyrowave sweep --dry-run)
         est = engine.estimate_sweep(cfg, spec, out, resume=bool(settings.get("resume")),
                                     workers=settings.get("workers"),

@@ -174,16 +174,6 @@ class Mission:
         return "\n".join(lines)
 
 
-def _split_overrides(overrides) -> tuple[list | dict, dict[str, Any]]:
-    """(the config's overrides, the ``mission.*`` ones as ``{key: value}``)."""
-    from .api import override_pairs
-
-    pairs = override_pairs(overrides)
-    mission = {k: v for k, v in pairs if k.startswith("mission.")}
-    rest = {k: v for k, v in pairs if not k.startswith("mission.")}
-    return rest, mission
-
-
 def _cell_power(path: Path) -> tuple[float, Config, dict[str, Any]]:
     """The best cell of status OK of a cube: (mean power [W], its config, where)."""
     import numpy as np
@@ -223,8 +213,8 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
     import numpy as np
 
     from . import tuner_record
-    from .api import InputFileError, file_kind
     from .config import config_from_toml
+    from .study.files import InputFileError, file_kind
 
     kind = file_kind(path)
     if kind == "run":
@@ -307,14 +297,12 @@ def mission(config: Config | str | Path | None = None, overrides=None,
     command line enables JAX's compilation cache there). Raises :class:`ConfigError` on bad
     input.
     """
-    from .api import config_of
-    from .config import read_toml
+    from .config import assemble
 
-    rest, mission_over = _split_overrides(overrides)
-    section = None
-    if isinstance(config, str | Path):
-        section = read_toml(config).get("mission")
-    m = load_mission(section, mission_over)
+    # the case's config is built only where it is simulated or read (not with --from)
+    inputs = assemble(config, overrides, ("mission",), build=source is None)
+    rest = inputs.config_overrides
+    m = load_mission(inputs.tables["mission"], inputs.section_overrides["mission"])
     if m.harvested_power is not None and source is not None:
         raise ConfigError("mission.harvested_power and --from are both given: the power is "
                           "either given or read from the file; drop one")
@@ -323,7 +311,7 @@ def mission(config: Config | str | Path | None = None, overrides=None,
             raise ConfigError(f"--set {next(iter(rest))}: with --from the case is the file's "
                               "(its stored config); only mission.* keys can be set")
         return _from_file(m, Path(source))
-    cfg = config_of(config, list(rest.items()))
+    cfg = inputs.config
     where = "the defaults (Table I)" if config is None else (
         str(config) if not isinstance(config, Config) else "the Config given")
     if m.harvested_power is not None:

@@ -23,7 +23,6 @@ status 2 (no traceback). Anything else is a bug in gyrowave: it prints the trace
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 import traceback
@@ -31,14 +30,11 @@ from pathlib import Path
 
 _T0 = time.perf_counter()  # the command's start (--dry-run counts its start-up from here)
 
-# Equinox's runtime checks become NaN (a failed cell) instead of host callbacks, which JAX's
-# persistent compilation cache refuses to store. Must precede the first equinox import.
-os.environ.setdefault("EQX_ON_ERROR", "nan")
-
-from .compile_cache import enable_compile_cache  # noqa: E402  (also the API's)
+from .compile_cache import enable_compile_cache, set_error_mode  # noqa: E402  (after _T0)
 from .config import ConfigError, load_config, read_toml  # noqa: E402
 
-EXIT_FAILED = 1  # the command ran, but a result failed (simulate: status != 0)
+EXIT_OK = 0  # the command ran and its results are results
+EXIT_FAILED = 1  # the command ran, but a result failed (simulate: status not ok)
 EXIT_BAD_INPUT = 2  # ConfigError or a file-system error: one line, no traceback
 EXIT_INTERNAL = 70  # a bug in gyrowave (EX_SOFTWARE): traceback, please report
 
@@ -85,7 +81,7 @@ def _cmd_simulate(args) -> int:
     if result.solver.fixed_step and result.solver.substeps != default:
         print(f"simulation.substeps = 0 (automatic): {result.solver.substeps} exprk4 "
               f"substeps per output step for this cell (default {default})")
-    return 0 if result.ok else EXIT_FAILED
+    return EXIT_OK if result.ok else EXIT_FAILED
 
 
 def _cmd_sweep(args) -> int:
@@ -111,7 +107,7 @@ def _cmd_sweep(args) -> int:
         print(f"gyrowave sweep {args.config} --dry-run:")
         for line in estimate_lines(est, spec, args.out):
             print(f"  {line}")
-        return 0
+        return EXIT_OK
     if args.out is None:
         raise ConfigError("--out CUBE.h5: required (the cube to write); only --dry-run "
                           "runs without it")
@@ -148,7 +144,8 @@ def _cmd_tune(args) -> int:
     g = result.grouped()  # a point tune's scalars as one group
     first, *rest = g.lines()
     print("\n".join([f"{first} -> {args.out}", *rest]))
-    return 0 if all(g.limits_met) and all(s != "failed" for s in g.stop_reason) else 1
+    met = all(g.limits_met) and all(s != "failed" for s in g.stop_reason)
+    return EXIT_OK if met else EXIT_FAILED
 
 
 def _cmd_mission(args) -> int:
@@ -167,7 +164,7 @@ def _cmd_mission(args) -> int:
     if out is not None:
         result.to_json(out)
         print(f"-> {out}")
-    return 0
+    return EXIT_OK
 
 
 def _cmd_demo(args) -> int:
@@ -235,7 +232,7 @@ def _cmd_hydro_export(args) -> int:
     lo, hi = table.omega_range
     print(f"hydrodynamic table ({table.source}): {len(table.to_columns()['omega'])} "
           f"frequencies, {lo:g} to {hi:g} rad/s -> {out}")
-    return 0
+    return EXIT_OK
 
 
 def _cmd_hydro_compute(args) -> int:
@@ -256,7 +253,7 @@ def _cmd_hydro_compute(args) -> int:
     print(f"Capytaine dataset for submergence {h.submergence:g} m, {len(omegas)} frequencies "
           f"{omegas[0]:g} to {omegas[-1]:g} rad/s, {ds.attrs['gyrowave_nb_panels']} panels "
           f"-> {out} (use it with the same hull settings and --set hydro.source={out})")
-    return 0
+    return EXIT_OK
 
 
 def _cmd_plot(args) -> int:
@@ -304,7 +301,7 @@ def _cmd_plot(args) -> int:
                  metric=args.metric or "mean_power")
     save(fig, out)
     print(f"{args.figure} -> {out}")
-    return 0
+    return EXIT_OK
 
 
 def _cmd_summary(args) -> int:
@@ -317,29 +314,29 @@ def _cmd_summary(args) -> int:
     if args.csv is not None:
         table.to_csv(args.csv)
         print(f"-> {args.csv}")
-    return 0
+    return EXIT_OK
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="gyrowave",
-        description="Gyroscopic wave-energy harvester inside an AUV: simulate, sweep, explain.")
-    from . import __version__
-    parser.add_argument("--version", action="version", version=f"gyrowave {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def _add_demo(sub) -> None:
+    """The ``gyrowave demo`` subcommand and its arguments."""
     p = sub.add_parser("demo", help="the paper's study end to end on the defaults: the "
                        "8 000-cell grid, the headline case, figures")
     p.add_argument("--out", default="gyrowave-demo", help="output folder (default: %(default)s)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_demo)
 
+
+def _add_simulate(sub) -> None:
+    """The ``gyrowave simulate`` subcommand and its arguments."""
     p = sub.add_parser("simulate", help="one trajectory to an HDF5 run file")
     _config_args(p)
     p.add_argument("--out", required=True, help="run file to write (HDF5)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.set_defaults(func=_cmd_simulate)
 
+
+def _add_sweep(sub) -> None:
+    """The ``gyrowave sweep`` subcommand and its arguments."""
     p = sub.add_parser("sweep", help="a grid of cells to an HDF5 cube ([sweep.axes] in CONFIG)")
     _config_args(p, config_required=True)
     p.add_argument("--out", default=None, help="cube to write (HDF5; required but with "
@@ -359,6 +356,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
 
+
+def _add_tune(sub) -> None:
+    """The ``gyrowave tune`` subcommand and its arguments."""
     p = sub.add_parser("tune", help="gradient-based tuning of the PTO (damping, spin, ...) "
                        "to maximise the power, one point or a schedule over a cube axis")
     _config_args(p)
@@ -378,6 +378,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.set_defaults(func=_cmd_tune)
 
+
+def _add_mission(sub) -> None:
+    """The ``gyrowave mission`` subcommand and its arguments."""
     p = sub.add_parser("mission", help="the energy budget of a harvested power: recharge "
                        "time, specific power, flywheel energy, mission extension "
                        "([mission] in CONFIG)")
@@ -391,6 +394,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.set_defaults(func=_cmd_mission)
 
+
+def _add_hydro(sub) -> None:
+    """The ``gyrowave hydro`` subcommand and its arguments."""
     hydro = sub.add_parser("hydro", help="hydrodynamic coefficients (Capytaine)")
     hsub = hydro.add_subparsers(dest="hydro_command", required=True)
     p = hsub.add_parser("compute", help="run Capytaine for the hull in the config")
@@ -407,6 +413,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace an existing file")
     p.set_defaults(func=_cmd_hydro_export)
 
+
+def _add_plot(sub) -> None:
+    """The ``gyrowave plot`` subcommand and its arguments."""
     from .plots import FIGURES
 
     p = sub.add_parser("plot", help="a figure from a cube, run files, the table, or computed",
@@ -429,6 +438,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="figure to write: .png, .svg or .pdf")
     p.set_defaults(func=_cmd_plot)
 
+
+def _add_summary(sub) -> None:
+    """The ``gyrowave summary`` subcommand and its arguments."""
     p = sub.add_parser("summary", help="a table with units of a run file, cube or tune "
                        "record: the best cell (per --per value), the metrics, the limit and "
                        "bound status",
@@ -445,10 +457,32 @@ def build_parser() -> argparse.ArgumentParser:
                    "'name [unit]', full precision)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --csv file")
     p.set_defaults(func=_cmd_summary)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="gyrowave",
+        description="Gyroscopic wave-energy harvester inside an AUV: simulate, sweep, explain.")
+    from . import __version__
+    parser.add_argument("--version", action="version", version=f"gyrowave {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_demo(sub)
+    _add_simulate(sub)
+    _add_sweep(sub)
+    _add_tune(sub)
+    _add_mission(sub)
+    _add_hydro(sub)
+    _add_plot(sub)
+    _add_summary(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one ``gyrowave`` command; returns its exit status (EXIT_* above, 0 for success)."""
+    # Equinox's runtime checks become NaN (a failed cell) instead of host callbacks, which
+    # JAX's persistent compilation cache refuses to store: set here, at the entry point,
+    # before any command imports equinox (which reads it once; gyrowave.compile_cache)
+    set_error_mode(always=True)
     parser = build_parser()
     args = parser.parse_args(argv)
     from .spelling import command_line

@@ -6,8 +6,9 @@ an unknown key (with the nearest known one suggested), a wrong type, a non-finit
 a value outside its accepted range raises :class:`ConfigError` whose message names the key
 and what it accepts. Nothing is clamped.
 
-The schema is the dataclasses below; each field's metadata carries its unit, its meaning
-and its accepted range, and is the single source for validation and documentation.
+The schema is the dataclasses of :mod:`gyrowave.config_keys` (re-exported here); each
+field's metadata carries its unit, its meaning and its accepted range, and is the single
+source for validation and documentation.
 
 A regular wave may be stated as ``wave.height`` [m] and ``wave.period`` [s] in place of
 ``wave.amplitude`` and ``wave.omega`` (:data:`STATED`): one key of each pair per layer (a
@@ -21,25 +22,26 @@ import dataclasses
 import difflib
 import math
 import tomllib
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import tomli_w
 
+from .config_keys import (  # the schema: one dataclass per section
+    AUVConfig,
+    FlywheelConfig,
+    HydroConfig,
+    MissionConfig,
+    PTOConfig,
+    SimulationConfig,
+    WaveConfig,
+)
+
 
 class ConfigError(ValueError):
     """A configuration value is unknown, of the wrong type, or out of its accepted range."""
-
-
-def _key(default, unit="", doc="", *, lo=None, hi=None, lo_open=False, hi_open=False,
-         choices=None, informational=False, replaces=None):
-    # informational: recorded with the results, read by no computation (so a change of it
-    # cannot change a result, and a sweep's resume check ignores it)
-    # replaces: the key this one is an alternative way to state (see STATED)
-    meta = dict(unit=unit, doc=doc, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
-                choices=choices, informational=informational, replaces=replaces)
-    return field(default=default, metadata=meta)
 
 
 def amplitude_of_height(height):
@@ -92,143 +94,6 @@ def wave_text(wave, leave_out: str | tuple[str, ...] | None = None, fmt: str = "
     elif "wave.height" in out and "wave.amplitude" not in out:
         parts.append(f"a = {wave.amplitude:g} m")
     return ", ".join(parts)
-
-
-@dataclass(frozen=True)
-class AUVConfig:
-    """The hull and its rigid-body pitch properties (Table I).
-
-    ``mass``, ``displacement`` and ``bg`` are informational: Table I's values, recorded
-    with every result, used by no computation. The pitch restoring C55 is its own key and
-    does not follow them: rho g V BG reproduces Table I's 9.4137 N m/rad with no standard
-    constants (1025 kg/m^3 and 9.81 m/s^2 give 9.4705; m g BG gives 9.4725).
-    """
-
-    length: float = _key(2.0, "m", "overall hull length (capsule)", lo=0.0, lo_open=True)
-    diameter: float = _key(0.243, "m", "hull diameter", lo=0.0, lo_open=True)
-    mass: float = _key(83.965, "kg", "vehicle mass (informational: used by no computation)",
-                       lo=0.0, lo_open=True, informational=True)
-    displacement: float = _key(0.0819, "m^3", "displaced volume (informational: used by no "
-                               "computation)", lo=0.0, lo_open=True, informational=True)
-    pitch_inertia: float = _key(15.8106, "kg m^2", "pitch mass moment of inertia I55",
-                                lo=0.0, lo_open=True)
-    pitch_restoring: float = _key(9.4137, "N m/rad", "pitch restoring coefficient C55 "
-                                  "(Table I; set directly, not derived from auv.mass, "
-                                  "auv.displacement or auv.bg)", lo=0.0)
-    vcg_from_top: float = _key(0.133, "m", "centre of gravity below the hull top", lo=0.0)
-    bg: float = _key(0.0115, "m", "metacentric lever BG (informational: used by no "
-                     "computation)", lo=0.0, informational=True)
-    lcg_from_bow: float = _key(1.0, "m", "centre of gravity aft of the bow", lo=0.0)
-    roll: bool = _key(False, "", "free roll (pitch-and-roll model) instead of 1-DOF pitch")
-    roll_inertia: float = _key(0.62, "kg m^2", "roll mass moment of inertia I44 about the CoG "
-                               "(an estimate: Table I gives none; 1/2 m r^2 = 0.62)",
-                               lo=0.0, lo_open=True)
-    roll_restoring: float = _key(9.4137, "N m/rad", "roll restoring C44 = rho g V BG "
-                                 "(= C55 for a submerged hull)", lo=0.0)
-    roll_damping_ratio: float = _key(0.0, "", "viscous roll damping as a fraction of "
-                                     "critical, zeta: B44 + 2 zeta sqrt(C44 (I44 + A44)) "
-                                     "(an estimate: potential flow alone gives <= 0.003, "
-                                     "real hulls with fins 0.02 to 0.10; 0: radiation only)",
-                                     lo=0.0, hi=1.0, hi_open=True)
-
-
-@dataclass(frozen=True)
-class FlywheelConfig:
-    """The spinning flywheel, held at constant spin by its motor."""
-
-    spin_rpm: float = _key(30000.0, "rpm", "flywheel spin rate (constant)", lo=0.0, hi=1.0e6)
-    spin_inertia: float = _key(0.004, "kg m^2", "spin-axis inertia I_yy", lo=0.0)
-    transverse_inertia: float = _key(0.0034, "kg m^2", "transverse inertia I_xx = I_zz",
-                                     lo=0.0)
-
-
-@dataclass(frozen=True)
-class PTOConfig:
-    """The power take-off on the precession (gimbal) axis."""
-
-    damping: float = _key(0.3, "N m s", "PTO damping B_g; power P = B_g beta_dot^2", lo=0.0)
-    inertia: float = _key(0.0034, "kg m^2", "PTO inertia I_g about the precession axis",
-                          lo=0.0)
-    restoring_law: str = _key("sine", "", "restoring torque law C_g(beta)",
-                              choices=("sine", "linear", "none"))
-    restoring_coefficient: float = _key(5.0, "N m", "restoring coefficient c: "
-                                        "sine c sin(beta - pi/2), linear c (beta - pi/2)",
-                                        lo=0.0)
-
-
-@dataclass(frozen=True)
-class WaveConfig:
-    """A regular head wave, given by amplitude and omega or by height and period.
-
-    ``height`` H [m] replaces ``amplitude`` (a = H / 2) and ``period`` T [s] replaces
-    ``omega`` (omega = 2 pi / T); each pair is stated by one key. The model reads the
-    resolved ``amplitude`` and ``omega``; a stated ``height`` or ``period`` is kept beside
-    them (None when not stated), so a result file says how the wave was given.
-    """
-
-    omega: float = _key(4.76, "rad/s", "wave frequency (inside the hydrodynamic table); "
-                        "derived from wave.period when that is given", lo=0.0, lo_open=True)
-    amplitude: float = _key(0.1, "m", "wave amplitude; < hydro.submergence - "
-                            "auv.diameter/2 (the trough must not uncover the hull); derived "
-                            "from wave.height when that is given", lo=0.0)
-    height: float | None = _key(None, "m", "wave height H, crest to trough, in place of "
-                                "wave.amplitude (a = H / 2; so H < 2 (hydro.submergence - "
-                                "auv.diameter/2))", lo=0.0, replaces="wave.amplitude")
-    period: float | None = _key(None, "s", "wave period T, in place of wave.omega (omega = "
-                                "2 pi / T; inside the hydrodynamic table: 0.785 to 31.4 s "
-                                "for the shipped one)", lo=0.0, lo_open=True,
-                                replaces="wave.omega")
-
-
-@dataclass(frozen=True)
-class HydroConfig:
-    """Where the hydrodynamic coefficients come from."""
-
-    source: str = _key("default", "", "'default' (the shipped table) or a path to a "
-                       "Capytaine NetCDF (.nc) or a CSV table (.csv)")
-    submergence: float = _key(0.3, "m", "depth of the hull axis below the free surface",
-                              lo=0.0, lo_open=True)
-    panel_size: float = _key(0.04, "m", "target panel size for `gyrowave hydro compute`",
-                             lo=0.0, lo_open=True)
-
-
-@dataclass(frozen=True)
-class SimulationConfig:
-    """Time integration and statistics."""
-
-    duration: float = _key(200.0, "s", "simulated time", lo=0.0, lo_open=True)
-    dt: float = _key(0.05, "s", "output step (not the integration step)", lo=0.0,
-                     lo_open=True)
-    ramp: float = _key(40.0, "s", "length of the linear excitation ramp", lo=0.0)
-    average_from: float = _key(100.0, "s", "earliest start of the statistics window: each "
-                               "cell averages over the largest even number of whole wave "
-                               "periods that ends at simulation.duration and starts at or "
-                               "after this (docs/theory.md section 4)", lo=0.0)
-    coupling: str = _key("conservative", "", "gyroscopic coupling reading",
-                         choices=("conservative", "published", "literal"))
-    solver: str = _key("exprk4", "", "integrator: 'exprk4' (fixed-step exponential, "
-                       "stiff-aware) or a diffrax adaptive solver",
-                       choices=("exprk4", "tsit5", "dopri8", "kvaerno5"))
-    rtol: float = _key(1e-8, "", "relative tolerance of the adaptive step control",
-                       lo=0.0, lo_open=True, hi=1.0)
-    atol: float = _key(1e-9, "", "absolute tolerance of the adaptive step control",
-                       lo=0.0, lo_open=True)
-    max_steps: int = _key(2_000_000, "", "maximum number of integration steps", lo=1)
-    substeps: int = _key(0, "", "exprk4 integration steps per output step; 0: automatic, "
-                         "h <= 1/60 s (conservative) or 1/240 s (published): 3 or 12 at "
-                         "dt 0.05, more where the fastest cell of the run, sweep or tuned "
-                         "box needs them (at most 64, said in one line)", lo=0)
-    max_hull_angle: float = _key(10.0, "deg", "largest pitch (and, with auv.roll, roll) "
-                                 "amplitude of a result inside the model: the small-angle "
-                                 "premise of linear seakeeping; a cell beyond it, or whose "
-                                 "precession leaves the gimbal's range (0, pi), gets the "
-                                 "status 'outside the model' (default 10: sin and cos "
-                                 "within 0.5 % and 1.5 % of their linearisation; "
-                                 "docs/theory.md section 3.6)", lo=0.0, lo_open=True, hi=90.0)
-    start: str = _key("rest", "", "initial state: 'rest' (at rest, the forcing ramped over "
-                      "simulation.ramp) or 'steady' (the linear steady state of pitch and "
-                      "precession at the cell's omega, the forcing at full amplitude from "
-                      "t = 0: simulation.ramp is not applied)", choices=("rest", "steady"))
 
 
 @dataclass(frozen=True)
@@ -477,28 +342,44 @@ def parse_set(item: str) -> tuple[str, Any]:
     return dotted, value
 
 
-Overrides = dict[str, Any] | list[str] | tuple[str, ...] | None
+Overrides = Mapping[str, Any] | list[str] | tuple[str, ...] | None
+# the sections a config file may hold beside the Config's: read by the sweep engine, the
+# tuner and the mission budget (each through assemble(..., sections=...))
+OTHER_SECTIONS = ("sweep", "tune", "mission")
+# a section's sub-tables whose keys are config keys: --set sweep.axes.wave.omega=[...] sets
+# the key "wave.omega" of [sweep.axes]
+SUBTABLES = {"sweep": ("axes",)}
 
 
-def parse_overrides(overrides: Overrides) -> dict[str, Any]:
-    """Overrides as ``{"section.key": value}``, from either accepted form: a dict of values
-    (taken as they are) or a list of ``"SECTION.KEY=VALUE"`` strings (VALUE read as TOML,
-    see :func:`parse_set`). Raises :class:`ConfigError` for anything else."""
+def override_pairs(overrides: Overrides) -> list[tuple[str, Any]]:
+    """Overrides as ``(section.key, value)`` pairs in the order given, from either accepted
+    form: a mapping of values (taken as they are) or a list of ``"SECTION.KEY=VALUE"``
+    strings (VALUE read as TOML, see :func:`parse_set`). Raises :class:`ConfigError` for
+    anything else (a lone string included)."""
     if overrides is None:
-        return {}
-    if isinstance(overrides, dict):
-        return dict(overrides)
-    if isinstance(overrides, (list, tuple)):
-        return dict(parse_set(item) for item in overrides)
+        return []
+    if isinstance(overrides, Mapping):
+        return list(overrides.items())
+    if isinstance(overrides, Iterable) and not isinstance(overrides, str | bytes):
+        return [parse_set(item) for item in overrides]
     raise ConfigError(f"overrides = {overrides!r}: expected a dict {{'wave.omega': 4.76}} or "
                       "a list ['wave.omega=4.76']")
 
 
-def _flatten(doc: dict[str, Any], origin: str) -> dict[str, Any]:
+def parse_overrides(overrides: Overrides) -> dict[str, Any]:
+    """:func:`override_pairs` as ``{"section.key": value}`` (a later pair of the same key
+    wins)."""
+    return dict(override_pairs(overrides))
+
+
+def flatten_doc(doc: dict[str, Any], origin: str) -> dict[str, Any]:
+    """The config keys of a parsed TOML document as ``{"section.key": value}`` (the
+    :data:`OTHER_SECTIONS` left out); an unknown section or one that is not a table raises
+    :class:`ConfigError` naming ``origin``."""
     flat: dict[str, Any] = {}
     for section, body in doc.items():
-        if section in ("sweep", "tune", "mission"):  # read by the sweep engine, the tuner,
-            continue  # the mission budget (MissionConfig below)
+        if section in OTHER_SECTIONS:
+            continue
         if not isinstance(body, dict):
             raise ConfigError(f"{origin}: '{section}' must be a [section] table; sections: "
                               f"{', '.join(SECTIONS)}")
@@ -512,43 +393,7 @@ def _flatten(doc: dict[str, Any], origin: str) -> dict[str, Any]:
     return flat
 
 
-@dataclass(frozen=True)
-class MissionConfig:
-    """The vehicle's energy budget (``gyrowave mission``); defaults: the paper's Delphin2
-    example (section V: 30 Ah, 21.6 V, 10 kg battery, 8 h of use, a 3 kg harvester).
-
-    Read by :mod:`gyrowave.budget` only (not a section of :class:`Config`: no simulation
-    reads it). The battery is stated as ``battery_capacity`` [Wh] or as ``battery_ah`` [Ah]
-    with ``battery_voltage`` [V], one way per layer (a file, a set of overrides).
-    """
-
-    hotel_load: float = _key(0.0, "W", "the vehicle's draw while it harvests (surfaced, "
-                             "sensors and computer on); 0: the paper's Delphin2 example, "
-                             "all harvested power recharges the battery (comparable AUVs "
-                             "draw 10-30 W, paper ref. [27])", lo=0.0)
-    battery_capacity: float | None = _key(None, "Wh", "battery energy, in place of "
-                                          "mission.battery_ah x mission.battery_voltage",
-                                          lo=0.0, lo_open=True)
-    battery_ah: float | None = _key(30.0, "Ah", "battery charge (Delphin2: 30 Ah); with "
-                                    "mission.battery_voltage", lo=0.0, lo_open=True)
-    battery_voltage: float | None = _key(21.6, "V", "battery nominal voltage (Delphin2: "
-                                         "21.6 V); with mission.battery_ah", lo=0.0,
-                                         lo_open=True)
-    battery_mass: float = _key(10.0, "kg", "battery mass (Delphin2: 10 kg)", lo=0.0,
-                               lo_open=True)
-    usable_fraction: float = _key(1.0, "", "share of the battery energy that is used "
-                                  "(1: the paper's complete discharge and recharge)",
-                                  lo=0.0, lo_open=True, hi=1.0)
-    operation_time: float = _key(8.0, "h", "time the usable energy lasts in submerged "
-                                 "work (Delphin2: about 8 h); sets the operating power",
-                                 lo=0.0, lo_open=True)
-    harvester_mass: float = _key(3.0, "kg", "mass of the whole gyroscopic harvester "
-                                 "(the paper assumes about 3 kg)", lo=0.0, lo_open=True)
-    harvested_power: float | None = _key(None, "W", "a given harvested power, in place of "
-                                         "a simulated one (or --from FILE.h5)", lo=0.0)
-    duty_cycle: float = _key(0.5, "", "share of the time spent harvesting in a cycle of "
-                             "harvesting and submerged work (an illustration: the paper "
-                             "gives none)", lo=0.0, hi=1.0, hi_open=True)
+_flatten = flatten_doc  # the old private name, until gyrowave.tuner_source imports flatten_doc
 
 
 MISSION_BATTERY = ("mission.battery_capacity", "mission.battery_ah", "mission.battery_voltage")
@@ -643,9 +488,9 @@ def load_config(path: str | Path | None = None, overrides: Overrides = None, *,
     if doc is not None:
         if not isinstance(doc, dict):
             raise ConfigError(f"{path}: expected a TOML document (a table of sections)")
-        updates.update(_flatten(doc, str(path if path is not None else "config")))
+        updates.update(flatten_doc(doc, str(path if path is not None else "config")))
     elif path is not None:
-        updates.update(_flatten(read_toml(path), str(path)))
+        updates.update(flatten_doc(read_toml(path), str(path)))
     # two layers: a stated key on the command line replaces the file's pair (wave.period
     # over the file's wave.omega), where both in one layer are refused
     return _build(Config().to_dict(), updates, origin=str(path),
@@ -654,4 +499,78 @@ def load_config(path: str | Path | None = None, overrides: Overrides = None, *,
 
 def config_from_toml(text: str) -> Config:
     """Rebuild a :class:`Config` from the TOML text stored in a result file."""
-    return _build(Config().to_dict(), _flatten(tomllib.loads(text), "stored config"), "stored")
+    return _build(Config().to_dict(), flatten_doc(tomllib.loads(text), "stored config"), "stored")
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """A config and its overrides, assembled once (:func:`assemble`).
+
+    ``config``: the validated :class:`Config` (None when not built, ``build=False``);
+    ``tables``: each section asked for, as the file holds it (None: no file, or none in
+    it); ``section_overrides``: each section's overrides, ``{"sweep.chunk_size": 64}``;
+    ``config_overrides``: the overrides applied to the config, in order; ``origin``: the
+    file's path, or "config", for messages.
+    """
+
+    config: Config | None
+    tables: dict[str, Any]
+    section_overrides: dict[str, dict[str, Any]]
+    config_overrides: dict[str, Any]
+    origin: str = "config"
+
+    def section(self, name: str) -> dict[str, Any]:
+        """The file's ``[name]`` table (a copy, its sub-tables too) with the section's
+        overrides set in it (``sweep.axes.wave.omega`` sets ``["axes"]["wave.omega"]``).
+        Raises :class:`ConfigError` where the file's value is not a table."""
+        table = self.tables.get(name)
+        if table is not None and not isinstance(table, dict):
+            raise ConfigError(f"{self.origin}: '{name}' must be a [{name}] table")
+        out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in (table or {}).items()}
+        for dotted, value in self.section_overrides.get(name, {}).items():
+            rest = dotted.removeprefix(f"{name}.")
+            sub, _, key = rest.partition(".")
+            if key and sub in SUBTABLES.get(name, ()):
+                inner = out.setdefault(sub, {})
+                if not isinstance(inner, dict):
+                    raise ConfigError(f"--set {dotted}: {name}.{sub} = {inner!r} in the file "
+                                      f"is not a table of {sub}")
+                inner[key.strip('"')] = value
+            else:
+                out[rest] = value
+        return out
+
+
+def assemble(config: Config | str | Path | None = None, overrides: Overrides = None,
+             sections: tuple[str, ...] = (), *, build: bool = True) -> Inputs:
+    """The one way in: a config (a :class:`Config`, a TOML path or None for the defaults)
+    plus overrides (``{"section.key": value}`` or ``["section.key=VALUE", ...]`` as
+    ``--set``), validated, and the ``sections`` asked for (of :data:`OTHER_SECTIONS`:
+    their tables in the file and their overrides, :meth:`Inputs.section`).
+
+    An override of a section not asked for goes to the config (so ``sweep.*`` where no
+    sweep is made is an unknown key). A path is read once; its overrides are a later layer
+    than the file (a stated key replaces the file's pair, :func:`load_config`). ``build``
+    False: the config is not built (``Inputs.config`` None; the overrides are still parsed
+    and sorted). Raises :class:`ConfigError` on bad input.
+    """
+    if config is not None and not isinstance(config, Config | str | Path):
+        raise ConfigError(f"config = {config!r}: expected a Config, a path to a TOML file "
+                          "or None")
+    unknown = [n for n in sections if n not in OTHER_SECTIONS]
+    if unknown:
+        raise ValueError(f"sections {unknown}: accepted: {', '.join(OTHER_SECTIONS)}")
+    mine: dict[str, dict[str, Any]] = {n: {} for n in sections}
+    plain: dict[str, Any] = {}
+    for k, v in override_pairs(overrides):
+        head = k.split(".", 1)[0] if isinstance(k, str) else None
+        (mine[head] if head in mine else plain)[k] = v
+    doc = read_toml(config) if isinstance(config, str | Path) else None
+    cfg = None
+    if build:
+        if isinstance(config, Config):
+            cfg = _build(config.to_dict(), plain, origin="override")
+        else:
+            cfg = load_config(config, plain, doc=doc)
+    tables = {n: (doc.get(n) if isinstance(doc, dict) else None) for n in sections}
+    return Inputs(cfg, tables, mine, plain, str(config) if doc is not None else "config")

@@ -11,6 +11,9 @@ import pytest
 
 # CLI entry points enable JAX's persistent compilation cache; keep tests off the user's.
 os.environ.setdefault("GYROWAVE_CACHE_DIR", "off")
+# The suite's error mode, stated once: equinox's checks compile to NaN (a failed cell), the
+# CLI's mode (gyrowave.cli.main sets it), whichever test module imports equinox first.
+os.environ.setdefault("EQX_ON_ERROR", "nan")
 
 jax.config.update("jax_enable_x64", True)
 

@@ -22,7 +22,7 @@ import pytest
 import gyrowave
 from gyrowave.cli import main
 from gyrowave.config import ConfigError
-from gyrowave.study import cube
+from gyrowave.study import cube, files
 from gyrowave.study.cube import CHUNK_DONE, IN_USE, NOT_COMPUTED
 from gyrowave.study.grid import load_sweep
 from gyrowave.study.sweeper import run_sweep, summarize
@@ -165,14 +165,14 @@ def test_a_killed_writer_leaves_a_cube_that_reads_and_resumes(writer, config_fil
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     # HDF5's "open for write" flag is left in the superblock; gyrowave's readers read on
-    assert cube._superblock(out.read_bytes()[:64])[2] != 0
+    assert files._superblock(out.read_bytes()[:64])[2] != 0
     ds = gyrowave.open_cube(out)
     np.testing.assert_array_equal(ds.status.values.ravel(), [-1, -1, 0, 0, -1, -1])
     # a new writer (the lock died with the process) clears the flag and completes it
     cfg, spec = load_sweep(config_file, SHORT)
     summary = run_sweep(cfg, spec, out, resume=True, progress=False)
     assert summary["computed"] == 4 and summary["ok"] == 6
-    assert cube._superblock(out.read_bytes()[:64])[2] == 0
+    assert files._superblock(out.read_bytes()[:64])[2] == 0
     with h5py.File(out, "r") as f:  # the helper's values of chunk 1 are kept (not redone)
         np.testing.assert_array_equal(f["mean_power"][()].ravel()[2:4], [102, 103])
 
@@ -184,11 +184,11 @@ def test_clearing_a_stale_flag_changes_nothing_else_and_never_a_file_in_use(tmp_
             "fillvalue=np.nan); f.swmr_mode = True; d[:5] = 2; f.flush(); os._exit(9)")
     subprocess.run([sys.executable, "-c", code], check=False, timeout=120)
     before = p.read_bytes()
-    flags_at, sum_at, flags = cube._superblock(before[:64])
+    flags_at, sum_at, flags = files._superblock(before[:64])
     assert flags != 0
     # the checksum HDF5 wrote verifies with our lookup3 (and Jenkins' published vector)
-    assert int.from_bytes(before[sum_at:sum_at + 4], "little") == cube._lookup3(before[:sum_at])
-    assert cube._lookup3(b"Four score and seven years ago") == 0x17770551
+    assert int.from_bytes(before[sum_at:sum_at + 4], "little") == files._lookup3(before[:sum_at])
+    assert files._lookup3(b"Four score and seven years ago") == 0x17770551
     with h5py.File(p, "r", swmr=True):  # a reader has it open: not cleared
         assert not cube.clear_stale_flags(p)
     assert cube.clear_stale_flags(p)
@@ -235,4 +235,4 @@ def test_the_final_attributes_are_written_while_a_reader_holds_the_cube(
     with cube.open_h5(out) as f:
         assert (f.attrs["time_wall_s"], f.attrs["runs"], f.attrs["time_first_chunk_s"]) == (
             1.5, 1, 0.25)
-    assert cube._superblock(out.read_bytes()[:64])[2] == 0  # closed cleanly
+    assert files._superblock(out.read_bytes()[:64])[2] == 0  # closed cleanly

@@ -78,7 +78,8 @@ def test_an_interrupted_demo_stops_its_helpers(small_grid, tmp_path, monkeypatch
     caller."""
     import threading
 
-    from gyrowave.study import run, tuner
+    from gyrowave import tuner
+    from gyrowave.study import run
 
     tuning = threading.Event()
     real_tune, real_simulate = tuner.tune, run.simulate

@@ -79,8 +79,8 @@ def test_the_estimate_matches_a_real_run(config_file, tmp_path):
 
 
 def test_memory_counts_the_models_states():
-    """Nine states, eleven with free roll (BYTES_PER_SAMPLE assumes nine): the estimate
-    takes the count from the model's initial state."""
+    """Nine states, eleven with free roll: the estimate and the plan take the count from
+    the model (as its initial state has it)."""
     for roll, states in ((False, 9), (True, 11)):
         cfg = load_config(None, [*SHORT, f"auv.roll={str(roll).lower()}"])
         assert initial_state(system_params(cfg)).shape[-1] == states

@@ -23,11 +23,14 @@ import gyrowave
 from gyrowave.cli import main
 from gyrowave.config import ConfigError, config_from_toml, load_config
 from gyrowave.hydro.table import default_table, write_csv
+from gyrowave.model import system_params
 from gyrowave.solve import METRICS, STATUS_OK
-from gyrowave.study import cube
+from gyrowave.study import cube, executors
+from gyrowave.study import plan as plan_module
 from gyrowave.study import sweeper as sweep
 from gyrowave.study.cube import CHUNK_DONE, NOT_COMPUTED
 from gyrowave.study.grid import MAX_CELLS, load_sweep, sweep_spec
+from gyrowave.study.plan import bytes_per_sample
 from gyrowave.study.sweeper import plan_sweep, run_sweep, summarize, summary_line
 
 SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]
@@ -207,7 +210,7 @@ def test_an_error_in_a_chunk_stops_the_sweep_and_keeps_what_was_committed(small_
                                                                          monkeypatch):
     out, cfg, spec, _ = small_cube
     calls = []
-    real = sweep.compute_chunk
+    real = executors.compute_chunk
 
     def failing(*a, **k):
         calls.append(1)
@@ -215,7 +218,7 @@ def test_an_error_in_a_chunk_stops_the_sweep_and_keeps_what_was_committed(small_
             raise RuntimeError("boom")
         return real(*a, **k)
 
-    monkeypatch.setattr(sweep, "compute_chunk", failing)
+    monkeypatch.setattr(executors, "compute_chunk", failing)
     bad = tmp_path / "err.h5"
     with pytest.raises(RuntimeError, match="boom") as err:
         run_sweep(cfg, spec, bad, workers=1, progress=False)
@@ -269,7 +272,7 @@ def test_a_1e8_cell_sweep_starts_in_bounded_memory(tmp_path):
     out = tmp_path / "huge.h5"
     cube.create(out, cfg, spec, plan.settings, plan.n_chunks, "default", None,
                 plan.provenance())
-    result = sweep.compute_chunk(plan.base, plan.table, plan.settings, plan.lanes(0))
+    result = plan_module.compute_chunk(plan.base, plan.table, plan.settings, plan.lanes(0))
     with cube.CubeWriter(out, spec) as w:
         cells = plan.cells(0)
         w.commit(0, cells, {k: result[k][:len(cells)] for k in (*METRICS, *cube.INT_OUTPUTS)})
@@ -421,7 +424,7 @@ def test_a_kill_inside_the_series_write_leaves_no_status(config_file, tmp_path, 
         return real(dset, coords, data)
 
     monkeypatch.setattr(cube, "_write_points", killed)
-    result = sweep.compute_chunk(plan.base, plan.table, plan.settings, plan.lanes(0),
+    result = plan_module.compute_chunk(plan.base, plan.table, plan.settings, plan.lanes(0),
                                  spec.series_every)
     cells = plan.cells(0)
     with cube.CubeWriter(out, spec) as w, pytest.raises(KeyboardInterrupt):
@@ -443,7 +446,8 @@ def test_a_cell_equals_simulate_at_chunk_size_5_and_under_the_memory_cap(config_
     cfg, spec = load_sweep(config_file, [*SHORT, "sweep.chunk_size=5", rpm])
     out = tmp_path / "five.h5"
     run_sweep(cfg, spec, out, progress=False)
-    per_lane = 4 * sweep.BYTES_PER_SAMPLE  # exprk4 without series: 4 samples a lane
+    # exprk4 without series: 4 samples a lane of 9 states
+    per_lane = 4 * bytes_per_sample(system_params(cfg))
     cfg2, spec2 = load_sweep(config_file, [*SHORT, "sweep.chunk_size=0", rpm,
                                            f"sweep.memory_mb={13.5 * per_lane / 2**20!r}"])
     plan = plan_sweep(cfg2, spec2)
@@ -472,7 +476,7 @@ def test_threads_follow_the_affinity_mask(small_cube, tmp_path, monkeypatch):
         def __init__(self, *a, **k):
             raise AssertionError("one CPU allowed: no thread pool")
 
-    monkeypatch.setattr(sweep, "ThreadPoolExecutor", NoPool)
+    monkeypatch.setattr(executors, "ThreadPoolExecutor", NoPool)
     run_sweep(cfg, spec, tmp_path / "one.h5", progress=False)
     _same_cube(tmp_path / "one.h5", out)
 
@@ -610,7 +614,7 @@ def test_automatic_chunk_size_and_cost_order_within_blocks(monkeypatch):
     spec = sweep_spec(grid, tsit)
     plan = plan_sweep(tsit, spec)
     assert plan.chunk_size == 128 and plan.block >= spec.n_cells
-    monkeypatch.setattr(sweep, "ORDER_BLOCK_CELLS", 100)
+    monkeypatch.setattr(plan_module, "ORDER_BLOCK_CELLS", 100)
     small = plan_sweep(tsit, sweep_spec(dict(grid, chunk_size=30), tsit))
     assert small.block == 90 and small.chunk_size == 30
     seen = []
@@ -634,7 +638,7 @@ def test_at_most_two_chunks_per_thread_are_in_flight(small_cube, tmp_path, monke
     ref, cfg, spec, _ = small_cube
     state = {"submitted": 0, "committed": 0, "peak": 0}
 
-    class Counting(sweep.ThreadPoolExecutor):
+    class Counting(executors.ThreadPoolExecutor):
         def submit(self, *a, **k):
             state["submitted"] += 1
             state["peak"] = max(state["peak"], state["submitted"] - state["committed"])
@@ -646,10 +650,22 @@ def test_at_most_two_chunks_per_thread_are_in_flight(small_cube, tmp_path, monke
         real(self, *a, **k)
         state["committed"] += 1
 
-    monkeypatch.setattr(sweep, "ThreadPoolExecutor", Counting)
+    monkeypatch.setattr(executors, "ThreadPoolExecutor", Counting)
     monkeypatch.setattr(cube.CubeWriter, "commit", commit)
     one = sweep_spec({"axes": {k: list(v) for k, v in spec.axes}, "chunk_size": 1}, cfg)
     run_sweep(cfg, one, tmp_path / "bounded.h5", workers=2, progress=False)
     assert state["submitted"] == state["committed"] == 6
     assert state["peak"] == 2 * 2
     _same_cube(tmp_path / "bounded.h5", ref)
+
+
+def test_each_sweep_has_its_own_stop_event():
+    """Ctrl-C stops the sweep it reaches: a stop event per sweep, not one for the process
+    (a set event of one sweep, even one left set, stops no other)."""
+    with executors.interrupt_guard() as first:
+        first.set()
+        with pytest.raises(KeyboardInterrupt):
+            executors.check_stop(first)
+    with executors.interrupt_guard() as second:
+        assert second is not first and not second.is_set()
+        executors.check_stop(second)  # does not raise

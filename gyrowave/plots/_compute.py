@@ -13,9 +13,9 @@ from ..config import Config
 def as_config(config=None, overrides=None) -> Config:
     """A Config from a Config, a TOML path or None, plus ``{key: value}`` or
     ``["key=value"]`` overrides (``sweep.*`` items are left to the sweeps)."""
-    from ..api import config_of, override_pairs
+    from ..config import assemble
 
-    return config_of(config, override_pairs(overrides))
+    return assemble(config, overrides, ("sweep",)).config
 
 
 def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
@@ -86,6 +86,7 @@ def zoom_window(t, omega: float, periods: float = 4.0) -> np.ndarray:
 def figure_config(config=None, overrides=None, defaults: Mapping | None = None) -> Config:
     """:func:`as_config` with the figure's own case (``defaults``, e.g. the paper's ω)
     applied first, so ``overrides`` still win."""
-    from ..api import config_of, override_pairs
+    from ..config import assemble, parse_overrides
 
-    return config_of(config, [*override_pairs(defaults), *override_pairs(overrides)])
+    return assemble(config, {**parse_overrides(defaults), **parse_overrides(overrides)},
+                    ("sweep",)).config

@@ -312,15 +312,15 @@ def coupling_cubes(config=None, overrides=None, couplings=None, **settings) -> d
     ω 0.88-5.7 rad/s x 25, B_g 0.1-10 N m s log x 10, 40 000 rpm; ``sweep.axes.*``
     overrides change it). Returns coupling -> Dataset."""
     from .. import api
-    from ..config import key_info
+    from ..config import assemble, key_info, override_pairs
 
     couplings = couplings or key_info("simulation.coupling")["choices"]
-    pairs = api.override_pairs(overrides)
+    pairs = override_pairs(overrides)
     grid = {k: v for k, v in pairs if k.startswith("sweep.")}
     if not any(k.startswith("sweep.axes.") for k in grid):
         grid = {"sweep.axes.wave.omega": dict(OMEGA_AXIS),
                 "sweep.axes.pto.damping": dict(DAMPING_AXIS), **grid}
-    cfg = api.config_of(config, [("flywheel.spin_rpm", COUPLING_RPM), *pairs])
+    cfg = assemble(config, {"flywheel.spin_rpm": COUPLING_RPM, **dict(pairs)}, ("sweep",)).config
     settings.setdefault("progress", False)
     return {c: api.sweep(cfg.replace(**{"simulation.coupling": c}), overrides=grid,
                          **settings) for c in couplings}

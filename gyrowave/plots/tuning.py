@@ -28,7 +28,7 @@ def load_record(record, *, schedule: bool | None = None) -> dict:
     corrupt, unfinished or wrong kind of file raises :class:`gyrowave.api.InputFileError`
     with one line naming the file and what was expected.
     """
-    from ..api import InputFileError
+    from ..study.files import InputFileError
 
     if isinstance(record, str | Path):
         rec, name = _read(record), str(record)
@@ -55,9 +55,9 @@ def _read(path) -> dict:
     """:func:`gyrowave.tuner_record.read` of a file checked to be a tune record, with
     ``tuned``: key -> (low, high, log) (raises InputFileError)."""
     from .. import tuner_record
-    from ..api import TUNE, InputFileError, _expect
+    from ..study.files import TUNE, InputFileError, expect_kind
 
-    path = _expect(path, "tune")
+    path = expect_kind(path, "tune")
     try:
         rec = tuner_record.read(path)
         tuned = {k: (float(lo), float(hi), scale == "log")
@@ -119,9 +119,9 @@ def _computed_background(rec, keys, metric, overrides, num):
     is tuned in log; ``sweep.axes.<key>`` overrides replace them) at the record's case with
     ``overrides``. Returns (DataArray, note)."""
     from .. import api
-    from ..config import ConfigError
+    from ..config import ConfigError, assemble, override_pairs
 
-    pairs = api.override_pairs(overrides)
+    pairs = override_pairs(overrides)
     axes = {}
     for k in keys:
         lo, hi, log = rec["tuned"][k]
@@ -133,7 +133,7 @@ def _computed_background(rec, keys, metric, overrides, num):
                 raise ConfigError(f"--set {k}: the background is swept over "
                                   f"{', '.join(keys)} only")
             axes[key] = v
-    cfg = api.config_of(rec["attrs"]["config"], pairs)
+    cfg = assemble(rec["attrs"]["config"], dict(pairs), ("sweep",)).config
     ds = api.sweep(cfg, axes={k: axes[k] for k in keys}, progress=False,
                    **{k.removeprefix("sweep."): v for k, v in pairs
                       if k.startswith("sweep.") and not k.startswith("sweep.axes.")})

@@ -40,10 +40,9 @@ from ..config import (
     STATED,
     Config,
     ConfigError,
+    Overrides,
     all_keys,
-    load_config,
-    parse_set,
-    read_toml,
+    assemble,
 )
 from ..model import CONFIG_FIELDS
 
@@ -249,38 +248,16 @@ def sweep_spec(section: dict[str, Any], cfg: Config) -> SweepSpec:
                      memory_mb=float(memory), series_every=integer("series_every", 0, 0))
 
 
-def _set_nested(section: dict[str, Any], dotted: str, value: Any) -> None:
-    rest = dotted.removeprefix("sweep.")
-    if rest.startswith("axes."):
-        axes = section.setdefault("axes", {})
-        if not isinstance(axes, dict):
-            raise ConfigError(f"--set {dotted}: sweep.axes = {axes!r} in the file is not a "
-                              "table of axes")
-        axes[rest.removeprefix("axes.").strip('"')] = value
-    else:
-        section[rest] = value
-
-
-def load_sweep(path: str | Path | None, overrides: list[str] | None = None
+def load_sweep(path: str | Path | None, overrides: Overrides = None
                ) -> tuple[Config, SweepSpec]:
-    """The config and the sweep spec of a TOML file plus ``--set`` overrides."""
-    overrides = list(overrides or [])
-    plain = [o for o in overrides if not o.strip().startswith("sweep.")]
-    doc = read_toml(path) if path is not None else {}
-    cfg = load_config(path, plain, doc=doc)
-    section = doc.get("sweep", {})
-    if isinstance(section, dict):
-        section = dict(section)
-        if isinstance(section.get("axes"), dict):
-            section["axes"] = dict(section["axes"])
-    for item in overrides:
-        if item.strip().startswith("sweep."):
-            if not isinstance(section, dict):
-                sweep_spec(section, cfg)  # raises: names the bad [sweep] value
-            dotted, value = parse_set(item)
-            _set_nested(section, dotted, value)
-    spec = sweep_spec(section, cfg)
-    refuse_axis_overrides([parse_set(o)[0] for o in plain], spec)
+    """The config and the sweep spec of a TOML file plus ``--set`` overrides (the
+    ``sweep.*`` ones set in its ``[sweep]``; :func:`gyrowave.config.assemble`)."""
+    inputs = assemble(path, overrides, ("sweep",))
+    cfg, table = inputs.config, inputs.tables["sweep"]
+    if table is not None and not isinstance(table, dict):
+        sweep_spec(table, cfg)  # raises: names the bad [sweep] value
+    spec = sweep_spec(inputs.section("sweep"), cfg)
+    refuse_axis_overrides(list(inputs.config_overrides), spec)
     return cfg, spec
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from .. import __version__, edge
 from ..batch import broadcast_params, solve_batch
 from ..compile_cache import enable_compile_cache
-from ..config import Config, ConfigError, config_from_toml, load_config, parse_overrides
+from ..config import Config, ConfigError, assemble, config_from_toml
 from ..hydro.table import HydroTable
 from ..solve import (
     METRIC_UNITS,
@@ -114,7 +114,7 @@ class RunResult:
         return f"<RunResult: {self.summary_line()}>"
 
     def _repr_html_(self) -> str:
-        from ..report import run_summary
+        from ..summaries import run_summary  # below the results: no cycle through report
 
         return run_summary(self.attributes(), "RunResult")._repr_html_()
 
@@ -191,12 +191,6 @@ class RunResult:
                    str(attrs.get("hydro_source", "")), str(attrs.get("gyrowave_version", "")))
 
 
-def _as_config(config: Config | str | Path | None, overrides) -> Config:
-    if isinstance(config, Config):
-        return config.replace(**parse_overrides(overrides))
-    return load_config(config, overrides)
-
-
 def simulate(config: Config | str | Path | None = None,
              overrides: dict[str, Any] | list[str] | None = None, *,
              table: HydroTable | None = None) -> RunResult:
@@ -214,7 +208,7 @@ def simulate(config: Config | str | Path | None = None,
     Float64 is used throughout (JAX's x64 mode is enabled for the call only). JAX's
     persistent compilation cache is used as by the CLI (:mod:`gyrowave.compile_cache`).
     """
-    cfg = _as_config(config, overrides)
+    cfg = assemble(config, overrides).config
     enable_compile_cache()  # as the CLI: a restarted process finds the programs compiled
     with jax.enable_x64(True):
         plan = edge.prepare(cfg, table)  # the configuration edge, as for a sweep's cells

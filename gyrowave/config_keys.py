@@ -1,0 +1,198 @@
+"""The configuration's keys: one frozen dataclass per TOML section (Table I's defaults).
+
+Each field's metadata carries its unit, its meaning and its accepted range (and whether it
+is informational, read by no computation, or an alternative way to state another key):
+the single source for validation (:mod:`gyrowave.config`) and for the generated reference
+(``docs/config-reference.md``, ``tools/make_docs.py``). Import them from
+:mod:`gyrowave.config`, which re-exports every one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+def key(default, unit="", doc="", *, lo=None, hi=None, lo_open=False, hi_open=False,
+         choices=None, informational=False, replaces=None):
+    # informational: recorded with the results, read by no computation (so a change of it
+    # cannot change a result, and a sweep's resume check ignores it)
+    # replaces: the key this one is an alternative way to state (see STATED)
+    meta = dict(unit=unit, doc=doc, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
+                choices=choices, informational=informational, replaces=replaces)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class AUVConfig:
+    """The hull and its rigid-body pitch properties (Table I).
+
+    ``mass``, ``displacement`` and ``bg`` are informational: Table I's values, recorded
+    with every result, used by no computation. The pitch restoring C55 is its own key and
+    does not follow them: rho g V BG reproduces Table I's 9.4137 N m/rad with no standard
+    constants (1025 kg/m^3 and 9.81 m/s^2 give 9.4705; m g BG gives 9.4725).
+    """
+
+    length: float = key(2.0, "m", "overall hull length (capsule)", lo=0.0, lo_open=True)
+    diameter: float = key(0.243, "m", "hull diameter", lo=0.0, lo_open=True)
+    mass: float = key(83.965, "kg", "vehicle mass (informational: used by no computation)",
+                       lo=0.0, lo_open=True, informational=True)
+    displacement: float = key(0.0819, "m^3", "displaced volume (informational: used by no "
+                               "computation)", lo=0.0, lo_open=True, informational=True)
+    pitch_inertia: float = key(15.8106, "kg m^2", "pitch mass moment of inertia I55",
+                                lo=0.0, lo_open=True)
+    pitch_restoring: float = key(9.4137, "N m/rad", "pitch restoring coefficient C55 "
+                                  "(Table I; set directly, not derived from auv.mass, "
+                                  "auv.displacement or auv.bg)", lo=0.0)
+    vcg_from_top: float = key(0.133, "m", "centre of gravity below the hull top", lo=0.0)
+    bg: float = key(0.0115, "m", "metacentric lever BG (informational: used by no "
+                     "computation)", lo=0.0, informational=True)
+    lcg_from_bow: float = key(1.0, "m", "centre of gravity aft of the bow", lo=0.0)
+    roll: bool = key(False, "", "free roll (pitch-and-roll model) instead of 1-DOF pitch")
+    roll_inertia: float = key(0.62, "kg m^2", "roll mass moment of inertia I44 about the CoG "
+                               "(an estimate: Table I gives none; 1/2 m r^2 = 0.62)",
+                               lo=0.0, lo_open=True)
+    roll_restoring: float = key(9.4137, "N m/rad", "roll restoring C44 = rho g V BG "
+                                 "(= C55 for a submerged hull)", lo=0.0)
+    roll_damping_ratio: float = key(0.0, "", "viscous roll damping as a fraction of "
+                                     "critical, zeta: B44 + 2 zeta sqrt(C44 (I44 + A44)) "
+                                     "(an estimate: potential flow alone gives <= 0.003, "
+                                     "real hulls with fins 0.02 to 0.10; 0: radiation only)",
+                                     lo=0.0, hi=1.0, hi_open=True)
+
+
+@dataclass(frozen=True)
+class FlywheelConfig:
+    """The spinning flywheel, held at constant spin by its motor."""
+
+    spin_rpm: float = key(30000.0, "rpm", "flywheel spin rate (constant)", lo=0.0, hi=1.0e6)
+    spin_inertia: float = key(0.004, "kg m^2", "spin-axis inertia I_yy", lo=0.0)
+    transverse_inertia: float = key(0.0034, "kg m^2", "transverse inertia I_xx = I_zz",
+                                     lo=0.0)
+
+
+@dataclass(frozen=True)
+class PTOConfig:
+    """The power take-off on the precession (gimbal) axis."""
+
+    damping: float = key(0.3, "N m s", "PTO damping B_g; power P = B_g beta_dot^2", lo=0.0)
+    inertia: float = key(0.0034, "kg m^2", "PTO inertia I_g about the precession axis",
+                          lo=0.0)
+    restoring_law: str = key("sine", "", "restoring torque law C_g(beta)",
+                              choices=("sine", "linear", "none"))
+    restoring_coefficient: float = key(5.0, "N m", "restoring coefficient c: "
+                                        "sine c sin(beta - pi/2), linear c (beta - pi/2)",
+                                        lo=0.0)
+
+
+@dataclass(frozen=True)
+class WaveConfig:
+    """A regular head wave, given by amplitude and omega or by height and period.
+
+    ``height`` H [m] replaces ``amplitude`` (a = H / 2) and ``period`` T [s] replaces
+    ``omega`` (omega = 2 pi / T); each pair is stated by one key. The model reads the
+    resolved ``amplitude`` and ``omega``; a stated ``height`` or ``period`` is kept beside
+    them (None when not stated), so a result file says how the wave was given.
+    """
+
+    omega: float = key(4.76, "rad/s", "wave frequency (inside the hydrodynamic table); "
+                        "derived from wave.period when that is given", lo=0.0, lo_open=True)
+    amplitude: float = key(0.1, "m", "wave amplitude; < hydro.submergence - "
+                            "auv.diameter/2 (the trough must not uncover the hull); derived "
+                            "from wave.height when that is given", lo=0.0)
+    height: float | None = key(None, "m", "wave height H, crest to trough, in place of "
+                                "wave.amplitude (a = H / 2; so H < 2 (hydro.submergence - "
+                                "auv.diameter/2))", lo=0.0, replaces="wave.amplitude")
+    period: float | None = key(None, "s", "wave period T, in place of wave.omega (omega = "
+                                "2 pi / T; inside the hydrodynamic table: 0.785 to 31.4 s "
+                                "for the shipped one)", lo=0.0, lo_open=True,
+                                replaces="wave.omega")
+
+
+@dataclass(frozen=True)
+class HydroConfig:
+    """Where the hydrodynamic coefficients come from."""
+
+    source: str = key("default", "", "'default' (the shipped table) or a path to a "
+                       "Capytaine NetCDF (.nc) or a CSV table (.csv)")
+    submergence: float = key(0.3, "m", "depth of the hull axis below the free surface",
+                              lo=0.0, lo_open=True)
+    panel_size: float = key(0.04, "m", "target panel size for `gyrowave hydro compute`",
+                             lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Time integration and statistics."""
+
+    duration: float = key(200.0, "s", "simulated time", lo=0.0, lo_open=True)
+    dt: float = key(0.05, "s", "output step (not the integration step)", lo=0.0,
+                     lo_open=True)
+    ramp: float = key(40.0, "s", "length of the linear excitation ramp", lo=0.0)
+    average_from: float = key(100.0, "s", "earliest start of the statistics window: each "
+                               "cell averages over the largest even number of whole wave "
+                               "periods that ends at simulation.duration and starts at or "
+                               "after this (docs/theory.md section 4)", lo=0.0)
+    coupling: str = key("conservative", "", "gyroscopic coupling reading",
+                         choices=("conservative", "published", "literal"))
+    solver: str = key("exprk4", "", "integrator: 'exprk4' (fixed-step exponential, "
+                       "stiff-aware) or a diffrax adaptive solver",
+                       choices=("exprk4", "tsit5", "dopri8", "kvaerno5"))
+    rtol: float = key(1e-8, "", "relative tolerance of the adaptive step control",
+                       lo=0.0, lo_open=True, hi=1.0)
+    atol: float = key(1e-9, "", "absolute tolerance of the adaptive step control",
+                       lo=0.0, lo_open=True)
+    max_steps: int = key(2_000_000, "", "maximum number of integration steps", lo=1)
+    substeps: int = key(0, "", "exprk4 integration steps per output step; 0: automatic, "
+                         "h <= 1/60 s (conservative) or 1/240 s (published): 3 or 12 at "
+                         "dt 0.05, more where the fastest cell of the run, sweep or tuned "
+                         "box needs them (at most 64, said in one line)", lo=0)
+    max_hull_angle: float = key(10.0, "deg", "largest pitch (and, with auv.roll, roll) "
+                                 "amplitude of a result inside the model: the small-angle "
+                                 "premise of linear seakeeping; a cell beyond it, or whose "
+                                 "precession leaves the gimbal's range (0, pi), gets the "
+                                 "status 'outside the model' (default 10: sin and cos "
+                                 "within 0.5 % and 1.5 % of their linearisation; "
+                                 "docs/theory.md section 3.6)", lo=0.0, lo_open=True, hi=90.0)
+    start: str = key("rest", "", "initial state: 'rest' (at rest, the forcing ramped over "
+                      "simulation.ramp) or 'steady' (the linear steady state of pitch and "
+                      "precession at the cell's omega, the forcing at full amplitude from "
+                      "t = 0: simulation.ramp is not applied)", choices=("rest", "steady"))
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """The vehicle's energy budget (``gyrowave mission``); defaults: the paper's Delphin2
+    example (section V: 30 Ah, 21.6 V, 10 kg battery, 8 h of use, a 3 kg harvester).
+
+    Read by :mod:`gyrowave.budget` only (not a section of :class:`Config`: no simulation
+    reads it). The battery is stated as ``battery_capacity`` [Wh] or as ``battery_ah`` [Ah]
+    with ``battery_voltage`` [V], one way per layer (a file, a set of overrides).
+    """
+
+    hotel_load: float = key(0.0, "W", "the vehicle's draw while it harvests (surfaced, "
+                             "sensors and computer on); 0: the paper's Delphin2 example, "
+                             "all harvested power recharges the battery (comparable AUVs "
+                             "draw 10-30 W, paper ref. [27])", lo=0.0)
+    battery_capacity: float | None = key(None, "Wh", "battery energy, in place of "
+                                          "mission.battery_ah x mission.battery_voltage",
+                                          lo=0.0, lo_open=True)
+    battery_ah: float | None = key(30.0, "Ah", "battery charge (Delphin2: 30 Ah); with "
+                                    "mission.battery_voltage", lo=0.0, lo_open=True)
+    battery_voltage: float | None = key(21.6, "V", "battery nominal voltage (Delphin2: "
+                                         "21.6 V); with mission.battery_ah", lo=0.0,
+                                         lo_open=True)
+    battery_mass: float = key(10.0, "kg", "battery mass (Delphin2: 10 kg)", lo=0.0,
+                               lo_open=True)
+    usable_fraction: float = key(1.0, "", "share of the battery energy that is used "
+                                  "(1: the paper's complete discharge and recharge)",
+                                  lo=0.0, lo_open=True, hi=1.0)
+    operation_time: float = key(8.0, "h", "time the usable energy lasts in submerged "
+                                 "work (Delphin2: about 8 h); sets the operating power",
+                                 lo=0.0, lo_open=True)
+    harvester_mass: float = key(3.0, "kg", "mass of the whole gyroscopic harvester "
+                                 "(the paper assumes about 3 kg)", lo=0.0, lo_open=True)
+    harvested_power: float | None = key(None, "W", "a given harvested power, in place of "
+                                         "a simulated one (or --from FILE.h5)", lo=0.0)
+    duty_cycle: float = key(0.5, "", "share of the time spent harvesting in a cycle of "
+                             "harvesting and submerged work (an illustration: the paper "
+                             "gives none)", lo=0.0, hi=1.0, hi_open=True)
