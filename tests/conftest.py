@@ -51,6 +51,18 @@ def random_cells(pto_inertia_min: float = 0.001):
 # Short runs for the figure and tuner fixtures (20 s, statistics over the last 10 s).
 SHORT_RUN = {"simulation.duration": 20.0, "simulation.average_from": 10.0,
              "simulation.ramp": 5.0}
+# The short sweep of the engine's tests (test_sweep, test_sweep_engine, test_cube_live,
+# test_dry_run): every one shares this one compiled shape (60 s, statistics over the last
+# 30 s), and SWEEP_CONFIG's 3 x 2 grid in chunks of 2 cells.
+SHORT_SWEEP = ["simulation.duration=60.0", "simulation.average_from=30.0",
+               "simulation.ramp=10.0"]
+SWEEP_CONFIG = """
+[sweep]
+chunk_size = 2
+[sweep.axes]
+"wave.omega" = [3.0, 4.76, 5.7]
+"pto.damping" = { start = 0.3, stop = 10.0, num = 2, spacing = "log" }
+"""
 TUNE_BOUNDS = {"pto.damping": (0.1, 10.0), "flywheel.spin_rpm": (20000.0, 40000.0)}
 
 

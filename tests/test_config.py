@@ -251,3 +251,39 @@ def jax_leaves(tree):
     import jax
 
     return jax.tree_util.tree_leaves(tree)
+
+
+def test_assemble_is_the_one_way_in(tmp_path):
+    """A Config, a path or None, plus overrides in either form, into one validated object:
+    the config's overrides applied over the file, each asked-for section's table with its
+    own overrides set in it (sweep.axes.KEY nested), the rest refused as unknown keys."""
+    from gyrowave.config import Config, ConfigError, assemble
+
+    p = tmp_path / "c.toml"
+    p.write_text('[wave]\nomega = 3.0\n[sweep]\nchunk_size = 4\n[sweep.axes]\n'
+                 '"pto.damping" = [0.3, 3.0]\n[mission]\nhotel_load = 5.0\n')
+    got = assemble(p, ["wave.period=2.0", "sweep.axes.wave.omega=[1.0, 2.0]",
+                       "sweep.memory_mb=64"], ("sweep",))
+    assert got.config.wave.period == 2.0  # the override's stated key replaces the file's pair
+    assert got.config_overrides == {"wave.period": 2.0}
+    assert got.section("sweep") == {"chunk_size": 4, "memory_mb": 64,
+                                    "axes": {"pto.damping": [0.3, 3.0],
+                                             "wave.omega": [1.0, 2.0]}}
+    assert got.tables["sweep"]["axes"] == {"pto.damping": [0.3, 3.0]}  # the file untouched
+    same = assemble(p, {"wave.period": 2.0, "sweep.memory_mb": 64}, ("sweep",))
+    assert same.config == got.config
+    given = assemble(Config(), {"pto.damping": 2.0}, ("mission",))
+    assert given.config.pto.damping == 2.0 and given.tables == {"mission": None}
+    none = assemble(p, {"mission.hotel_load": 1.0}, ("mission",), build=False)
+    assert none.config is None and none.tables["mission"] == {"hotel_load": 5.0}
+    assert none.section_overrides == {"mission": {"mission.hotel_load": 1.0}}
+    with pytest.raises(ConfigError, match="unknown configuration key 'sweep.memory_mb'"):
+        assemble(None, ["sweep.memory_mb=64"])  # no sweep asked for: not a config key
+    with pytest.raises(ConfigError, match="expected a Config, a path"):
+        assemble(5)
+    with pytest.raises(ConfigError, match="expected a dict"):
+        assemble(None, "wave.omega=3.0")
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[sweep]\naxes = 5\n')
+    with pytest.raises(ConfigError, match="sweep.axes = 5 in the file is not a table of axes"):
+        assemble(bad, ["sweep.axes.wave.omega=[1.0]"], ("sweep",)).section("sweep")

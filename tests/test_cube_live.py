@@ -18,6 +18,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from conftest import SHORT_SWEEP, SWEEP_CONFIG
 
 import gyrowave
 from gyrowave.cli import main
@@ -28,14 +29,8 @@ from gyrowave.study.grid import load_sweep
 from gyrowave.study.sweeper import run_sweep, summarize
 
 ROOT = Path(__file__).resolve().parents[1]
-SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]
-CONFIG = """
-[sweep]
-chunk_size = 2
-[sweep.axes]
-"wave.omega" = [3.0, 4.76, 5.7]
-"pto.damping" = { start = 0.3, stop = 10.0, num = 2, spacing = "log" }
-"""
+SHORT = SHORT_SWEEP
+CONFIG = SWEEP_CONFIG
 
 def _writer_script(tmp_path: Path) -> Path:
     """The writer process: creates the cube, holds a CubeWriter open, commits chunk i with

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import SHORT_SWEEP
 
 import gyrowave
 from gyrowave.cli import main
@@ -15,7 +16,7 @@ from gyrowave.study import cube
 from gyrowave.study.grid import load_sweep, sweep_spec
 from gyrowave.study.sweeper import estimate_sweep, run_sweep
 
-SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]
+SHORT = SHORT_SWEEP
 CONFIG = """
 [sweep]
 chunk_size = 32

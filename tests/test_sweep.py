@@ -10,6 +10,7 @@ import h5py
 import numpy as np
 import pytest
 import xarray as xr
+from conftest import SHORT_SWEEP, SWEEP_CONFIG
 
 import gyrowave
 from gyrowave.config import ConfigError
@@ -20,15 +21,8 @@ from gyrowave.study.grid import load_sweep
 from gyrowave.study.sweeper import plan_sweep, run_sweep
 
 # Short trajectories keep the suite fast; every test below shares this one compiled shape.
-SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]
-CONFIG = """
-[sweep]
-chunk_size = 2
-[sweep.axes]
-"wave.omega" = [3.0, 4.76, 5.7]
-"pto.damping" = { start = 0.3, stop = 10.0, num = 2, spacing = "log" }
-"flywheel.spin_rpm" = [5000.0, 40000.0]
-"""
+SHORT = SHORT_SWEEP
+CONFIG = SWEEP_CONFIG + '"flywheel.spin_rpm" = [5000.0, 40000.0]\n'
 
 
 @pytest.fixture(scope="module")

@@ -18,6 +18,7 @@ import h5py
 import numpy as np
 import pytest
 import xarray as xr
+from conftest import SHORT_SWEEP, SWEEP_CONFIG
 
 import gyrowave
 from gyrowave.cli import main
@@ -33,14 +34,8 @@ from gyrowave.study.grid import MAX_CELLS, load_sweep, sweep_spec
 from gyrowave.study.plan import bytes_per_sample
 from gyrowave.study.sweeper import plan_sweep, run_sweep, summarize, summary_line
 
-SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]
-CONFIG = """
-[sweep]
-chunk_size = 2
-[sweep.axes]
-"wave.omega" = [3.0, 4.76, 5.7]
-"pto.damping" = { start = 0.3, stop = 10.0, num = 2, spacing = "log" }
-"""
+SHORT = SHORT_SWEEP
+CONFIG = SWEEP_CONFIG
 
 
 # 120 one-cell chunks: long enough to interrupt after the first commit
