@@ -46,12 +46,6 @@ SERIES = {"t": "s", "pitch": "rad", "pitch_rate": "rad/s", "precession": "rad",
           "precession_rate": "rad/s", "power": "W"}
 
 
-def prepare(cfg: Config, table: HydroTable | None = None) -> HydroTable:
-    """The hydrodynamic table of ``cfg``, checked against it (raises ConfigError); the
-    checks are :func:`gyrowave.edge.prepare`'s."""
-    return edge.prepare(cfg, table).table
-
-
 # What to change when a trajectory fails (status code -> hint on the summary line).
 FAILURE_HINTS = {
     STATUS_INACCURATE: "the energy audit found an integration error above 1e-3: take a "
