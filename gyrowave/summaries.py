@@ -27,7 +27,8 @@ from .config import ConfigError
 LEAD = ("mean_power", "rms_power", "peak_power", "power_bound")
 SHARE = "share_of_limit"  # mean_power / power_bound [1]
 HEAD_KEYS = ("wave.omega", "pto.damping", "flywheel.spin_rpm")
-OK = 0
+# gyrowave.solve.STATUS_OK, named here without importing JAX (a test holds them equal)
+STATUS_OK = 0
 
 
 @dataclasses.dataclass
@@ -234,7 +235,8 @@ def _cube_summary(data: dict, attrs: Mapping, name: str, per: str | None,
     metrics = _metric_order(k for k, (v, _) in data.items()
                             if k not in keys and k != "status" and np.shape(v) == shape)
     texts = _status_texts(attrs)
-    power = np.where(status == OK, np.asarray(data["mean_power"][0], dtype=float), np.nan)
+    power = np.where(status == STATUS_OK, np.asarray(data["mean_power"][0], dtype=float),
+                     np.nan)
     if per is not None and per not in keys:
         raise ConfigError(f"{per_flag} {per}: not an axis of {name}; its axes: "
                           f"{', '.join(keys)}")
@@ -273,7 +275,7 @@ def _cube_summary(data: dict, attrs: Mapping, name: str, per: str | None,
                 and idx[j] in (0, len(axes[k]) - 1)]
         row.append(", ".join(edge))
         rows.append(row)
-    n_ok = int(np.sum(status == OK))
+    n_ok = int(np.sum(status == STATUS_OK))
     what = (f"the best cell (highest mean_power of status ok) per {per}" if per else
             "the best cell (highest mean_power of status ok)")
     title = (f"{name}: a sweep cube of {status.size} cells over {' x '.join(keys)} "
