@@ -19,6 +19,10 @@ MOVED: dict[str, str] = {
     "gyrowave.tuner": "gyrowave.tuning",
     "gyrowave.tuner_source": "gyrowave.tuning.source",
     "gyrowave.tuner_record": "gyrowave.tuning.record",
+    "gyrowave.grid": "gyrowave.study.grid",
+    "gyrowave.sweeper": "gyrowave.study.sweeper",
+    "gyrowave.cube": "gyrowave.study.cube",
+    "gyrowave.run": "gyrowave.study.run",
 }
 
 

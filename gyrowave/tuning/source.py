@@ -25,8 +25,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import STATED, Config, ConfigError, config_from_toml, load_config, read_toml
-from ..config import _flatten as flatten_doc
+from ..config import (
+    STATED,
+    Config,
+    ConfigError,
+    config_from_toml,
+    flatten_doc,
+    load_config,
+    read_toml,
+)
 from .spec import LIMIT_MET, Tuned, TuneSettings, parse_tune
 
 
@@ -74,7 +81,7 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
     """The base config, tuned keys and starts for ``--from source`` (raises ConfigError).
     ``limits``: :class:`gyrowave.tuning.spec.Limit` objects; the starts are the best cells
     that meet them."""
-    from .. import cube
+    from ..study import cube
 
     path = Path(source)
     try:

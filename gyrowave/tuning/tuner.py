@@ -293,6 +293,6 @@ def collect(run: Run, problem, cfg, tuned, lims, objective, per_axis, per_values
 
 def mean_power_at(configs: list[Config]) -> np.ndarray:
     """The mean power of each config, one plain solve each (gyrowave simulate) [W]."""
-    from ..run import simulate
+    from ..study.run import simulate
 
     return np.array([simulate(c).summary["mean_power"] for c in configs])

@@ -1,6 +1,6 @@
 """Single runs: ``gyrowave.simulate(...)`` and the run file of ``gyrowave simulate``.
 
-(The module is ``gyrowave.run``; ``gyrowave.simulate`` is the function.)
+(The module is ``gyrowave.study.run``; ``gyrowave.simulate`` is the function.)
 
 A run file (HDF5) holds the time series ``t`` [s], ``pitch`` [rad], ``pitch_rate`` [rad/s],
 ``precession`` [rad], ``precession_rate`` [rad/s] and ``power`` [W] at every
@@ -22,12 +22,12 @@ import h5py
 import jax
 import numpy as np
 
-from . import __version__, edge
-from .batch import broadcast_params, solve_batch
-from .compile_cache import enable_compile_cache
-from .config import Config, ConfigError, config_from_toml, load_config, parse_overrides
-from .hydro.table import HydroTable
-from .solve import (
+from .. import __version__, edge
+from ..batch import broadcast_params, solve_batch
+from ..compile_cache import enable_compile_cache
+from ..config import Config, ConfigError, assemble, config_from_toml
+from ..hydro.table import HydroTable
+from ..solve import (
     METRIC_UNITS,
     METRICS,
     STATUS_INACCURATE,
@@ -44,12 +44,6 @@ from .solve import (
 
 SERIES = {"t": "s", "pitch": "rad", "pitch_rate": "rad/s", "precession": "rad",
           "precession_rate": "rad/s", "power": "W"}
-
-
-def prepare(cfg: Config, table: HydroTable | None = None) -> HydroTable:
-    """The hydrodynamic table of ``cfg``, checked against it (raises ConfigError); the
-    checks are :func:`gyrowave.edge.prepare`'s."""
-    return edge.prepare(cfg, table).table
 
 
 # What to change when a trajectory fails (status code -> hint on the summary line).
@@ -114,7 +108,7 @@ class RunResult:
         return f"<RunResult: {self.summary_line()}>"
 
     def _repr_html_(self) -> str:
-        from .report import run_summary
+        from ..summaries import run_summary  # below the results: no cycle through report
 
         return run_summary(self.attributes(), "RunResult")._repr_html_()
 
@@ -123,7 +117,7 @@ class RunResult:
         return int(self.summary["status"]) == STATUS_OK
 
     def summary_line(self) -> str:
-        from .config import wave_text  # the wave as stated: T and H beside omega
+        from ..config import wave_text  # the wave as stated: T and H beside omega
 
         s, c = self.summary, self.config
         head = (f"{wave_text(c.wave, fmt='g')}, B_g {c.pto.damping:g} N m s, "
@@ -191,12 +185,6 @@ class RunResult:
                    str(attrs.get("hydro_source", "")), str(attrs.get("gyrowave_version", "")))
 
 
-def _as_config(config: Config | str | Path | None, overrides) -> Config:
-    if isinstance(config, Config):
-        return config.replace(**parse_overrides(overrides))
-    return load_config(config, overrides)
-
-
 def simulate(config: Config | str | Path | None = None,
              overrides: dict[str, Any] | list[str] | None = None, *,
              table: HydroTable | None = None) -> RunResult:
@@ -214,7 +202,7 @@ def simulate(config: Config | str | Path | None = None,
     Float64 is used throughout (JAX's x64 mode is enabled for the call only). JAX's
     persistent compilation cache is used as by the CLI (:mod:`gyrowave.compile_cache`).
     """
-    cfg = _as_config(config, overrides)
+    cfg = assemble(config, overrides).config
     enable_compile_cache()  # as the CLI: a restarted process finds the programs compiled
     with jax.enable_x64(True):
         plan = edge.prepare(cfg, table)  # the configuration edge, as for a sweep's cells
