@@ -16,7 +16,7 @@ In one run, on this machine:
    the largest power of ten stable at the stiff corner), timed on a slice of the run and
    extrapolated, and its accuracy on the sampled cells over the full run;
 5. the accuracy of sampled cells of both cubes (the stiff corner included) against a tight
-   independent reference (gyrowave.reference, DOP853 at rtol 1e-11), and of every cell of
+   independent reference (gyrowave.solvers.reference, DOP853 at rtol 1e-11), and of every cell of
    the exprk4 cube against the Tsit5 cube.
 
 Usage::
@@ -125,8 +125,8 @@ def resolved_cells(cfg, table, spec, flat):
     made by the package's own resolve, vmapped."""
     import jax
 
-    from gyrowave.batch import broadcast_params
-    from gyrowave.model import CONFIG_FIELDS, resolve, system_params
+    from gyrowave.physics.model import CONFIG_FIELDS, resolve, system_params
+    from gyrowave.solvers.batch import broadcast_params
 
     sps = broadcast_params(system_params(cfg), {CONFIG_FIELDS[k]: v for k, v in
                                                 spec.cell_values(flat).items()})
@@ -167,8 +167,8 @@ def main(argv=None) -> int:
     jax.config.update("jax_enable_x64", True)
     from gyrowave.grid import load_sweep
     from gyrowave.hydro.table import load_table
-    from gyrowave.reference import reference_solve
-    from gyrowave.solve import SolverSettings
+    from gyrowave.solvers.reference import reference_solve
+    from gyrowave.solvers.solve import SolverSettings
 
     results: dict = {"machine": machine(), "grid": str(args.grid)}
     tmp = Path(tempfile.mkdtemp(prefix="gyrowave-bench-"))

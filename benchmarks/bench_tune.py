@@ -4,7 +4,7 @@
 
 1. Gradient cost: 1 024 lanes of the paper's 200 s cells, two tuned keys: the tuner's
    value-and-forward-mode-gradient evaluation (gyrowave.tuner.evaluate, 64-lane calls on
-   two threads) against the forward solve of the same lanes (gyrowave.batch.solve_batch)
+   two threads) against the forward solve of the same lanes (gyrowave.solvers.batch.solve_batch)
    done three ways: one call (a sweep chunk), two calls on two threads, 64-lane calls on
    two threads; the ratio is to the fastest. All compiled first. And the peak RSS of a
    fresh process computing those 1 024 gradients.
@@ -62,11 +62,11 @@ GRADIENT_CHILD = """
 import json, resource, time, numpy as np, jax, jax.numpy as jnp
 from concurrent.futures import ThreadPoolExecutor
 jax.config.update("jax_enable_x64", True)
-from gyrowave.batch import broadcast_params, solve_batch
+from gyrowave.solvers.batch import broadcast_params, solve_batch
 from gyrowave.config import load_config
 from gyrowave.hydro.table import default_table
-from gyrowave.model import system_params
-from gyrowave.solve import SolverSettings
+from gyrowave.physics.model import system_params
+from gyrowave.solvers.solve import SolverSettings
 from gyrowave.tuner import Problem, evaluate, parse_tune
 MODE = "{mode}"
 cfg = load_config(); table = default_table(); s = SolverSettings.from_config(cfg)
@@ -147,12 +147,12 @@ def reach_optimum() -> dict:
     import numpy as np
     from scipy.optimize import minimize
 
-    from gyrowave.batch import broadcast_params, solve_batch
     from gyrowave.config import load_config
     from gyrowave.hydro.table import default_table
-    from gyrowave.model import system_params
+    from gyrowave.physics.model import system_params
     from gyrowave.run import simulate
-    from gyrowave.solve import SolverSettings
+    from gyrowave.solvers.batch import broadcast_params, solve_batch
+    from gyrowave.solvers.solve import SolverSettings
     from gyrowave.tuner import tune
 
     cfg = load_config(overrides=LINEAR)

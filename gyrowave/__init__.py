@@ -48,9 +48,9 @@ _LAZY = {
     "sweep": "api", "open_cube": "api", "open_run": "api", "InputFileError": "api",
     "load_sweep": "grid", "SweepSpec": "grid",
     "HydroTable": "hydro.table", "load_table": "hydro.table",
-    "STATUS_OK": "solve", "STATUS_SOLVER_FAILED": "solve", "STATUS_NON_FINITE": "solve",
-    "STATUS_MAX_STEPS": "solve", "STATUS_INACCURATE": "solve", "STATUS_TEXT": "solve",
-    "STATUS_OUTSIDE_MODEL": "solve",
+    **{name: "solvers.solve" for name in (
+        "STATUS_OK", "STATUS_SOLVER_FAILED", "STATUS_NON_FINITE", "STATUS_MAX_STEPS",
+        "STATUS_INACCURATE", "STATUS_TEXT", "STATUS_OUTSIDE_MODEL")},
     "NOT_COMPUTED": "cube",
     "tune": "tuner", "TuneResult": "tuner",
     "summary": "report", "Summary": "report",

@@ -15,7 +15,16 @@ import sys
 import warnings
 
 # old dotted path -> new dotted path
-MOVED: dict[str, str] = {}
+MOVED: dict[str, str] = {
+    "gyrowave.model": "gyrowave.physics.model",
+    "gyrowave.gyroscope": "gyrowave.physics.gyroscope",
+    "gyrowave.analytic": "gyrowave.physics.analytic",
+    "gyrowave.fastmath": "gyrowave.solvers.fastmath",
+    "gyrowave.expint": "gyrowave.solvers.expint",
+    "gyrowave.solve": "gyrowave.solvers.solve",
+    "gyrowave.batch": "gyrowave.solvers.batch",
+    "gyrowave.reference": "gyrowave.solvers.reference",
+}
 
 
 class _Finder(importlib.abc.MetaPathFinder, importlib.abc.Loader):

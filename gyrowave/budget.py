@@ -190,7 +190,7 @@ def _cell_power(path: Path) -> tuple[float, Config, dict[str, Any]]:
 
     from . import cube
     from .config import config_from_toml
-    from .solve import STATUS_OK
+    from .solvers.solve import STATUS_OK
 
     c = cube.read(path)
     power = np.where(c["data"]["status"] == STATUS_OK, c["data"]["mean_power"], np.nan)
@@ -229,7 +229,7 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
     kind = file_kind(path)
     if kind == "run":
         from .cube import open_h5
-        from .solve import STATUS_OK
+        from .solvers.solve import STATUS_OK
 
         with open_h5(path) as f:
             a = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}

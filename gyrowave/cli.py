@@ -79,7 +79,7 @@ def _cmd_simulate(args) -> int:
     result = simulate(cfg)
     result.to_hdf5(args.out)
     print(f"{result.summary_line()} -> {args.out}")
-    from .solve import SolverSettings
+    from .solvers.solve import SolverSettings
 
     default = SolverSettings.from_config(cfg).substeps
     if result.solver.fixed_step and result.solver.substeps != default:

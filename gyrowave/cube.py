@@ -22,7 +22,8 @@ Layout (h5py; opens with ``xarray.open_dataset(path, engine="h5netcdf")``)::
                          timings (time_*), cells_computed, runs, executor, status_codes
 
 Status codes: -1 not computed yet, 0 ok, 1 solver failure, 2 non-finite, 3 max steps,
-4 inaccurate (energy audit), 5 outside the model (metrics kept; gyrowave.solve.outside_model).
+4 inaccurate (energy audit), 5 outside the model (metrics kept;
+gyrowave.solvers.solve.outside_model).
 
 What a resume must match (:func:`check_resumable`): the config (but for the swept keys, the
 keys whose metadata says ``informational``, and ``hydro.source``, which is compared by the
@@ -77,7 +78,7 @@ import tomli_w
 from . import __version__
 from .config import STATED, Config, ConfigError, config_from_toml, key_info
 from .grid import SweepSpec, partner
-from .solve import METRIC_UNITS, METRICS, STATUS_TEXT, SolverSettings
+from .solvers.solve import METRIC_UNITS, METRICS, STATUS_TEXT, SolverSettings
 
 NOT_COMPUTED = -1
 STATUS_CODES = {NOT_COMPUTED: "not computed", **STATUS_TEXT}

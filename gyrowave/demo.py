@@ -79,8 +79,8 @@ def _warm_up(readings: dict, per_values: int) -> None:
     """While the main thread compiles and sweeps the grid, compile what follows it: the
     literal reading's sweep program (its first-order form is a program of its own) and the
     schedule's forward-mode evaluation (``per_values`` lanes, one start each)."""
-    from .batch import broadcast_params, precompile
     from .edge import prepare
+    from .solvers.batch import broadcast_params, precompile
     from .tuner import warm_up
 
     plan = prepare(readings["literal"])

@@ -22,7 +22,7 @@ A refusal is a :class:`~gyrowave.config.ConfigError` that names the key, the acc
 range and, for a cell of a sweep, the cell (its ``key = value`` pairs).
 
 The derived quantities (M, J, h = I_yy psi_dot, B_g / J, the edge frequencies) are formed
-once, in :func:`derived`, the numpy image of :func:`gyrowave.model.resolve` (the same
+once, in :func:`derived`, the numpy image of :func:`gyrowave.physics.model.resolve` (the same
 coefficients the integrator sees; a test holds them equal); no other module re-derives them.
 """
 
@@ -34,9 +34,8 @@ import math
 import numpy as np
 
 from .config import Config, ConfigError, stated_value
-from .expint import MAX_FIRST_ORDER_RATE_STEP, MAX_PHASE_PER_STEP, MAX_STEP_PUBLISHED
 from .hydro.table import HydroTable, load_table
-from .model import (
+from .physics.model import (
     CONFIG_FIELDS,
     COUPLING_SIGN,
     RPM_TO_RAD_S,
@@ -47,7 +46,8 @@ from .model import (
     roll_frequencies,
     system_params,
 )
-from .solve import MAX_PHASE_PER_STEP_ROLL, SolverSettings
+from .solvers.expint import MAX_FIRST_ORDER_RATE_STEP, MAX_PHASE_PER_STEP, MAX_STEP_PUBLISHED
+from .solvers.solve import MAX_PHASE_PER_STEP_ROLL, SolverSettings
 
 # SystemParams field -> the config key it comes from (names cells in messages)
 FIELD_KEYS = {field: key for key, field in CONFIG_FIELDS.items()}
@@ -70,7 +70,7 @@ def derived(cells: SystemParams, table: HydroTable) -> dict[str, np.ndarray]:
     spring c (0 for law 'none') and the gyroscopic stiffness h^2/M acting together on the
     gimbal (docs/theory.md section 7; 41 rad/s at 40 000 rpm).
 
-    The numpy image of :func:`gyrowave.model.resolve` (the coefficients the integrator
+    The numpy image of :func:`gyrowave.physics.model.resolve` (the coefficients the integrator
     sees; tests/test_edge.py holds the two equal), so that checking a block of cells
     compiles nothing: JAX's eager ops would compile per block shape (0.6 s measured).
     """
@@ -207,7 +207,7 @@ def check_cells(cells: SystemParams, table: HydroTable, settings: SolverSettings
 
 def check_steady_start(cells: SystemParams, table: HydroTable, d: dict) -> None:
     """Refuse ``simulation.start = 'steady'`` where the linear steady state of pitch and
-    precession (:func:`gyrowave.model.linear_steady_amplitudes`) does not exist: the 2x2
+    precession (:func:`gyrowave.physics.model.linear_steady_amplitudes`) does not exist: the 2x2
     system is singular (undamped, at a resonance of the coupled pair). ``d``: the cells'
     :func:`derived` quantities."""
     f = {name: np.broadcast_to(np.asarray(getattr(cells, name), dtype=float),
@@ -301,7 +301,7 @@ def choose_step(cells: SystemParams, table: HydroTable, settings: SolverSettings
 
 def check_first_order(rates, dt: float, substeps: int) -> None:
     """Refuse a step outside the validated range of the first-order literal form (raises
-    ConfigError). ``rates``: :func:`gyrowave.model.first_order_rate` of the cells [1/s]."""
+    ConfigError). ``rates``: :func:`gyrowave.physics.model.first_order_rate` of the cells [1/s]."""
     h = dt / substeps
     rate = float(np.max(rates)) if np.size(rates) else 0.0
     if rate * h > MAX_FIRST_ORDER_RATE_STEP:
@@ -317,7 +317,7 @@ def check_first_order(rates, dt: float, substeps: int) -> None:
 def check_roll(frequencies: dict, dt: float, substeps: int) -> None:
     """Refuse an exprk4 step that does not resolve the free-roll model (raises ConfigError):
     the faster of its ``roll`` and ``roll_coupled`` frequencies
-    (:func:`gyrowave.model.roll_frequencies`) [rad/s] must keep omega h <=
+    (:func:`gyrowave.physics.model.roll_frequencies`) [rad/s] must keep omega h <=
     MAX_PHASE_PER_STEP_ROLL."""
     h = dt / substeps
     freq = float(max(np.max(v) for v in frequencies.values()))

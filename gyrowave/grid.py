@@ -11,7 +11,7 @@
     "flywheel.spin_rpm" = [5000.0, 20000.0, 40000.0]
 
 An axis is any numeric key that leaves the hydrodynamic table unchanged (the keys of
-:data:`gyrowave.model.CONFIG_FIELDS`), or a stated key (:data:`gyrowave.config.STATED`):
+:data:`gyrowave.physics.model.CONFIG_FIELDS`), or a stated key (:data:`gyrowave.config.STATED`):
 ``"wave.period"`` [s] (the cube's coordinate is the period; each cell is solved with
 omega = 2 pi / T) or ``"wave.height"`` [m] (a = H / 2), not both of a pair. Each value is
 validated like a config value.
@@ -45,7 +45,7 @@ from .config import (
     parse_set,
     read_toml,
 )
-from .model import CONFIG_FIELDS
+from .physics.model import CONFIG_FIELDS
 
 SWEEP_KEYS = {"axes", "chunk_size", "memory_mb", "series_every"}
 DEFAULT_CHUNK_SIZE = 0  # automatic: see gyrowave.sweeper.AUTO_CHUNK_SIZE
@@ -88,7 +88,7 @@ class SweepSpec:
         return {k: np.asarray(v, dtype=float)[i] for (k, v), i in zip(self.axes, idx)}
 
     def cell_fields(self, flat_index: np.ndarray) -> dict[str, np.ndarray]:
-        """:class:`~gyrowave.model.SystemParams` field values of the cells with the given
+        """:class:`~gyrowave.physics.model.SystemParams` field values of the cells with the given
         flat indices: a stated axis gives its resolved field (``wave.period`` T [s] the
         ``omega`` 2 pi / T [rad/s], ``wave.height`` H [m] the ``amplitude`` H / 2 [m])."""
         out = {}

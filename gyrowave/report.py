@@ -194,7 +194,7 @@ def _share(mean, bound) -> float:
 
 
 def _metric_order(names) -> list[str]:
-    from .solve import METRICS
+    from .solvers.solve import METRICS
 
     names = list(names)
     known = [m for m in (*LEAD, *METRICS) if m in names]

@@ -23,11 +23,11 @@ import jax
 import numpy as np
 
 from . import __version__, edge
-from .batch import broadcast_params, solve_batch
 from .compile_cache import enable_compile_cache
 from .config import Config, ConfigError, config_from_toml, load_config, parse_overrides
 from .hydro.table import HydroTable
-from .solve import (
+from .solvers.batch import broadcast_params, solve_batch
+from .solvers.solve import (
     METRIC_UNITS,
     METRICS,
     STATUS_INACCURATE,

@@ -1,10 +1,10 @@
 """The sweep engine: a grid of cells, cut into chunks, solved by vmap, committed to a cube.
 
 Each chunk is one call of the compiled, vmapped one-trajectory solve
-(:func:`gyrowave.batch.solve_batch`) that reduces every trajectory to its metrics inside the
+(:func:`gyrowave.solvers.batch.solve_batch`) that reduces every trajectory to its metrics inside the
 solve. Every chunk has the same number of cells, ``chunk_size`` (the last one is padded by
 repeating its last cell), and every call a multiple of
-:data:`gyrowave.batch.LANE_MULTIPLE` lanes, so a sweep compiles once and a cell equals
+:data:`gyrowave.solvers.batch.LANE_MULTIPLE` lanes, so a sweep compiles once and a cell equals
 ``gyrowave simulate`` of the same point bit for bit whatever the chunk size.
 
 Order. With the fixed-step exprk4 every cell costs the same and cells keep the grid's order
@@ -52,14 +52,14 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, cube
-from .batch import broadcast_params, padded_lanes, precompile, solve_batch
 from .config import Config, ConfigError
 from .edge import check_cells, check_wave, choose_step
 from .grid import SweepSpec
 from .hydro.table import COLUMNS, HydroTable, load_table
-from .model import SystemParams, system_params
+from .physics.model import SystemParams, system_params
 from .progress import Progress
-from .solve import (
+from .solvers.batch import broadcast_params, padded_lanes, precompile, solve_batch
+from .solvers.solve import (
     METRICS,
     STATUS_OK,
     STATUS_OUTSIDE_MODEL,
@@ -643,7 +643,7 @@ def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, 
     ``compile_s`` + ceil(``todo_chunks`` / ``threads``) x ``round_s`` + ``todo_chunks`` x
     ``commit_s``, the commits counted as if they did not overlap the computing) [s].
     """
-    from .model import N_STATE
+    from .physics.model import N_STATE
 
     if resume and out is None:
         raise ConfigError("--dry-run --resume: needs --out CUBE.h5 (the cube to complete, "

@@ -11,7 +11,8 @@ How it works (docs/theory.md, "Gradients and the tuner"):
   HIGH / LOW > 10 (a decade or more; :func:`parse_tune` says which). The optimiser works on
   the unconstrained u, so every evaluated point is inside the bounds.
 - **Gradients in forward mode.** One evaluation is the sweeps' lane
-  (:func:`gyrowave.model.resolve` then :func:`gyrowave.solve.trajectory`, the exprk4 scan
+  (:func:`gyrowave.physics.model.resolve` then :func:`gyrowave.solvers.solve.trajectory`, the
+  exprk4 scan
   by default) pushed forward along the k tuned directions at once (``jax.vmap`` of
   ``jax.jvp``): the primal and k tangents run through the scan together, so memory stays
   flat (no stored trajectory) and a gradient costs about 1 + k forward solves (only the
@@ -24,7 +25,7 @@ How it works (docs/theory.md, "Gradients and the tuner"):
   derivative is the forward-mode Jacobian above, so linearising it stores k numbers.
 - **Limits** (``peak_power <= 500``, ``precession_min >= 0.5`` ...) are handled by an
   augmented Lagrangian on a smooth extremum (log-sum-exp over the window's output samples
-  of the same quantity :data:`gyrowave.model.WINDOW_EXTREMA` reduces, a smooth maximum or
+  of the same quantity :data:`gyrowave.physics.model.WINDOW_EXTREMA` reduces, a smooth maximum or
   minimum as the metric is one), which bounds the true sampled extremum from the limit's
   safe side (shifted by its largest overshoot for a ``>=`` on a maximum or ``<=`` on a
   minimum); the result is checked against the true extrema.
@@ -48,8 +49,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from .config import STATED, Config, ConfigError, load_config, parse_set, read_toml
-from .model import CONFIG_FIELDS, WINDOW_EXTREMA, SystemParams, resolve, system_params
-from .solve import outside_model, trajectory
+from .physics.model import CONFIG_FIELDS, WINDOW_EXTREMA, SystemParams, resolve, system_params
+from .solvers.solve import outside_model, trajectory
 from .spelling import python_names
 
 # a stated key (wave.period) -> the key the model reads (wave.omega)
@@ -411,11 +412,11 @@ def evaluate(problem: Problem, u, args):
     Measured on 2 cores (benchmarks/README.md): a forward-mode call runs on one core, and
     its cost per lane grows with the lanes of a call (the tangents fall out of cache: 3.4
     ms per lane-solve at 64 lanes, 4.8 at 512). Every call has the same number of lanes,
-    a multiple of :data:`gyrowave.batch.LANE_MULTIPLE` (the last lane repeated), so runs
+    a multiple of :data:`gyrowave.solvers.batch.LANE_MULTIPLE` (the last lane repeated), so runs
     of 1 to 8 lanes share one compilation; the first call of a shape runs alone (no two
     threads compile it).
     """
-    from .batch import LANE_MULTIPLE, padded_lanes
+    from .solvers.batch import LANE_MULTIPLE, padded_lanes
     from .sweeper import available_cpus
 
     n = u.shape[0]
@@ -917,7 +918,7 @@ class TuneResult:
     from_cube: np.ndarray | None = None
     # how the exprk4 step was chosen when simulation.substeps = 0 (automatic): one line
     step_note: str = ""
-    # per group: the result lies outside the model (gyrowave.solve.outside_model: hull
+    # per group: the result lies outside the model (gyrowave.solvers.solve.outside_model: hull
     # angle above simulation.max_hull_angle, or precession leaving (0, pi)): not a result
     outside_model: np.ndarray | None = None
 
@@ -990,7 +991,7 @@ class TuneResult:
         """The limits at group ``g``'s result as measured: 'peak_power 11.03 W misses <= 10
         W' for one that failed, 'peak_power 9.99 W (<= 10 W met)' else; '' without limits."""
         self = self.grouped()
-        from .solve import METRIC_UNITS
+        from .solvers.solve import METRIC_UNITS
 
         out = []
         for lim in self.limits:
@@ -1145,7 +1146,7 @@ def tune(config: Config | str | Path | None = None,
     from .compile_cache import enable_compile_cache
     from .edge import check_cells, choose_step
     from .hydro.table import load_table
-    from .solve import SolverSettings
+    from .solvers.solve import SolverSettings
 
     enable_compile_cache()  # as the CLI (gyrowave.compile_cache)
     t_start = time.perf_counter()
@@ -1217,7 +1218,7 @@ def tune(config: Config | str | Path | None = None,
     # at every corner of the tuned box, for every per value
     corners = np.array(np.meshgrid(*[[t.lo, t.hi] for t in tuned], indexing="ij")
                        ).reshape(k, -1)
-    from .batch import broadcast_params
+    from .solvers.batch import broadcast_params
 
     edge_values = {t.field: np.tile(corners[j], n_groups) for j, t in enumerate(tuned)}
     if per_axis is not None:
@@ -1272,9 +1273,9 @@ def warm_up(config: Config | None, tune: Mapping[str, tuple[float, float]] | Seq
     while the cube it will start from is being swept. One evaluation at the middle of the
     box; :func:`tune` then finds the program compiled (where its lanes give the same
     calls, :func:`evaluate`)."""
-    from .batch import broadcast_params
     from .hydro.table import load_table
-    from .solve import SolverSettings
+    from .solvers.batch import broadcast_params
+    from .solvers.solve import SolverSettings
 
     cfg = config if isinstance(config, Config) else load_config(config)
     tuned = parse_tune(tune, cfg)

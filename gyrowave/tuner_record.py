@@ -63,7 +63,7 @@ def _scale(f: h5py.File, name: str, values, units: str = "1") -> h5py.Dataset:
 
 def write(result, path: str | Path) -> None:
     """Write ``result`` (a :class:`gyrowave.tuner.TuneResult`) to ``path``."""
-    from .solve import METRIC_UNITS
+    from .solvers.solve import METRIC_UNITS
 
     path = Path(path)
     result = result.grouped()  # a point tune's scalars as arrays of one group

@@ -46,7 +46,7 @@ def _writer_script(tmp_path: Path) -> Path:
         import numpy as np
         from gyrowave import cube
         from gyrowave.grid import load_sweep
-        from gyrowave.solve import METRICS
+        from gyrowave.solvers.solve import METRICS
         from gyrowave.sweeper import plan_sweep
 
         config, out, *sets = sys.argv[1:]

@@ -22,12 +22,12 @@ import numpy as np
 import pytest
 
 import gyrowave
-from gyrowave.analytic import _homogeneous, r_squared, ramped_response, steady_state
-from gyrowave.batch import broadcast_params
 from gyrowave.config import load_config
 from gyrowave.edge import derived
-from gyrowave.model import system_params
-from gyrowave.solve import STATUS_OK, STATUS_OUTSIDE_MODEL, STORED_STATUSES, SolverSettings
+from gyrowave.physics.analytic import _homogeneous, r_squared, ramped_response, steady_state
+from gyrowave.physics.model import system_params
+from gyrowave.solvers.batch import broadcast_params
+from gyrowave.solvers.solve import STATUS_OK, STATUS_OUTSIDE_MODEL, STORED_STATUSES, SolverSettings
 
 # ---- README.md ---------------------------------------------------------------------------
 # "the energy-consistent model's best mean power is 5.24 W at ω = 4.72 rad/s, B_g = 2.34 N m s,
@@ -388,7 +388,7 @@ def test_readme_best_cell_is_the_best_of_the_paper_grid(tmp_path_factory):
     for k, v in BEST_CELL.items():
         assert best["at"][k] == printed(v), k
     assert summary["not_settled"] == GRID_NOT_SETTLED
-    from gyrowave.solve import not_settled
+    from gyrowave.solvers.solve import not_settled
 
     flag = (cube["status"] == 0) & not_settled(cube["transient_share"], cube["power_drift_share"])
     above = cube["mean_power"] > 1e-3
@@ -405,7 +405,7 @@ def test_readme_best_cell_is_the_best_of_the_paper_grid(tmp_path_factory):
 def test_paper_grid_steady_start_settles_every_cell(tmp_path_factory):
     """theory.md section 4: with simulation.start = 'steady' no paper-grid cell is left
     not settled, and the rest start's not-settled cells are within 0.70 % of it."""
-    from gyrowave.solve import not_settled
+    from gyrowave.solvers.solve import not_settled
 
     rest = _paper_grid(tmp_path_factory, "1dof")[1]
     summary, steady = _paper_grid(tmp_path_factory, "steady", **{"simulation.start": "steady"})
@@ -727,7 +727,7 @@ def test_theory_section_7_tsit5_steps():
 
 
 def test_theory_literal_first_order_rate_on_the_paper_grid(table):
-    from gyrowave.model import first_order_rate
+    from gyrowave.physics.model import first_order_rate
 
     cfg = CFG.replace(**{"simulation.coupling": "literal"})
     w, b, r = (a.ravel() for a in np.meshgrid(*_paper_axes(), indexing="ij"))

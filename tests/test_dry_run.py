@@ -11,8 +11,8 @@ from gyrowave import cube
 from gyrowave.cli import main
 from gyrowave.config import load_config
 from gyrowave.grid import load_sweep, sweep_spec
-from gyrowave.model import initial_state, system_params
-from gyrowave.solve import METRICS
+from gyrowave.physics.model import initial_state, system_params
+from gyrowave.solvers.solve import METRICS
 from gyrowave.sweeper import estimate_sweep, run_sweep
 
 SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]

@@ -16,14 +16,14 @@ from scipy.interpolate import CubicSpline
 
 import gyrowave
 from gyrowave import edge
-from gyrowave.batch import broadcast_params
 from gyrowave.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, main
 from gyrowave.config import ConfigError, load_config
-from gyrowave.expint import DEFAULT_STEP, MAX_PHASE_PER_STEP
 from gyrowave.grid import load_sweep
-from gyrowave.model import system_params
+from gyrowave.physics.model import system_params
 from gyrowave.run import RunResult, precession_note
-from gyrowave.solve import STATUS_OUTSIDE_MODEL, SolverSettings
+from gyrowave.solvers.batch import broadcast_params
+from gyrowave.solvers.expint import DEFAULT_STEP, MAX_PHASE_PER_STEP
+from gyrowave.solvers.solve import STATUS_OUTSIDE_MODEL, SolverSettings
 from gyrowave.sweeper import plan_sweep
 
 # Short runs: every simulate below shares this compiled shape (80 output steps).
@@ -71,7 +71,7 @@ def test_derived_is_the_image_of_model_resolve(table, law):
     table both are NaN."""
     import jax
 
-    from gyrowave.model import damping_rate, resolve
+    from gyrowave.physics.model import damping_rate, resolve
 
     rng = np.random.default_rng(3)
     n = 64

@@ -1,5 +1,5 @@
-"""The default integrator: fixed-step exponential Runge-Kutta (gyrowave.expint), and the
-fast sin/cos it relies on (gyrowave.fastmath).
+"""The default integrator: fixed-step exponential Runge-Kutta (gyrowave.solvers.expint), and the
+fast sin/cos it relies on (gyrowave.solvers.fastmath).
 
 Checked against independent things: exact phi-functions in 120-digit arithmetic, numpy's
 sin/cos, the tight adaptive solve (tsit5 at rtol 1e-11, itself checked against SciPy in
@@ -19,11 +19,9 @@ from hypothesis import HealthCheck, assume, given, settings
 
 import gyrowave
 from gyrowave import fastmath
-from gyrowave.batch import broadcast_params, solve_batch
 from gyrowave.config import ConfigError, load_config
 from gyrowave.edge import check_cells, check_resolution, derived
-from gyrowave.expint import MAX_PHASE_PER_STEP, phi_functions
-from gyrowave.model import (
+from gyrowave.physics.model import (
     BETA_DOT,
     N_STATE,
     damping_rate,
@@ -32,7 +30,9 @@ from gyrowave.model import (
     system_params,
     vector_field,
 )
-from gyrowave.solve import STATUS_INACCURATE, STATUS_OK, STORED_STATUSES, SolverSettings
+from gyrowave.solvers.batch import broadcast_params, solve_batch
+from gyrowave.solvers.expint import MAX_PHASE_PER_STEP, phi_functions
+from gyrowave.solvers.solve import STATUS_INACCURATE, STATUS_OK, STORED_STATUSES, SolverSettings
 
 # (omega [rad/s], B_g [N m s], spin [rpm]): mild, the headline, the stiff corner, and the
 # cells where the paper grid's exprk4 error is largest (high frequency, spin and damping)

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gyrowave.gyroscope import moment_expanded, moment_matrix_form, rotation_matrix
+from gyrowave.physics.gyroscope import moment_expanded, moment_matrix_form, rotation_matrix
 
 finite = st.floats(-10, 10, allow_nan=False)
 

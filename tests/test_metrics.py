@@ -15,12 +15,12 @@ checks both the formulas and the sampling error.
 import numpy as np
 import pytest
 
-from gyrowave.batch import broadcast_params, solve_batch
 from gyrowave.config import load_config
-from gyrowave.model import resolve, system_params
-from gyrowave.reference import reference_solve
+from gyrowave.physics.model import resolve, system_params
 from gyrowave.run import RunResult
-from gyrowave.solve import (
+from gyrowave.solvers.batch import broadcast_params, solve_batch
+from gyrowave.solvers.reference import reference_solve
+from gyrowave.solvers.solve import (
     METRIC_UNITS,
     METRICS,
     STATUS_OK,

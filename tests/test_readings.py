@@ -2,7 +2,7 @@
 
 The literal reading, (I_g - I_zz) beta_ddot + B_g beta_dot + C_g = - h phi_dot sin(beta),
 has J = 0 for Table I and is integrated in its first-order form. Checked here against the
-independent SciPy implementation (gyrowave.reference), by its own energy audit (passive:
+independent SciPy implementation (gyrowave.solvers.reference), by its own energy audit (passive:
 the coupling does no work), against the absorption limit, and at the edge (a negative
 inertia and a zero damping refused).
 """
@@ -10,11 +10,11 @@ inertia and a zero damping refused).
 import numpy as np
 import pytest
 
-from gyrowave.batch import broadcast_params, solve_batch
 from gyrowave.config import ConfigError, load_config
-from gyrowave.model import precession_rate, resolve, system_params, vector_field
-from gyrowave.reference import reference_solve
-from gyrowave.solve import STATUS_OK, SolverSettings
+from gyrowave.physics.model import precession_rate, resolve, system_params, vector_field
+from gyrowave.solvers.batch import broadcast_params, solve_batch
+from gyrowave.solvers.reference import reference_solve
+from gyrowave.solvers.solve import STATUS_OK, SolverSettings
 
 # (omega [rad/s], B_g [N m s], spin [rpm]): the headline case, the limit-breaking cell of
 # the published reading, the low-frequency cell, and the fastest first-order rates of the
@@ -156,7 +156,7 @@ def test_first_order_step_guard(table):
     default step; twice the rate (B_g = 0.05 N m s: h lambda = 4.2, beyond RK4's real
     stability limit 2.79) is refused."""
     from gyrowave.edge import check_first_order
-    from gyrowave.model import first_order_rate
+    from gyrowave.physics.model import first_order_rate
 
     grid = broadcast_params(system_params(_cfg()), {
         "omega": np.linspace(0.88, 5.7, 50), "pto_damping": np.full(50, 0.1),

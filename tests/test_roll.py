@@ -1,6 +1,6 @@
 """The pitch-and-roll model (auv.roll = true; docs/theory.md section 3.5).
 
-Checked against eq. 8 (the gyroscopic moment in matrix form, gyrowave.gyroscope), by the
+Checked against eq. 8 (the gyroscopic moment in matrix form, gyrowave.physics.gyroscope), by the
 exact energy identity of the vector field, by the trajectory's energy audit, and against
 the independent SciPy implementation, with the roll coefficients of the shipped table.
 """
@@ -11,11 +11,10 @@ import numpy as np
 import pytest
 
 import gyrowave
-from gyrowave.batch import broadcast_params, solve_batch
 from gyrowave.config import ConfigError, load_config
-from gyrowave.gyroscope import moment_matrix_form
 from gyrowave.hydro.table import COLUMNS, HydroTable
-from gyrowave.model import (
+from gyrowave.physics.gyroscope import moment_matrix_form
+from gyrowave.physics.model import (
     ROLL_RATE,
     drive_power,
     initial_state,
@@ -25,8 +24,9 @@ from gyrowave.model import (
     system_params,
     vector_field,
 )
-from gyrowave.reference import reference_solve
-from gyrowave.solve import STATUS_OK, SolverSettings, roll_substeps
+from gyrowave.solvers.batch import broadcast_params, solve_batch
+from gyrowave.solvers.reference import reference_solve
+from gyrowave.solvers.solve import STATUS_OK, SolverSettings, roll_substeps
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,7 @@ import gyrowave
 from gyrowave.cli import main
 from gyrowave.config import ConfigError, config_from_toml
 from gyrowave.run import RunResult
-from gyrowave.solve import METRIC_UNITS, METRICS
+from gyrowave.solvers.solve import METRIC_UNITS, METRICS
 
 HEADLINE = ["wave.omega=4.76", "pto.damping=0.3", "flywheel.spin_rpm=30000"]
 HEADLINE_DICT = {"wave.omega": 4.76, "pto.damping": 0.3, "flywheel.spin_rpm": 30000.0}

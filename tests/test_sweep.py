@@ -16,7 +16,7 @@ from gyrowave import cube
 from gyrowave.config import ConfigError
 from gyrowave.cube import CHUNK_DONE, NOT_COMPUTED
 from gyrowave.grid import load_sweep
-from gyrowave.solve import METRICS, STATUS_MAX_STEPS, STATUS_NON_FINITE, STATUS_OK
+from gyrowave.solvers.solve import METRICS, STATUS_MAX_STEPS, STATUS_NON_FINITE, STATUS_OK
 from gyrowave.sweeper import plan_sweep, run_sweep
 
 # Short trajectories keep the suite fast; every test below shares this one compiled shape.

@@ -27,7 +27,7 @@ from gyrowave.config import ConfigError, config_from_toml, load_config
 from gyrowave.cube import CHUNK_DONE, NOT_COMPUTED
 from gyrowave.grid import MAX_CELLS, load_sweep, sweep_spec
 from gyrowave.hydro.table import default_table, write_csv
-from gyrowave.solve import METRICS, STATUS_OK
+from gyrowave.solvers.solve import METRICS, STATUS_OK
 from gyrowave.sweeper import plan_sweep, run_sweep, summarize, summary_line
 
 SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]

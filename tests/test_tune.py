@@ -205,7 +205,7 @@ def test_cli_record_and_rerun(tmp_path, table):
 @pytest.mark.slow
 def test_rms_power_linear_theory_cli(tmp_path, table, linear_free, capsys):
     """--objective rms_power end to end. rms_power is sqrt(mean of P^2) over the window,
-    P = B_g beta_dot^2 (gyrowave.solve.statistics). In linear theory beta_dot is a sinusoid,
+    P = B_g beta_dot^2 (gyrowave.solvers.solve.statistics). In linear theory beta_dot is a sinusoid,
     so P = B_g A^2 sin^2: mean A^2 B_g / 2, mean square 3 A^4 B_g^2 / 8, and
     rms = sqrt(3/2) mean exactly. The rms optimum is then the mean-power optimum (the
     analytic one), at sqrt(3/2) |F5|^2 / (8 B55). The record holds the rms objective, as
@@ -278,9 +278,9 @@ def _grad_setup(table, cells, limits=()):
     import jax
     import jax.numpy as jnp
 
-    from gyrowave.batch import broadcast_params
-    from gyrowave.model import system_params
-    from gyrowave.solve import SolverSettings
+    from gyrowave.physics.model import system_params
+    from gyrowave.solvers.batch import broadcast_params
+    from gyrowave.solvers.solve import SolverSettings
     from gyrowave.tuner import Problem
 
     cfg = load_config(overrides=SHORT)
@@ -415,7 +415,7 @@ def test_from_cube_refuses_contradictions(tmp_path):
     values and a value of a cube axis (a slice) pass the check."""
     from gyrowave import cube
     from gyrowave.grid import load_sweep
-    from gyrowave.solve import SolverSettings
+    from gyrowave.solvers.solve import SolverSettings
 
     (tmp_path / "c.toml").write_text(CUBE_TOML)
     cfg, spec = load_sweep(tmp_path / "c.toml")
@@ -594,7 +594,7 @@ def test_adaptive_solver_gradient_forward_mode():
 def _cube_arrays(path, *keys):
     """cube datasets with failed cells (status not ok) as NaN, as numpy arrays."""
     from gyrowave import cube
-    from gyrowave.solve import STATUS_OK
+    from gyrowave.solvers.solve import STATUS_OK
 
     c = cube.read(path)
     ok = c["data"]["status"] == STATUS_OK

@@ -1,4 +1,4 @@
-"""Results outside the model (gyrowave.solve.outside_model, docs/theory.md section 3.6): a
+"""Results outside the model (gyrowave.solvers.solve.outside_model, docs/theory.md section 3.6): a
 hull angle above ``simulation.max_hull_angle`` or a precession leaving (0, pi) gets the
 status STATUS_OUTSIDE_MODEL, keeps its metrics, and is used as a result by no map, best
 cell, summary or tuner start. And the viscous roll damping ``auv.roll_damping_ratio``."""
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import gyrowave
-from gyrowave.solve import STATUS_OK, STATUS_OUTSIDE_MODEL, outside_model, outside_reason
+from gyrowave.solvers.solve import STATUS_OK, STATUS_OUTSIDE_MODEL, outside_model, outside_reason
 
 # Short runs: the headline cell pitches 4.0 deg at a = 0.1 m (0.4 deg at 0.01 m), so a bound
 # of 2 deg puts a = 0.1 m outside the model and a = 0.01, 0.02 m inside.
@@ -152,7 +152,14 @@ def _decay(zeta: float):
 
     from gyrowave.config import load_config
     from gyrowave.hydro.table import load_table
-    from gyrowave.model import ROLL, ROLL_RATE, initial_state, resolve, system_params, vector_field
+    from gyrowave.physics.model import (
+        ROLL,
+        ROLL_RATE,
+        initial_state,
+        resolve,
+        system_params,
+        vector_field,
+    )
 
     cfg = load_config(None, ["auv.roll=true", "flywheel.spin_rpm=0", "wave.amplitude=0",
                              f"auv.roll_damping_ratio={zeta}"])

@@ -14,12 +14,12 @@ import pytest
 from conftest import random_cells
 from hypothesis import HealthCheck, given, settings
 
-from gyrowave.analytic import r_squared, ramped_response, steady_state
-from gyrowave.batch import broadcast_params, solve_batch
 from gyrowave.config import load_config
-from gyrowave.model import COUPLING_SIGN, resolve, system_params
-from gyrowave.reference import reference_solve
-from gyrowave.solve import STATUS_OK, STORED_STATUSES, SolverSettings
+from gyrowave.physics.analytic import r_squared, ramped_response, steady_state
+from gyrowave.physics.model import COUPLING_SIGN, resolve, system_params
+from gyrowave.solvers.batch import broadcast_params, solve_batch
+from gyrowave.solvers.reference import reference_solve
+from gyrowave.solvers.solve import STATUS_OK, STORED_STATUSES, SolverSettings
 
 # Table I: 200 s, dt 0.05, window from 100 s. The model is verified with the tight adaptive
 # solver (tsit5 at 1e-8/1e-9); the default fixed-step exprk4 is verified against it and the

@@ -6,7 +6,7 @@ The window of every cell is the largest even number 2m of wave periods after
 halves (m periods each) give ``power_drift``. ``simulation.start = "steady"`` starts from
 the linear steady state of pitch and precession. Each number here is checked against
 something computed independently: a 2x2 complex solve written again with numpy, the SciPy
-reference (gyrowave.reference), or the run's own time series.
+reference (gyrowave.solvers.reference), or the run's own time series.
 """
 
 import h5py
@@ -16,9 +16,9 @@ import pytest
 import gyrowave
 from gyrowave.cli import main
 from gyrowave.config import ConfigError, load_config
-from gyrowave.model import mechanical_energy, resolve, system_params
-from gyrowave.reference import reference_solve
-from gyrowave.solve import not_settled, window_times
+from gyrowave.physics.model import mechanical_energy, resolve, system_params
+from gyrowave.solvers.reference import reference_solve
+from gyrowave.solvers.solve import not_settled, window_times
 
 LOW = {"wave.omega": 1.5, "pto.damping": 0.1, "flywheel.spin_rpm": 40000.0}
 

@@ -1,5 +1,5 @@
 """Trajectories for the figures computed on the fly: many lanes of the shipped batched
-solve (:func:`gyrowave.batch.solve_batch`) in one compiled call, series included."""
+solve (:func:`gyrowave.solvers.batch.solve_batch`) in one compiled call, series included."""
 
 from __future__ import annotations
 
@@ -27,14 +27,14 @@ def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
     """
     import jax
 
-    from ..batch import LANE_MULTIPLE, broadcast_params, solve_batch
-    try:  # the configuration edge (gyrowave.edge once merged; gyrowave.expint before)
+    from ..solvers.batch import LANE_MULTIPLE, broadcast_params, solve_batch
+    try:  # the configuration edge (gyrowave.edge once merged; gyrowave.solvers.expint before)
         from ..edge import check_cells
     except ImportError:
-        from ..expint import check_cells
+        from ..solvers.expint import check_cells
     from ..hydro.table import load_table
-    from ..model import CONFIG_FIELDS, system_params
-    from ..solve import METRICS, SolverSettings
+    from ..physics.model import CONFIG_FIELDS, system_params
+    from ..solvers.solve import METRICS, SolverSettings
 
     values = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in (values or {}).items()}
     for k, v in values.items():

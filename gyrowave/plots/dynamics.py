@@ -118,7 +118,7 @@ def response(runs_in=None, config=None, overrides=None, *, periods: float = 4.0)
     if runs_in is None:
         cfg = figure_config(config, overrides, FIG10)
         res = runs(cfg, {"flywheel.spin_rpm": np.array(FIG10_RPM)})
-        from ..solve import METRICS
+        from ..solvers.solve import METRICS
 
         runs_in = {}
         for i, rpm in enumerate(FIG10_RPM):

@@ -24,8 +24,8 @@ def _dataset(cube):
 
 def _results(ds, metric: str):
     """``ds[metric]`` where the cell is a result (status ok), NaN elsewhere: a failed cell,
-    and one outside the model, whose metrics the cube keeps (gyrowave.solve)."""
-    from ..solve import STATUS_OK
+    and one outside the model, whose metrics the cube keeps (gyrowave.solvers.solve)."""
+    from ..solvers.solve import STATUS_OK
 
     return ds[metric].where(ds["status"] == STATUS_OK) if "status" in ds else ds[metric]
 
@@ -94,7 +94,7 @@ def draw_cells(ax, xs, ys, values, *, xspacing: str | None = None,
 # entry with its own hatch; :func:`_cell_flags` computes the masks.
 CELL_MARKS = {
     "not_settled": dict(hatch="//////", color="0.15", alpha=0.55),
-    # status outside the model (gyrowave.solve.outside_model): grey (no result), crossed
+    # status outside the model (gyrowave.solvers.solve.outside_model): grey (no result), crossed
     "outside_model": dict(hatch="xxxx", color="0.3", alpha=0.8),
 }
 
@@ -103,7 +103,7 @@ def _cell_flags(sel, order, values, panels) -> dict:
     """Flag -> (mask shaped like ``values``, legend label) of the cells each flag marks."""
     flags = {}
     if "transient_share" in sel:  # section 4: the window has not settled (solve.not_settled)
-        from ..solve import DRIFT_FLAG, TRANSIENT_FLAG, not_settled
+        from ..solvers.solve import DRIFT_FLAG, TRANSIENT_FLAG, not_settled
 
         def grid(name):
             if name not in sel:  # a cube written before power_drift_share: share alone
@@ -116,7 +116,7 @@ def _cell_flags(sel, order, values, panels) -> dict:
         flags["not_settled"] = (mask, f"not settled (|transient share| > {TRANSIENT_FLAG:.0%} "
                                       f"or |power drift| > {DRIFT_FLAG:.0%})")
     if "status" in sel:  # theory.md section 3.6: metrics kept, not a result (drawn grey)
-        from ..solve import STATUS_OUTSIDE_MODEL
+        from ..solvers.solve import STATUS_OUTSIDE_MODEL
 
         st = sel["status"].transpose(*order).values
         mask = (st if panels else st[None]) == STATUS_OUTSIDE_MODEL

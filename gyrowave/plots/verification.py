@@ -25,15 +25,15 @@ def _coefficients(cfg, omegas, table):
 
 def verification(config=None, overrides=None, *, omegas=None, example_omega=EXAMPLE_OMEGA):
     """Flywheel at rest (spin 0): the integrated pitch against the exact ramped solution
-    (:func:`gyrowave.analytic.ramped_response`). Returns a matplotlib Figure.
+    (:func:`gyrowave.physics.analytic.ramped_response`). Returns a matplotlib Figure.
 
     Panels: (a) a time history at ``example_omega`` [rad/s] (0.6 Hz as in the paper) with
     the steady-state solution of eq. 13; (b) the frequency response, pitch amplitude over
     the statistics window [deg] against the analytic |F / (C - M ω² + i B ω)|; (c) R² of
     the numerical series against the exact one at every ω (the paper's criterion).
     """
-    from ..analytic import r_squared, ramped_response, steady_state
     from ..hydro.table import load_table
+    from ..physics.analytic import r_squared, ramped_response, steady_state
 
     cfg = as_config(config, overrides).replace(**{"flywheel.spin_rpm": 0.0})
     table = load_table(cfg)

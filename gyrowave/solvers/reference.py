@@ -33,7 +33,7 @@ def reference_solve(mp, duration: float, dt: float, average_from: float, *,
                     method: str = "DOP853", rtol: float = 1e-11, atol: float = 1e-12,
                     start: str = "rest") -> dict:
     """Integrate with ``scipy.integrate.solve_ivp`` and return the same window statistics
-    as :func:`gyrowave.solve.statistics` (mean/rms power via quadrature, energy residual,
+    as :func:`gyrowave.solvers.solve.statistics` (mean/rms power via quadrature, energy residual,
     roll moment and drive power rms via quadrature, transient share).
 
     ``method`` "Radau" (implicit, with the exact Jacobian for the 1-DOF second-order

@@ -3,9 +3,9 @@
 Everything here is written for one trajectory; batches come from ``jax.vmap`` over the
 parameter pytree. :class:`SolverSettings` is static (hashable): it fixes the output grid
 and the solver, so one compiled function serves every parameter value (and, the exprk4 step
-being passed traced by :mod:`gyrowave.batch`, every step size).
+being passed traced by :mod:`gyrowave.solvers.batch`, every step size).
 
-The default solver is ``exprk4`` (:mod:`gyrowave.expint`): a fixed-step exponential
+The default solver is ``exprk4`` (:mod:`gyrowave.solvers.expint`): a fixed-step exponential
 Runge-Kutta method that integrates the PTO damping term, linear in beta_dot with the rate
 B_g / J (1 470 1/s at B_g = 10 N m s), exactly, so its step h = dt / substeps (1/60 s) is
 set by the waves and the coupled oscillation (~41 rad/s at 40 000 rpm), not by the
@@ -29,8 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import expint
-from .model import (
+from ..physics.model import (
     N_STATE,
     WINDOW_EXTREMA,
     WINDOW_SUMS,
@@ -42,6 +41,7 @@ from .model import (
     steady_start_state,
     vector_field,
 )
+from . import expint
 
 # Status codes stored with every result.
 STATUS_OK = 0
@@ -136,9 +136,9 @@ MAX_PHASE_PER_STEP_ROLL = 0.55
 
 def roll_substeps(cfg) -> int:
     """exprk4 substeps per output step that resolve the free-roll model's fastest
-    oscillation (:func:`gyrowave.model.roll_frequencies`, bounded from the config alone) at
+    oscillation (:func:`gyrowave.physics.model.roll_frequencies`, bounded from the config alone) at
     omega h <= :data:`MAX_PHASE_PER_STEP_ROLL`: 25 at 40 000 rpm, dt 0.05 s."""
-    from .model import roll_frequencies, system_params
+    from ..physics.model import roll_frequencies, system_params
 
     f = roll_frequencies(system_params(cfg))
     fastest = float(max(np.max(v) for v in f.values()))
@@ -237,7 +237,7 @@ def summarize_window(ys, ts, mp: ModelParams, first=0) -> dict:
     (n, 9 or 11) at the times ``ts`` (n,) [s], from sample ``first`` on (traced allowed):
     the end states, the :data:`WINDOW_EXTREMA` and the :data:`WINDOW_SUMS`. The
     exponential integrator accumulates the same quantities while it runs
-    (:func:`gyrowave.expint.integrate`)."""
+    (:func:`gyrowave.solvers.expint.integrate`)."""
     inside = jnp.arange(ys.shape[0]) >= first
     extrema = {}
     for k, (quantity, combine) in WINDOW_EXTREMA.items():
@@ -338,7 +338,7 @@ METRIC_UNITS = {"mean_power": "W", "rms_power": "W", "peak_power": "W", "power_b
 MAY_BE_NONFINITE = ("power_bound", "transient_share", "power_drift_share")
 
 
-# The quadrature slot (gyrowave.model; the quadratures are slots 4 to N_STATE - 1) each
+# The quadrature slot (gyrowave.physics.model; the quadratures are slots 4 to N_STATE - 1) each
 # differentiable window mean is made of.
 QUADRATURE_SLOT = {"mean_power": 6, "rms_power": 7}
 
@@ -347,11 +347,11 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
                adjoint=None, differentiated: tuple[str, ...] | None = None,
                substeps=None) -> dict:
     """Solve one trajectory: statistics, status, steps and, with ``full_series``, the
-    observed state (:func:`gyrowave.model.observed`) at every output time ``ys``
+    observed state (:func:`gyrowave.physics.model.observed`) at every output time ``ys``
     (n_out, 9, or 11 with free roll).
 
     ``s.fixed_step`` (exprk4) integrates with the fixed-step exponential method of
-    :mod:`gyrowave.expint` and reduces the window while it runs; the diffrax solvers save
+    :mod:`gyrowave.solvers.expint` and reduces the window while it runs; the diffrax solvers save
     the window's output samples and reduce them after (the step sequence does not depend
     on the output times). Not jitted itself; wrap with :func:`jax.jit` (``s`` static) or
     vmap it. A failed solve has status != 0 and NaN statistics (never a number).
@@ -364,7 +364,7 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
     step, in place of ``s.substeps`` (may be traced: one compiled program for every step).
 
     The statistics window is each lane's own (:func:`window_times`, from its omega);
-    ``s.start`` 'steady' starts from :func:`gyrowave.model.steady_start_state` with the
+    ``s.start`` 'steady' starts from :func:`gyrowave.physics.model.steady_start_state` with the
     forcing at full amplitude from t = 0 (the ramp is not applied: the state already
     holds the full response), 'rest' from rest with the ramp.
     """

@@ -46,9 +46,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import fastmath
-from .config import ConfigError
-from .hydro.table import HydroTable
+from ..config import ConfigError
+from ..hydro.table import HydroTable
+from ..solvers import fastmath
 
 RPM_TO_RAD_S = 2.0 * jnp.pi / 60.0
 COUPLING_SIGN = {"conservative": -1.0, "published": 1.0, "literal": -1.0}
@@ -415,7 +415,7 @@ def drive_power(t, y, p: ModelParams):
 def damping_rate(p: ModelParams):
     """B_g / J [1/s]: minus the derivative of the precession acceleration with respect to
     the precession rate. The vector field is linear in beta_dot there, with this constant
-    rate; the exponential integrator (:mod:`gyrowave.expint`) treats that term exactly.
+    rate; the exponential integrator (:mod:`gyrowave.solvers.expint`) treats that term exactly.
     Zero for the first-order form (no beta_dot is integrated)."""
     if p.first_order:
         return jnp.zeros_like(p.pto_damping)

@@ -1,8 +1,8 @@
-"""Many trajectories at once: the one-trajectory solve of :mod:`gyrowave.solve`, vmapped.
+"""Many trajectories at once: the one-trajectory solve of :mod:`gyrowave.solvers.solve`, vmapped.
 
 There is no second copy of the physics here: a batch is a :class:`SystemParams` whose leaves
 carry a leading axis, each lane is resolved against the table and solved by
-:func:`gyrowave.solve.trajectory`, and the batch is reduced to its metrics inside the same
+:func:`gyrowave.solvers.solve.trajectory`, and the batch is reduced to its metrics inside the same
 compiled call. One compiled function serves every batch of the same size and settings, the
 exprk4 step (``substeps``, passed traced) excepted: every step shares it.
 """
@@ -17,8 +17,8 @@ import equinox as eqx
 import jax
 import numpy as np
 
-from .hydro.table import HydroTable
-from .model import SystemParams, resolve
+from ..hydro.table import HydroTable
+from ..physics.model import SystemParams, resolve
 from .solve import METRICS, SolverSettings, trajectory
 
 OUTPUTS = (*METRICS, "status", "num_steps")

@@ -1,7 +1,7 @@
 """A fixed-step exponential Runge-Kutta integrator for the stiff PTO damping.
 
 The precession equation is linear in beta_dot with the rate lambda = B_g / J
-(:func:`gyrowave.model.damping_rate`): 1 470 1/s at B_g = 10 N m s. An explicit solver
+(:func:`gyrowave.physics.model.damping_rate`): 1 470 1/s at B_g = 10 N m s. An explicit solver
 must then take ~2 ms steps whatever its tolerance. Writing the vector field as
 
     y' = L y + N(t, y),   L = diag(0, 0, 0, -lambda, 0, 0, 0, 0),   N = f - L y,
@@ -16,13 +16,13 @@ Runge-Kutta method of order four; every state component but beta_dot uses those 
 
 The step is fixed: ``dt / substeps``. Output times fall on steps, so no interpolation is
 needed, and every lane of a vmapped batch takes the same steps (no lane waits for a
-stiffer one). N is the model's own :func:`gyrowave.model.vector_field` minus the linear
+stiffer one). N is the model's own :func:`gyrowave.physics.model.vector_field` minus the linear
 term: there is no second copy of the equations.
 
 Accuracy is a property of the step, not controlled within a run: the configuration edge
 (:func:`gyrowave.edge.check_resolution`) refuses a step outside the validated range below,
 and :func:`auto_substeps` gives the default step;
-every trajectory's energy audit (``integration_error``, :mod:`gyrowave.solve`) checks it
+every trajectory's energy audit (``integration_error``, :mod:`gyrowave.solvers.solve`) checks it
 afterwards. tests/test_expint.py and benchmarks/README.md have the measured errors.
 """
 
@@ -33,7 +33,7 @@ import math
 import jax
 import jax.numpy as jnp
 
-from .model import (
+from ..physics.model import (
     BETA_DOT,
     WINDOW_EXTREMA,
     WINDOW_SUMS,
@@ -122,7 +122,7 @@ DEFAULT_STEP = {"conservative": 0.05 / 3, "published": MAX_STEP_PUBLISHED,  # [s
 
 
 # The literal reading's first-order form is integrated explicitly (no stiff linear term):
-# its rate lambda = (c + h^2/M)/B_g (gyrowave.model.first_order_rate) must keep h lambda
+# its rate lambda = (c + h^2/M)/B_g (gyrowave.physics.model.first_order_rate) must keep h lambda
 # inside the validated range. RK4's real stability limit is 2.79; on the paper grid the rate
 # peaks at 126.7 1/s (5.7 rad/s, B_g 0.1 N m s, 40 000 rpm: h lambda = 2.11 at h = 1/60 s),
 # where the mean power is within 4e-5 of the reference (6.8e-5 at 4.72 rad/s, h lambda
@@ -141,9 +141,9 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
               marks: tuple = (), y_init=None):
     """One trajectory on the output grid t_i = i dt, i < n_out, reduced over its window.
 
-    Returns ``(window, ys)``: ``window`` is the :func:`gyrowave.solve.summarize_window` of
+    Returns ``(window, ys)``: ``window`` is the :func:`gyrowave.solvers.solve.summarize_window` of
     the output samples i >= ``window_start``, accumulated while integrating (no history is
-    kept), and ``ys`` the observed states (:func:`gyrowave.model.observed`) at every output
+    kept), and ``ys`` the observed states (:func:`gyrowave.physics.model.observed`) at every output
     time (n_out, 9 or 11) if ``keep_series``, else None. ``dt`` [s] is the output step,
     ``substeps`` the integration steps per output step (an int, or a traced integer:
     one compiled program then serves every step). Not jitted itself; vmap over ``mp``.
@@ -154,14 +154,14 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     are unchanged.
 
     ``window_start`` may be traced (a per-lane index: the whole-period window of
-    :func:`gyrowave.solve.window_times` starts at a different output step in every lane).
+    :func:`gyrowave.solvers.solve.window_times` starts at a different output step in every lane).
     ``marks``: times [s] (traced allowed, 0 <= t <= (n_out - 1) dt) at which the exact
     state is wanted: the state at the output step j = floor(t / dt) is kept while
     integrating and advanced after the loop by ``substeps`` steps of (t - j dt) / substeps
     (no longer than the loop's, so as accurate), so the quadratures there are integrals to
     the time itself, not to an output sample; returned as ``window["marks"]`` (len(marks),
     n_state), observed. ``y_init``: the state at t = 0 (default
-    :func:`gyrowave.model.initial_state`, at rest).
+    :func:`gyrowave.physics.model.initial_state`, at rest).
     """
     h = dt / substeps
     n_state = initial_state(mp).shape[0]  # static: 9, or 11 with free roll
