@@ -125,7 +125,8 @@ def resolved_cells(cfg, table, spec, flat):
     made by the package's own resolve, vmapped."""
     import jax
 
-    from gyrowave.physics.model import CONFIG_FIELDS, resolve, system_params
+    from gyrowave.edge import CONFIG_FIELDS, system_params
+    from gyrowave.physics.model import resolve
     from gyrowave.solvers.batch import broadcast_params
 
     sps = broadcast_params(system_params(cfg), {CONFIG_FIELDS[k]: v for k, v in

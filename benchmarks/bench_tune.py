@@ -148,8 +148,8 @@ def reach_optimum() -> dict:
     from scipy.optimize import minimize
 
     from gyrowave.config import load_config
+    from gyrowave.edge import system_params
     from gyrowave.hydro.table import default_table
-    from gyrowave.physics.model import system_params
     from gyrowave.run import simulate
     from gyrowave.solvers.batch import broadcast_params, solve_batch
     from gyrowave.solvers.solve import SolverSettings

@@ -79,9 +79,9 @@ def _cmd_simulate(args) -> int:
     result = simulate(cfg)
     result.to_hdf5(args.out)
     print(f"{result.summary_line()} -> {args.out}")
-    from .solvers.solve import SolverSettings
+    from .edge import solver_settings
 
-    default = SolverSettings.from_config(cfg).substeps
+    default = solver_settings(cfg).substeps
     if result.solver.fixed_step and result.solver.substeps != default:
         print(f"simulation.substeps = 0 (automatic): {result.solver.substeps} exprk4 "
               f"substeps per output step for this cell (default {default})")

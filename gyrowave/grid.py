@@ -45,7 +45,7 @@ from .config import (
     parse_set,
     read_toml,
 )
-from .physics.model import CONFIG_FIELDS
+from .edge import CONFIG_FIELDS
 
 SWEEP_KEYS = {"axes", "chunk_size", "memory_mb", "series_every"}
 DEFAULT_CHUNK_SIZE = 0  # automatic: see gyrowave.sweeper.AUTO_CHUNK_SIZE

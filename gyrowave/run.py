@@ -187,7 +187,7 @@ class RunResult:
             raise ConfigError(f"{path}: not a gyrowave run file (no 'config' attribute)")
         cfg = config_from_toml(attrs["config"])
         summary = {k: attrs[k] for k in (*METRICS, "status", "num_steps") if k in attrs}
-        return cls(cfg, series, summary, SolverSettings.from_config(cfg),
+        return cls(cfg, series, summary, edge.solver_settings(cfg),
                    str(attrs.get("hydro_source", "")), str(attrs.get("gyrowave_version", "")))
 
 

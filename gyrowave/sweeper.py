@@ -53,10 +53,10 @@ import numpy as np
 
 from . import __version__, cube
 from .config import Config, ConfigError
-from .edge import check_cells, check_wave, choose_step
+from .edge import check_cells, check_wave, choose_step, solver_settings, system_params
 from .grid import SweepSpec
 from .hydro.table import COLUMNS, HydroTable, load_table
-from .physics.model import SystemParams, system_params
+from .physics.model import SystemParams
 from .progress import Progress
 from .solvers.batch import broadcast_params, padded_lanes, precompile, solve_batch
 from .solvers.solve import (
@@ -206,7 +206,7 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
     """
     table = load_table(cfg) if table is None else table
     check_wave(cfg, table, {k: spec.values(k) for k in spec.keys})
-    settings = SolverSettings.from_config(cfg)
+    settings = solver_settings(cfg)
     base = system_params(cfg)
     if spec.series_every:
         samples = settings.n_out

@@ -48,8 +48,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import edge
 from .config import STATED, Config, ConfigError, load_config, parse_set, read_toml
-from .physics.model import CONFIG_FIELDS, WINDOW_EXTREMA, SystemParams, resolve, system_params
+from .edge import CONFIG_FIELDS, system_params
+from .physics.model import WINDOW_EXTREMA, SystemParams, resolve
 from .solvers.solve import outside_model, trajectory
 from .spelling import python_names
 
@@ -1146,7 +1148,6 @@ def tune(config: Config | str | Path | None = None,
     from .compile_cache import enable_compile_cache
     from .edge import check_cells, choose_step
     from .hydro.table import load_table
-    from .solvers.solve import SolverSettings
 
     enable_compile_cache()  # as the CLI (gyrowave.compile_cache)
     t_start = time.perf_counter()
@@ -1211,7 +1212,7 @@ def tune(config: Config | str | Path | None = None,
     del origin
 
     table = load_table(cfg) if table is None else table
-    solver_settings = SolverSettings.from_config(cfg)
+    solver_settings = edge.solver_settings(cfg)
     n_groups, n_starts, k = starts.shape
     base = system_params(cfg)
     # the configuration edge (gyrowave.edge: omega in the table, M, J > 0, the exprk4 step)
@@ -1275,11 +1276,10 @@ def warm_up(config: Config | None, tune: Mapping[str, tuple[float, float]] | Seq
     calls, :func:`evaluate`)."""
     from .hydro.table import load_table
     from .solvers.batch import broadcast_params
-    from .solvers.solve import SolverSettings
 
     cfg = config if isinstance(config, Config) else load_config(config)
     tuned = parse_tune(tune, cfg)
-    problem = Problem(tuned=tuned, settings=_unchecked(SolverSettings.from_config(cfg)),
+    problem = Problem(tuned=tuned, settings=_unchecked(edge.solver_settings(cfg)),
                       objective=objective, limits=(), smoothing=TuneSettings().smoothing)
     sps = broadcast_params(system_params(cfg), {}, n=lanes)
     with jax.enable_x64(True):  # as _optimise's first round passes them

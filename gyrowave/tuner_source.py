@@ -75,7 +75,7 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
     ``limits``: :class:`gyrowave.tuner.Limit` objects; the starts are the best cells that
     meet them."""
     from . import cube
-    from .physics.model import CONFIG_FIELDS
+    from .edge import CONFIG_FIELDS
     from .solvers.solve import STATUS_OK
 
     path = Path(source)

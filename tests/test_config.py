@@ -232,7 +232,8 @@ def test_informational_keys_are_marked_and_change_nothing(table):
     """auv.mass, auv.displacement and auv.bg: recorded, used by no computation (so a sweep's
     resume check ignores them), and documented as such. Table I's C55 = 9.4137 N m/rad is
     not rho g V BG with standard constants (docs/theory.md section 1), so it stays a key."""
-    from gyrowave.physics.model import resolve, system_params
+    from gyrowave.edge import system_params
+    from gyrowave.physics.model import resolve
 
     info = [k for k in all_keys() if key_info(k).get("informational")]
     assert sorted(info) == ["auv.bg", "auv.displacement", "auv.mass"]

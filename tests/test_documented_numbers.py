@@ -23,9 +23,8 @@ import pytest
 
 import gyrowave
 from gyrowave.config import load_config
-from gyrowave.edge import derived
+from gyrowave.edge import derived, system_params
 from gyrowave.physics.analytic import _homogeneous, r_squared, ramped_response, steady_state
-from gyrowave.physics.model import system_params
 from gyrowave.solvers.batch import broadcast_params
 from gyrowave.solvers.solve import STATUS_OK, STATUS_OUTSIDE_MODEL, STORED_STATUSES, SolverSettings
 
@@ -727,7 +726,7 @@ def test_theory_section_7_tsit5_steps():
 
 
 def test_theory_literal_first_order_rate_on_the_paper_grid(table):
-    from gyrowave.physics.model import first_order_rate
+    from gyrowave.physics.derived import first_order_rate
 
     cfg = CFG.replace(**{"simulation.coupling": "literal"})
     w, b, r = (a.ravel() for a in np.meshgrid(*_paper_axes(), indexing="ij"))

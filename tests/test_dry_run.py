@@ -10,8 +10,9 @@ import gyrowave
 from gyrowave import cube
 from gyrowave.cli import main
 from gyrowave.config import load_config
+from gyrowave.edge import system_params
 from gyrowave.grid import load_sweep, sweep_spec
-from gyrowave.physics.model import initial_state, system_params
+from gyrowave.physics.model import initial_state
 from gyrowave.solvers.solve import METRICS
 from gyrowave.sweeper import estimate_sweep, run_sweep
 

@@ -18,11 +18,11 @@ import gyrowave
 from gyrowave import edge
 from gyrowave.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, main
 from gyrowave.config import ConfigError, load_config
+from gyrowave.edge import system_params
 from gyrowave.grid import load_sweep
-from gyrowave.physics.model import system_params
 from gyrowave.run import RunResult, precession_note
 from gyrowave.solvers.batch import broadcast_params
-from gyrowave.solvers.expint import DEFAULT_STEP, MAX_PHASE_PER_STEP
+from gyrowave.solvers.resolution import DEFAULT_STEP, MAX_PHASE_PER_STEP
 from gyrowave.solvers.solve import STATUS_OUTSIDE_MODEL, SolverSettings
 from gyrowave.sweeper import plan_sweep
 

@@ -20,18 +20,18 @@ from hypothesis import HealthCheck, assume, given, settings
 import gyrowave
 from gyrowave import fastmath
 from gyrowave.config import ConfigError, load_config
-from gyrowave.edge import check_cells, check_resolution, derived
+from gyrowave.edge import check_cells, derived, system_params
 from gyrowave.physics.model import (
     BETA_DOT,
     N_STATE,
     damping_rate,
     initial_state,
     resolve,
-    system_params,
     vector_field,
 )
 from gyrowave.solvers.batch import broadcast_params, solve_batch
-from gyrowave.solvers.expint import MAX_PHASE_PER_STEP, phi_functions
+from gyrowave.solvers.expint import phi_functions
+from gyrowave.solvers.resolution import MAX_PHASE_PER_STEP, check_resolution
 from gyrowave.solvers.solve import STATUS_INACCURATE, STATUS_OK, STORED_STATUSES, SolverSettings
 
 # (omega [rad/s], B_g [N m s], spin [rpm]): mild, the headline, the stiff corner, and the

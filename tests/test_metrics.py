@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from gyrowave.config import load_config
-from gyrowave.physics.model import resolve, system_params
+from gyrowave.edge import system_params
+from gyrowave.physics.model import resolve
 from gyrowave.run import RunResult
 from gyrowave.solvers.batch import broadcast_params, solve_batch
 from gyrowave.solvers.reference import reference_solve

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from gyrowave.config import ConfigError, load_config
-from gyrowave.physics.model import precession_rate, resolve, system_params, vector_field
+from gyrowave.edge import system_params
+from gyrowave.physics.model import precession_rate, resolve, vector_field
 from gyrowave.solvers.batch import broadcast_params, solve_batch
 from gyrowave.solvers.reference import reference_solve
 from gyrowave.solvers.solve import STATUS_OK, SolverSettings
@@ -155,8 +156,8 @@ def test_first_order_step_guard(table):
     40 000 rpm: (c + h^2/M)/B_g up to 126.7 1/s at 5.7 rad/s, h lambda = 2.11) pass at the
     default step; twice the rate (B_g = 0.05 N m s: h lambda = 4.2, beyond RK4's real
     stability limit 2.79) is refused."""
-    from gyrowave.edge import check_first_order
-    from gyrowave.physics.model import first_order_rate
+    from gyrowave.physics.derived import first_order_rate
+    from gyrowave.solvers.resolution import check_first_order
 
     grid = broadcast_params(system_params(_cfg()), {
         "omega": np.linspace(0.88, 5.7, 50), "pto_damping": np.full(50, 0.1),

@@ -12,7 +12,9 @@ import pytest
 
 import gyrowave
 from gyrowave.config import ConfigError, load_config
+from gyrowave.edge import system_params
 from gyrowave.hydro.table import COLUMNS, HydroTable
+from gyrowave.physics.derived import roll_frequencies
 from gyrowave.physics.gyroscope import moment_matrix_form
 from gyrowave.physics.model import (
     ROLL_RATE,
@@ -20,8 +22,6 @@ from gyrowave.physics.model import (
     initial_state,
     mechanical_energy,
     resolve,
-    roll_frequencies,
-    system_params,
     vector_field,
 )
 from gyrowave.solvers.batch import broadcast_params, solve_batch

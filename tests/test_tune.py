@@ -278,7 +278,7 @@ def _grad_setup(table, cells, limits=()):
     import jax
     import jax.numpy as jnp
 
-    from gyrowave.physics.model import system_params
+    from gyrowave.edge import system_params
     from gyrowave.solvers.batch import broadcast_params
     from gyrowave.solvers.solve import SolverSettings
     from gyrowave.tuner import Problem

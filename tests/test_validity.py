@@ -151,15 +151,9 @@ def _decay(zeta: float):
     from scipy.integrate import solve_ivp
 
     from gyrowave.config import load_config
+    from gyrowave.edge import system_params
     from gyrowave.hydro.table import load_table
-    from gyrowave.physics.model import (
-        ROLL,
-        ROLL_RATE,
-        initial_state,
-        resolve,
-        system_params,
-        vector_field,
-    )
+    from gyrowave.physics.model import ROLL, ROLL_RATE, initial_state, resolve, vector_field
 
     cfg = load_config(None, ["auv.roll=true", "flywheel.spin_rpm=0", "wave.amplitude=0",
                              f"auv.roll_damping_ratio={zeta}"])

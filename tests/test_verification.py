@@ -15,8 +15,9 @@ from conftest import random_cells
 from hypothesis import HealthCheck, given, settings
 
 from gyrowave.config import load_config
+from gyrowave.edge import system_params
 from gyrowave.physics.analytic import r_squared, ramped_response, steady_state
-from gyrowave.physics.model import COUPLING_SIGN, resolve, system_params
+from gyrowave.physics.model import COUPLING_SIGN, resolve
 from gyrowave.solvers.batch import broadcast_params, solve_batch
 from gyrowave.solvers.reference import reference_solve
 from gyrowave.solvers.solve import STATUS_OK, STORED_STATUSES, SolverSettings

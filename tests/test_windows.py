@@ -16,7 +16,8 @@ import pytest
 import gyrowave
 from gyrowave.cli import main
 from gyrowave.config import ConfigError, load_config
-from gyrowave.physics.model import mechanical_energy, resolve, system_params
+from gyrowave.edge import system_params
+from gyrowave.physics.model import mechanical_energy, resolve
 from gyrowave.solvers.reference import reference_solve
 from gyrowave.solvers.solve import not_settled, window_times
 

@@ -46,11 +46,16 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..config import ConfigError
 from ..hydro.table import HydroTable
 from ..solvers import fastmath
+from .derived import (
+    momentum,
+    pitch_inertia,
+    precession_inertia,
+    pto_power,
+    pto_spring,
+)
 
-RPM_TO_RAD_S = 2.0 * jnp.pi / 60.0
 COUPLING_SIGN = {"conservative": -1.0, "published": 1.0, "literal": -1.0}
 # J = I_g + k I_zz: the sign k of the flywheel's transverse inertia in the precession inertia
 TRANSVERSE_SIGN = {"conservative": 1.0, "published": 1.0, "literal": -1.0}
@@ -111,85 +116,6 @@ class SystemParams(eqx.Module):
     roll: bool = eqx.field(static=True, default=False)
 
 
-# config key -> SystemParams field: the keys a sweep may vary without touching the table.
-CONFIG_FIELDS = {
-    "auv.pitch_inertia": "pitch_inertia",
-    "auv.pitch_restoring": "pitch_restoring",
-    "flywheel.spin_rpm": "spin_rpm",
-    "flywheel.spin_inertia": "spin_inertia",
-    "flywheel.transverse_inertia": "transverse_inertia",
-    "pto.damping": "pto_damping",
-    "pto.inertia": "pto_inertia",
-    "pto.restoring_coefficient": "restoring_coefficient",
-    "wave.omega": "omega",
-    "wave.amplitude": "amplitude",
-    "simulation.ramp": "ramp",
-    "auv.roll_inertia": "roll_inertia",
-    "auv.roll_restoring": "roll_restoring",
-    "auv.roll_damping_ratio": "roll_damping_ratio",
-}
-
-
-def system_params(cfg) -> SystemParams:
-    """The :class:`SystemParams` of a :class:`gyrowave.config.Config`, its structure
-    checked by :func:`check_structure` (raises :class:`ConfigError`)."""
-    values = {}
-    for dotted, name in CONFIG_FIELDS.items():
-        section, key = dotted.split(".")
-        values[name] = float(getattr(getattr(cfg, section), key))
-    coupling = cfg.simulation.coupling
-    if cfg.auv.roll and coupling != "conservative":
-        raise ConfigError(f"auv.roll = true needs simulation.coupling = 'conservative' (got "
-                          f"{coupling!r}): only the energy-consistent reading has a roll "
-                          "coupling")
-    sp = SystemParams(**values, coupling_sign=COUPLING_SIGN[coupling],
-                      transverse_sign=TRANSVERSE_SIGN[coupling],
-                      restoring_law=cfg.pto.restoring_law,
-                      first_order=bool(coupling == "literal" and
-                                       values["pto_inertia"] == values["transverse_inertia"]),
-                      roll=bool(cfg.auv.roll))
-    check_structure(sp)
-    return sp
-
-
-def precession_inertia(p: SystemParams):
-    """J = I_g + k I_zz [kg m^2] of each cell (k = ``transverse_sign``: -1 for the literal
-    reading, whose J = I_g - I_zz is zero for Table I). Numpy or traced leaves."""
-    return p.pto_inertia + p.transverse_sign * p.transverse_inertia
-
-
-def check_structure(cells: SystemParams) -> None:
-    """Refuse cells whose values contradict their static structure (raises ConfigError).
-
-    ``cells``: a :class:`SystemParams` with concrete leaves of any shape (one run or every
-    cell of a sweep). The precession inertia J (:func:`precession_inertia`) must be > 0, or
-    for the literal reading = 0 in every cell (the first-order form, which needs
-    B_g > 0); a negative J is refused with both keys named.
-    """
-    j = np.asarray(precession_inertia(cells), dtype=float)
-    literal = bool(np.all(np.asarray(cells.transverse_sign) < 0))
-    if literal and np.any(j < 0):
-        i = int(np.argmin(j))
-        raise ConfigError(
-            f"simulation.coupling = 'literal': the precession inertia pto.inertia - "
-            f"flywheel.transverse_inertia = {j.flat[i]:g} kg m^2 is negative; accepted: "
-            "pto.inertia >= flywheel.transverse_inertia")
-    if cells.first_order:
-        if np.any(j != 0):
-            raise ConfigError(
-                "simulation.coupling = 'literal': pto.inertia - flywheel.transverse_inertia "
-                "must be 0 in every cell or > 0 in every cell (first- or second-order "
-                "precession), not both")
-        bg = np.asarray(cells.pto_damping, dtype=float)
-        if np.any(bg <= 0):
-            raise ConfigError(
-                "pto.damping = 0 N m s with simulation.coupling = 'literal' and pto.inertia = "
-                "flywheel.transverse_inertia: the first-order precession equation needs "
-                "B_g > 0; accepted: pto.damping > 0")
-    # J > 0 of a second-order structure is checked per cell, naming it, at the
-    # configuration edge (gyrowave.edge.check_cells)
-
-
 class ModelParams(eqx.Module):
     """Coefficients of the equations of motion for one trajectory (SI units).
 
@@ -217,69 +143,40 @@ class ModelParams(eqx.Module):
     roll: bool = eqx.field(static=True, default=False)  # free roll: 11 state components
 
 
-def first_order_rate(p: SystemParams, table: HydroTable) -> np.ndarray:
-    """The explicit rate (c + h^2/M) / B_g [1/s] of the literal first-order form (numpy, any
-    shape): the PTO spring and the gyroscopic pitch damping h^2 sin^2(beta)/(B_g M) acting
-    through beta_dot = (- h phi_dot sin beta - C_g) / B_g: up to 126.7 1/s on the paper grid
-    (B_g = 0.1 N m s, 40 000 rpm, 5.7 rad/s). A guard quantity for a fixed step
-    (:func:`gyrowave.edge.check_first_order`); zero where the structure is not first order."""
-    if not p.first_order:
-        return np.zeros(np.shape(p.omega))
-    m = table.interp("added_mass", np.asarray(p.omega, dtype=float), np)
-    m = m + np.asarray(p.pitch_inertia, dtype=float)
-    h = np.asarray(p.spin_inertia) * np.asarray(p.spin_rpm) * float(RPM_TO_RAD_S)
-    c = np.abs(p.restoring_coefficient) if p.restoring_law != "none" else 0.0
-    return (c + h**2 / m) / np.asarray(p.pto_damping, dtype=float)
-
-
-def roll_frequencies(p: SystemParams, table: HydroTable | None = None) -> dict[str, np.ndarray]:
-    """Guard quantities of the free-roll model [rad/s] (numpy leaves, any shape).
-
-    ``roll``: the roll natural frequency sqrt(C44 / R). ``roll_coupled``: the fastest
-    gyroscopic oscillation, sqrt((c + h^2/M + h^2/R) / J), the pitch and roll loads on the
-    gimbal at |cos beta| = 1 (the roll-precession pair alone is h / sqrt(R J): 256 rad/s at
-    40 000 rpm, six times the 1-DOF coupled frequency, because R = I44 + A44 ~ 0.63 kg m^2
-    against M ~ 42 kg m^2). A fixed step must resolve the larger. Without ``table`` the
-    added masses are left out (A44, A55 >= 0), an upper bound from the config alone.
-    """
-    m = np.asarray(p.pitch_inertia, dtype=float)
-    r = np.asarray(p.roll_inertia, dtype=float)
-    if table is not None:
-        w = np.asarray(p.omega, dtype=float)
-        m = m + table.interp("added_mass", w, np)
-        if table.roll_added_mass is not None:
-            r = r + table.interp("roll_added_mass", w, np)
-    j = np.asarray(precession_inertia(p), dtype=float)
-    h = np.asarray(p.spin_inertia) * np.asarray(p.spin_rpm) * float(RPM_TO_RAD_S)
-    c = np.abs(p.restoring_coefficient) if p.restoring_law != "none" else 0.0
-    coupled = np.sqrt((c + h**2 / m + h**2 / r) / j)
-    return {"roll": np.sqrt(np.asarray(p.roll_restoring) / r), "roll_coupled": coupled}
-
-
-def resolve(p: SystemParams, table: HydroTable) -> ModelParams:
+def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
     """Interpolate the hydrodynamic table at ``p.omega`` and form the model coefficients.
 
-    Traceable (vmap/jit): an omega outside the table yields NaN coefficients.
+    ``xp``: jax.numpy (traceable: vmap/jit; an omega outside the table yields NaN
+    coefficients) or numpy (the configuration edge's checks: the same numbers, nothing
+    compiled). ``table`` None: no hydrodynamics (A55 = B55 = F5 = 0, and A44 = B44 = 0),
+    for bounds from the parameters alone (the added masses left out raise every frequency
+    of :mod:`gyrowave.physics.derived`).
     """
-    a55, b55, amp, phase = table.at(p.omega)
+    if table is None:
+        a55 = b55 = amp = phase = xp.zeros_like(p.omega)
+    else:
+        a55, b55, amp, phase = table.at(p.omega, xp)
     roll = {}
     if p.roll:  # static: the 1-DOF path never interpolates the roll columns
-        a44, b44 = table.roll_at(p.omega)
-        r = p.roll_inertia + a44
+        if table is None:
+            r, b44 = p.roll_inertia, xp.zeros_like(p.omega)
+        else:
+            a44, b44 = table.roll_at(p.omega, xp)
+            r = p.roll_inertia + a44
         # radiation B44(omega) plus the viscous estimate 2 zeta sqrt(C44 R) (adds exactly
         # 0.0 at zeta = 0: the radiation-only model bit for bit)
         roll = dict(roll_inertia=r, roll_restoring=p.roll_restoring,
                     roll_damping=b44 + 2.0 * p.roll_damping_ratio
-                    * jnp.sqrt(p.roll_restoring * r))
+                    * xp.sqrt(p.roll_restoring * r))
     return ModelParams(
-        inertia=p.pitch_inertia + a55,
+        inertia=pitch_inertia(p, a55),
         damping=b55,
         restoring=p.pitch_restoring,
         excitation=p.amplitude * amp,
         phase=phase,
         omega=p.omega,
         ramp=p.ramp,
-        momentum=p.spin_inertia * p.spin_rpm * RPM_TO_RAD_S,
+        momentum=momentum(p),
         gimbal_inertia=precession_inertia(p),
         pto_damping=p.pto_damping,
         restoring_coefficient=p.restoring_coefficient,
@@ -300,7 +197,7 @@ def restoring_torque(beta, c, law: str):
         return c * x
     if law == "none":
         return jnp.zeros_like(x)
-    raise ValueError(f"pto.restoring_law = {law!r}; accepted: 'sine', 'linear', 'none'")
+    raise ValueError(f"restoring law {law!r}; accepted: 'sine', 'linear', 'none'")
 
 
 def restoring_potential(beta, c, law: str):
@@ -312,7 +209,7 @@ def restoring_potential(beta, c, law: str):
         return 0.5 * c * x**2
     if law == "none":
         return jnp.zeros_like(x)
-    raise ValueError(f"pto.restoring_law = {law!r}; accepted: 'sine', 'linear', 'none'")
+    raise ValueError(f"restoring law {law!r}; accepted: 'sine', 'linear', 'none'")
 
 
 def ramp_factor(t, ramp):
@@ -375,7 +272,7 @@ def vector_field(t, y, p: ModelParams):
                      - restoring_torque(beta, p.restoring_coefficient, p.restoring_law)
                      ) / p.gimbal_inertia
     phi_ddot = (m - p.damping * phi_dot - p.restoring * phi + gyro * beta_dot) / p.inertia
-    power = p.pto_damping * beta_dot**2
+    power = pto_power(p, beta_dot)
     coupling_work = (1.0 + p.coupling_sign) * gyro * phi_dot * beta_dot
     radiated = p.damping * phi_dot**2
     roll = []
@@ -422,10 +319,16 @@ def damping_rate(p: ModelParams):
     return p.pto_damping / p.gimbal_inertia
 
 
+def n_states(p: SystemParams | ModelParams | None = None) -> int:
+    """The number of state components of ``p``'s model: :data:`N_STATE` (9), or 11 with
+    free roll (``p.roll``, static); 9 for None."""
+    return N_STATE + (2 if p is not None and p.roll else 0)
+
+
 def initial_state(p: ModelParams | None = None, dtype=None):
     """At rest, upright gimbal: phi = 0, beta = pi/2, all rates and quadratures zero (and
     theta = theta_dot = 0 with free roll)."""
-    n = N_STATE + (2 if p is not None and p.roll else 0)
+    n = n_states(p)
     return jnp.zeros(n, dtype=dtype).at[2].set(jnp.pi / 2)
 
 
@@ -443,7 +346,7 @@ def linear_steady_amplitudes(p: ModelParams):
     solved by Cramer's rule (a 2x2 complex system; J = 0 for the literal first-order
     form). Traceable; NaN where the system is singular."""
     w = p.omega
-    c = p.restoring_coefficient if p.restoring_law != "none" else jnp.zeros_like(w)
+    c = pto_spring(p, jnp)
     a11 = p.restoring - w**2 * p.inertia + 1j * w * p.damping
     a12 = -1j * w * p.momentum
     a21 = -1j * w * p.coupling_sign * p.momentum
@@ -490,7 +393,7 @@ def mechanical_energy(y, p: ModelParams):
 # The extrema the statistics take over the output samples of the window: the quantity of
 # one sample (state y on the last axis) and how samples combine.
 WINDOW_EXTREMA = {
-    "peak_power": (lambda y, mp: mp.pto_damping * y[..., 3] ** 2, jnp.maximum),
+    "peak_power": (lambda y, mp: pto_power(mp, y[..., 3]), jnp.maximum),
     "precession_min": (lambda y, mp: y[..., 2], jnp.minimum),
     "precession_max": (lambda y, mp: y[..., 2], jnp.maximum),
     "pitch_amplitude": (lambda y, mp: jnp.abs(y[..., 0]), jnp.maximum),
@@ -507,8 +410,3 @@ WINDOW_SUMS = {
     "roll_moment_sq": lambda t, y, mp: roll_moment(y, mp) ** 2,  # [N^2 m^2]
     "drive_power_sq": lambda t, y, mp: drive_power(t, y, mp) ** 2,  # [W^2]
 }
-
-
-def power_bound(p: ModelParams):
-    """Single-mode absorption limit |F5|^2 / (8 B55) [W] (infinite where B55 = 0)."""
-    return p.excitation**2 / (8.0 * p.damping)

@@ -27,14 +27,10 @@ def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
     """
     import jax
 
-    from ..solvers.batch import LANE_MULTIPLE, broadcast_params, solve_batch
-    try:  # the configuration edge (gyrowave.edge once merged; gyrowave.solvers.expint before)
-        from ..edge import check_cells
-    except ImportError:
-        from ..solvers.expint import check_cells
+    from ..edge import CONFIG_FIELDS, check_cells, solver_settings, system_params
     from ..hydro.table import load_table
-    from ..physics.model import CONFIG_FIELDS, system_params
-    from ..solvers.solve import METRICS, SolverSettings
+    from ..solvers.batch import LANE_MULTIPLE, broadcast_params, solve_batch
+    from ..solvers.solve import METRICS
 
     values = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in (values or {}).items()}
     for k, v in values.items():
@@ -45,7 +41,7 @@ def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
     omegas = values.get("wave.omega", [cfg.wave.omega])
     for w in (np.min(omegas), np.max(omegas)):
         table.check_omega(float(w))
-    settings = SolverSettings.from_config(cfg)
+    settings = solver_settings(cfg)
     with jax.enable_x64(True):
         lanes = broadcast_params(system_params(cfg),
                                  {CONFIG_FIELDS[k]: v for k, v in values.items()}, n=n)

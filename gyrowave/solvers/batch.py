@@ -112,7 +112,7 @@ def solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings, 
     """Solve every lane of ``sps``; returns numpy arrays of :data:`OUTPUTS` over the lanes.
 
     Float64 is enabled for the call. ``with_series`` also returns ``ys`` (n, n_out, 9).
-    A failed lane has ``status != 0`` and NaN metrics; the others are unaffected. The call
+    A failed lane has ``status != STATUS_OK`` and NaN metrics; the others are unaffected. The call
     is padded to :func:`padded_lanes` lanes; only the n asked for are returned.
     ``lanes_per_call`` (a multiple of LANE_MULTIPLE): solve in calls of that many lanes
     instead, so that batches of any size share one compiled program (the figures' runs

@@ -19,10 +19,10 @@ needed, and every lane of a vmapped batch takes the same steps (no lane waits fo
 stiffer one). N is the model's own :func:`gyrowave.physics.model.vector_field` minus the linear
 term: there is no second copy of the equations.
 
-Accuracy is a property of the step, not controlled within a run: the configuration edge
-(:func:`gyrowave.edge.check_resolution`) refuses a step outside the validated range below,
-and :func:`auto_substeps` gives the default step;
-every trajectory's energy audit (``integration_error``, :mod:`gyrowave.solvers.solve`) checks it
+Accuracy is a property of the step, not controlled within a run: the step policy
+(:mod:`gyrowave.solvers.resolution`: the validated limits, the default and automatic
+substeps, the step checks the configuration edge applies) sets it, and every trajectory's
+energy audit (``integration_error``, :mod:`gyrowave.solvers.solve`) checks it
 afterwards. tests/test_expint.py and benchmarks/README.md have the measured errors.
 """
 
@@ -103,37 +103,6 @@ def _explicit_tableau():
     # folds them.
     phi0 = tuple(1.0 / math.factorial(k) for k in (1, 2, 3))
     return _coefficients(phi0, phi0)
-
-
-# Largest omega h [rad] of the fastest non-stiff oscillation at which the method is
-# validated. On the paper grid the coupled precession-pitch oscillation reaches 42.8 rad/s
-# (omega h = 0.71 at h = 1/60 s) and every one of the 8 000 cells is within 4.3e-4 of the
-# adaptive reference in mean power; with the spin raised to 71 000 rpm (omega h = 1.09) the
-# worst of 15 cells is 6.5e-4 (tests/test_expint.py, slow).
-MAX_PHASE_PER_STEP = 1.1
-
-
-# The published coupling creates energy and drives the gimbal into large, fast excursions
-# that the linear frequencies above do not see: on the paper grid at h = 1/60 s its worst
-# cell is 5 % off (181 cells beyond 1e-3); at h = 1/240 s all 8 000 are within 4.6e-4.
-MAX_STEP_PUBLISHED = 0.05 / 12
-DEFAULT_STEP = {"conservative": 0.05 / 3, "published": MAX_STEP_PUBLISHED,  # [s]
-                "literal": 0.05 / 3}
-
-
-# The literal reading's first-order form is integrated explicitly (no stiff linear term):
-# its rate lambda = (c + h^2/M)/B_g (gyrowave.physics.model.first_order_rate) must keep h lambda
-# inside the validated range. RK4's real stability limit is 2.79; on the paper grid the rate
-# peaks at 126.7 1/s (5.7 rad/s, B_g 0.1 N m s, 40 000 rpm: h lambda = 2.11 at h = 1/60 s),
-# where the mean power is within 4e-5 of the reference (6.8e-5 at 4.72 rad/s, h lambda
-# 1.96; tests/test_readings.py).
-MAX_FIRST_ORDER_RATE_STEP = 2.2
-
-
-def auto_substeps(dt: float, coupling: str) -> int:
-    """The default number of steps per output step ``dt`` [s] for a coupling: the fewest
-    with h <= DEFAULT_STEP (3 and 12 at dt = 0.05 s)."""
-    return max(1, math.ceil(dt / DEFAULT_STEP[coupling] - 1e-9))
 
 
 def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_start,

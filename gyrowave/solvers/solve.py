@@ -29,6 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..physics.derived import power_bound
 from ..physics.model import (
     N_STATE,
     WINDOW_EXTREMA,
@@ -37,11 +38,10 @@ from ..physics.model import (
     initial_state,
     mechanical_energy,
     observed,
-    power_bound,
     steady_start_state,
     vector_field,
 )
-from . import expint
+from . import expint, resolution
 
 # Status codes stored with every result.
 STATUS_OK = 0
@@ -96,10 +96,13 @@ class SolverSettings:
 
     @classmethod
     def from_config(cls, cfg) -> SolverSettings:
+        """The settings of a config's ``simulation`` section; ``simulation.substeps = 0``
+        (automatic) gives the coupling's default
+        (:func:`gyrowave.solvers.resolution.default_substeps`). The free-roll model's step
+        and the cells' automatic choice are the configuration edge's
+        (:func:`gyrowave.edge.solver_settings`, :func:`gyrowave.edge.choose_step`)."""
         s = cfg.simulation
-        substeps = s.substeps or expint.auto_substeps(s.dt, s.coupling)
-        if cfg.auv.roll and not s.substeps:  # the roll-precession oscillation sets the step
-            substeps = max(substeps, roll_substeps(cfg))
+        substeps = s.substeps or resolution.default_substeps(s.dt, s.coupling)
         return cls(duration=s.duration, dt=s.dt, average_from=s.average_from,
                    solver=s.solver, rtol=s.rtol, atol=s.atol, max_steps=s.max_steps,
                    substeps=substeps, max_hull_angle=s.max_hull_angle, start=s.start)
@@ -125,24 +128,6 @@ class SolverSettings:
         booleans)."""
         return {f"solver_{k}": int(v) if isinstance(v, bool) else v
                 for k, v in dataclasses.asdict(self).items()}
-
-
-# Largest omega h [rad] of the free-roll model's fastest oscillation at which exprk4 is
-# validated. On the paper grid at omega h = 1.1 (13 substeps at 40 000 rpm) 3 of 8 000 cells
-# failed the energy audit (B_g 0.1 N m s, 40 000 rpm; worst |integration_error| 1e-3); at
-# 0.55 (26 substeps) none did, the worst being 3.7e-5.
-MAX_PHASE_PER_STEP_ROLL = 0.55
-
-
-def roll_substeps(cfg) -> int:
-    """exprk4 substeps per output step that resolve the free-roll model's fastest
-    oscillation (:func:`gyrowave.physics.model.roll_frequencies`, bounded from the config alone) at
-    omega h <= :data:`MAX_PHASE_PER_STEP_ROLL`: 25 at 40 000 rpm, dt 0.05 s."""
-    from ..physics.model import roll_frequencies, system_params
-
-    f = roll_frequencies(system_params(cfg))
-    fastest = float(max(np.max(v) for v in f.values()))
-    return max(1, math.ceil(fastest * cfg.simulation.dt / MAX_PHASE_PER_STEP_ROLL - 1e-9))
 
 
 def outside_model(stats, max_hull_angle: float):
