@@ -726,12 +726,13 @@ def test_theory_section_7_tsit5_steps():
 
 
 def test_theory_literal_first_order_rate_on_the_paper_grid(table):
+    from gyrowave.edge import resolved
     from gyrowave.physics.derived import first_order_rate
 
     cfg = CFG.replace(**{"simulation.coupling": "literal"})
     w, b, r = (a.ravel() for a in np.meshgrid(*_paper_axes(), indexing="ij"))
-    rate = np.asarray(first_order_rate(broadcast_params(
-        system_params(cfg), {"omega": w, "pto_damping": b, "spin_rpm": r}), table))
+    rate = np.asarray(first_order_rate(resolved(broadcast_params(
+        system_params(cfg), {"omega": w, "pto_damping": b, "spin_rpm": r}), table)))
     i = int(np.argmax(rate))
     assert (w[i], b[i], r[i]) == (5.7, 0.1, 40000.0)
     assert rate[i] == printed(LITERAL_MAX_RATE)

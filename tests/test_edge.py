@@ -65,13 +65,13 @@ def test_derived_quantities_match_numpy_from_the_table(table):
 
 
 @pytest.mark.parametrize("law", ["sine", "none"])
-def test_derived_is_the_image_of_model_resolve(table, law):
-    """The edge's numpy quantities equal the coefficients the integrator gets from
-    model.resolve (so the edge checks what is integrated), over random cells; outside the
-    table both are NaN."""
+def test_resolve_over_numpy_is_the_integrators_resolve(table, law):
+    """The edge checks what is integrated: resolve over numpy (the edge's, compiling
+    nothing) gives the coefficients resolve over jax.numpy gives the integrator, over random
+    cells, to rounding; outside the table both are NaN."""
     import jax
 
-    from gyrowave.physics.model import damping_rate, resolve
+    from gyrowave.physics.model import resolve
 
     rng = np.random.default_rng(3)
     n = 64
@@ -83,18 +83,14 @@ def test_derived_is_the_image_of_model_resolve(table, law):
               "restoring_coefficient": rng.uniform(0, 10, n)}
     cfg = load_config(None, {"pto.restoring_law": law})
     cells = broadcast_params(system_params(cfg), values)
-    d = edge.derived(cells, table)
+    edge_mp = edge.resolved(cells, table)
     with jax.enable_x64(True):
         mp = resolve(cells, table)
-        pairs = {"inertia": mp.inertia, "gimbal_inertia": mp.gimbal_inertia,
-                 "momentum": mp.momentum, "damping_rate": damping_rate(mp)}
-        pairs = {k: np.asarray(v) for k, v in pairs.items()}
-    assert np.isnan(d["inertia"]).any() and (~np.isnan(d["inertia"])).sum() > n // 2
-    for k, v in pairs.items():
-        np.testing.assert_allclose(d[k], v, rtol=1e-14, err_msg=k)
-    c = 0.0 if law == "none" else values["restoring_coefficient"]
-    h, m, j = pairs["momentum"], pairs["inertia"], pairs["gimbal_inertia"]
-    np.testing.assert_allclose(d["coupled"], np.sqrt((c + h**2 / m) / j), rtol=1e-14)
+    assert np.isnan(edge_mp.inertia).any() and (~np.isnan(edge_mp.inertia)).sum() > n // 2
+    for (path, a), b in zip(jax.tree_util.tree_leaves_with_path(edge_mp),
+                            jax.tree_util.tree_leaves(mp)):
+        np.testing.assert_allclose(a, np.asarray(b), rtol=1e-14, atol=1e-300,
+                                   err_msg=jax.tree_util.keystr(path))
 
 
 def test_checking_cells_compiles_nothing(table):
@@ -114,16 +110,18 @@ def test_checking_cells_compiles_nothing(table):
 
 def test_check_resolution_has_no_default_coupling():
     """A caller that forgets the coupling must get an error, not the conservative cap."""
-    params = inspect.signature(edge.check_resolution).parameters
+    from gyrowave.solvers.resolution import check_resolution
+
+    params = inspect.signature(check_resolution).parameters
     assert params["coupling"].default is inspect.Parameter.empty
     freqs = {"wave": np.array(4.76), "coupled": np.array(35.6)}
     with pytest.raises(TypeError):
-        edge.check_resolution(freqs, 0.05, 3)  # the missing coupling argument is the test
-    edge.check_resolution(freqs, 0.05, 3, "conservative")
+        check_resolution(freqs, 0.05, 3)  # the missing coupling argument is the test
+    check_resolution(freqs, 0.05, 3, "conservative")
     with pytest.raises(ConfigError, match="coupling = 'published'.*substeps >= 12"):
-        edge.check_resolution(freqs, 0.05, 3, "published")
+        check_resolution(freqs, 0.05, 3, "published")
     with pytest.raises(ConfigError, match="simulation.coupling = 'paper'"):
-        edge.check_resolution(freqs, 0.05, 3, "paper")
+        check_resolution(freqs, 0.05, 3, "paper")
 
 
 def test_zero_precession_inertia_is_refused_by_simulate(tmp_path, capsys):

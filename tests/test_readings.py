@@ -152,19 +152,20 @@ def test_simulate_runs_the_literal_reading():
 
 
 def test_first_order_step_guard(table):
-    """edge.check_first_order: the paper grid's fastest first-order cells (B_g 0.1,
+    """resolution.check_first_order: the paper grid's fastest first-order cells (B_g 0.1,
     40 000 rpm: (c + h^2/M)/B_g up to 126.7 1/s at 5.7 rad/s, h lambda = 2.11) pass at the
     default step; twice the rate (B_g = 0.05 N m s: h lambda = 4.2, beyond RK4's real
     stability limit 2.79) is refused."""
+    from gyrowave.edge import resolved
     from gyrowave.physics.derived import first_order_rate
     from gyrowave.solvers.resolution import check_first_order
 
     grid = broadcast_params(system_params(_cfg()), {
         "omega": np.linspace(0.88, 5.7, 50), "pto_damping": np.full(50, 0.1),
         "spin_rpm": np.full(50, 40000.0)})
-    rates = first_order_rate(grid, table)
+    rates = first_order_rate(resolved(grid, table))
     assert 120 < np.max(rates) < 130
     check_first_order(rates, 0.05, 3)
     with pytest.raises(ConfigError, match="simulation.substeps >= 6"):
         check_first_order(2 * rates, 0.05, 3)
-    assert np.all(first_order_rate(system_params(_cfg("conservative")), table) == 0)
+    assert np.all(first_order_rate(resolved(system_params(_cfg("conservative")), table)) == 0)

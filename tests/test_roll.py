@@ -12,7 +12,7 @@ import pytest
 
 import gyrowave
 from gyrowave.config import ConfigError, load_config
-from gyrowave.edge import system_params
+from gyrowave.edge import solver_settings, system_params
 from gyrowave.hydro.table import COLUMNS, HydroTable
 from gyrowave.physics.derived import roll_frequencies
 from gyrowave.physics.gyroscope import moment_matrix_form
@@ -26,7 +26,8 @@ from gyrowave.physics.model import (
 )
 from gyrowave.solvers.batch import broadcast_params, solve_batch
 from gyrowave.solvers.reference import reference_solve
-from gyrowave.solvers.solve import STATUS_OK, SolverSettings, roll_substeps
+from gyrowave.solvers.resolution import roll_substeps
+from gyrowave.solvers.solve import STATUS_OK, SolverSettings
 
 
 @pytest.fixture(scope="module")
@@ -174,12 +175,17 @@ def test_roll_needs_table_coefficients_and_the_conservative_reading(pitch_only_t
 
 
 def test_roll_step_resolves_the_roll_precession_oscillation():
-    """h / sqrt(R J) = 256 rad/s at 40 000 rpm: 25 substeps at dt 0.05 s."""
-    f = roll_frequencies(system_params(_cfg(**{"flywheel.spin_rpm": 40000.0})))
+    """h / sqrt(R J) = 256 rad/s at 40 000 rpm: 25 substeps at dt 0.05 s (the bound from
+    the config alone: no added masses)."""
+    # resolved without a table: the added masses left out
+    f = roll_frequencies(resolve(system_params(_cfg(**{"flywheel.spin_rpm": 40000.0})), None,
+                                 np))
     assert f["roll_coupled"] > 250 and f["roll"] == pytest.approx(np.sqrt(9.4137 / 0.62))
-    assert roll_substeps(_cfg(**{"flywheel.spin_rpm": 40000.0})) == 25
-    assert SolverSettings.from_config(_cfg(**{"flywheel.spin_rpm": 40000.0})).substeps == 25
-    assert SolverSettings.from_config(load_config(None)).substeps == 3  # 1-DOF unchanged
+    assert roll_substeps(f, 0.05) == 25
+    assert solver_settings(_cfg(**{"flywheel.spin_rpm": 40000.0})).substeps == 25
+    assert solver_settings(load_config(None)).substeps == 3  # 1-DOF unchanged
+    # the simulation section alone gives the coupling's default; the edge adds the roll step
+    assert SolverSettings.from_config(_cfg(**{"flywheel.spin_rpm": 40000.0})).substeps == 3
 
 
 def test_simulate_with_roll(roll_table):
