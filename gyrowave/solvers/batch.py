@@ -82,7 +82,18 @@ def _solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings,
                                           substeps=substeps))(sps)
 
 
-_PRECOMPILED: set = set()  # (lanes, settings, series) compiled in this process
+def jit_key(*args) -> tuple:
+    """What :func:`eqx.filter_jit` keys a compiled program of ``args`` on: the pytree
+    structure of the arguments (every static field of a module included: the restoring
+    law, the first-order and roll flags, the table's source and its roll columns' presence),
+    the shape and dtype of every array leaf (traced) and the value of every other leaf
+    (static: the settings, ``with_series``). Equal keys find the same program."""
+    leaves, treedef = jax.tree_util.tree_flatten(args)
+    return treedef, tuple(("array", tuple(np.shape(x)), np.dtype(x.dtype).str)
+                          if eqx.is_array(x) else x for x in leaves)
+
+
+_PRECOMPILED: set = set()  # jit_key of every program precompile compiled in this process
 
 
 def precompile(sps: SystemParams, table: HydroTable, settings: SolverSettings, *,
@@ -91,17 +102,18 @@ def precompile(sps: SystemParams, table: HydroTable, settings: SolverSettings, *
     so that threads calling it next share one compilation instead of racing to compile.
 
     Returns the seconds spent (tracing, lowering, XLA compilation; 0 if this process has
-    already compiled that shape and settings): the one compilation a sweep waits for.
+    already compiled that program: the same :func:`jit_key` of the arguments): the one
+    compilation a sweep waits for.
     """
     sps, _ = _pad(sps)
     static, substeps = _compiled(settings)
-    key = (len(np.atleast_1d(sps.omega)), sps.restoring_law, sps.first_order, sps.roll,
-           repr(static), bool(with_series), len(np.atleast_1d(table.omega)))
+    args = (sps, table, static, substeps, bool(with_series))
+    key = jit_key(*args)
     if key in _PRECOMPILED:
         return 0.0
     t0 = time.perf_counter()
     with jax.enable_x64(True):
-        _solve_batch.lower(sps, table, static, substeps, bool(with_series)).compile()
+        _solve_batch.lower(*args).compile()
     _PRECOMPILED.add(key)
     return time.perf_counter() - t0
 
