@@ -40,6 +40,7 @@ from ..physics.model import (
     ModelParams,
     damping_rate,
     initial_state,
+    n_states,
     observed,
     vector_field,
 )
@@ -105,6 +106,57 @@ def _explicit_tableau():
     return _coefficients(phi0, phi0)
 
 
+def _stepper(rhs, lam, n_state: int, h):
+    # One step of length h [s] (traced allowed) of the scheme for the right-hand side
+    # ``rhs`` (N, a list of components) with the stiff rate ``lam``: the stiff
+    # coefficients depend on h.
+    ea, eb = _explicit_tableau()
+    z = -h * lam
+    sa, sb = tableau(z)  # coefficients of the stiff component, one set per trajectory
+    e_node = {c: jnp.exp(c * z) for c in set(NODES) | {1.0}}
+
+    def times_h(row):  # h a_j, once per trajectory; None for a zero explicit weight
+        return tuple(None if isinstance(w, float) and w == 0.0 else h * w for w in row)
+
+    hea, hsa = [times_h(r) for r in ea], [times_h(r) for r in sa]
+    heb, hsb = times_h(eb), times_h(sb)
+
+    def combine(y, ci, coeff_e, coeff_s, ns):
+        # e^{c z} y + sum_j (h a_j) N_j, componentwise (only BETA_DOT is exponential)
+        out = []
+        for m in range(n_state):
+            stiff = m == BETA_DOT
+            acc = e_node[ci] * y[m] if stiff else y[m]
+            for j, n_j in enumerate(ns):
+                w = coeff_s[j] if stiff else coeff_e[j]
+                if w is not None:
+                    acc = acc + w * n_j[m]
+            out.append(acc)
+        return tuple(out)
+
+    def step(y, t):
+        ns = []
+        for i, ci in enumerate(NODES):
+            u = y if i == 0 else combine(y, ci, hea[i], hsa[i], ns)
+            ns.append(rhs(t + ci * h, u))
+        return combine(y, 1.0, heb, hsb, ns)
+
+    return step
+
+
+def _window_identity(s0, mp: ModelParams, window_start) -> dict:
+    # The window's running extrema and sums at t = 0 (observed state s0): its values there
+    # if the window starts at 0, else (nothing seen yet) the identity of each reduction.
+    acc0 = {k: quantity(s0, mp) for k, (quantity, _) in WINDOW_EXTREMA.items()}
+    acc0 = {k: jnp.where(window_start == 0, v, jnp.full_like(
+                v, jnp.inf if WINDOW_EXTREMA[k][1] is jnp.minimum else -jnp.inf))
+            for k, v in acc0.items()}
+    sums0 = {k: quantity(0.0, s0, mp) for k, quantity in WINDOW_SUMS.items()}
+    acc0.update({k: jnp.where(window_start == 0, v, jnp.zeros_like(v))
+                 for k, v in sums0.items()})
+    return acc0
+
+
 def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_start,
               keep_series: bool = False, passive: tuple[int, ...] | None = None,
               marks: tuple = (), y_init=None):
@@ -133,8 +185,7 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     :func:`gyrowave.physics.model.initial_state`, at rest).
     """
     h = dt / substeps
-    n_state = initial_state(mp).shape[0]  # static: 9, or 11 with free roll
-    ea, eb = _explicit_tableau()
+    n_state = n_states(mp)  # static: 9, or 11 with free roll
     lam = damping_rate(mp)
 
     def rhs(t, y):
@@ -144,41 +195,7 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
         return [jax.lax.stop_gradient(o) if m in (passive or ()) else o
                 for m, o in enumerate(out)]
 
-    def make_step(h):
-        # one step of length h [s] (traced allowed): the stiff coefficients depend on it
-        z = -h * lam
-        sa, sb = tableau(z)  # coefficients of the stiff component, one set per trajectory
-        e_node = {c: jnp.exp(c * z) for c in set(NODES) | {1.0}}
-
-        def times_h(row):  # h a_j, once per trajectory; None for a zero explicit weight
-            return tuple(None if isinstance(w, float) and w == 0.0 else h * w for w in row)
-
-        hea, hsa = [times_h(r) for r in ea], [times_h(r) for r in sa]
-        heb, hsb = times_h(eb), times_h(sb)
-
-        def combine(y, ci, coeff_e, coeff_s, ns):
-            # e^{c z} y + sum_j (h a_j) N_j, componentwise (only BETA_DOT is exponential)
-            out = []
-            for m in range(n_state):
-                stiff = m == BETA_DOT
-                acc = e_node[ci] * y[m] if stiff else y[m]
-                for j, n_j in enumerate(ns):
-                    w = coeff_s[j] if stiff else coeff_e[j]
-                    if w is not None:
-                        acc = acc + w * n_j[m]
-                out.append(acc)
-            return tuple(out)
-
-        def step(y, t):
-            ns = []
-            for i, ci in enumerate(NODES):
-                u = y if i == 0 else combine(y, ci, hea[i], hsa[i], ns)
-                ns.append(rhs(t + ci * h, u))
-            return combine(y, 1.0, heb, hsb, ns)
-
-        return step
-
-    step = make_step(h)
+    step = _stepper(rhs, lam, n_state, h)
     # the output step j_k at or before each mark, and what is left to it [s]
     mark_step = [jnp.clip(jnp.floor(t / dt), 0, n_out - 1).astype(jnp.int32) for t in marks]
 
@@ -202,14 +219,7 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     state0 = initial_state(mp) if y_init is None else y_init
     s0 = observed(state0, mp)
     y0 = tuple(state0[m] for m in range(n_state))
-    acc0 = {k: quantity(s0, mp) for k, (quantity, _) in WINDOW_EXTREMA.items()}
-    # before the window (window_start > 0): nothing seen yet, the identity of each reduction
-    acc0 = {k: jnp.where(window_start == 0, v, jnp.full_like(
-                v, jnp.inf if WINDOW_EXTREMA[k][1] is jnp.minimum else -jnp.inf))
-            for k, v in acc0.items()}
-    sums0 = {k: quantity(0.0, s0, mp) for k, quantity in WINDOW_SUMS.items()}
-    acc0.update({k: jnp.where(window_start == 0, v, jnp.zeros_like(v))
-                 for k, v in sums0.items()})
+    acc0 = _window_identity(s0, mp, window_start)
     (y, y_start, acc, snaps), ys = jax.lax.scan(
         advance, (y0, s0, acc0, tuple(y0 for _ in marks)), jnp.arange(n_out - 1))
     window = dict(y_start=y_start, y_end=observed(jnp.stack(y), mp), **acc)
@@ -218,7 +228,7 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
         for t, j, snap in zip(marks, mark_step, snaps):
             t_j = j * dt
             hk = (t - t_j) / substeps
-            part = make_step(hk)
+            part = _stepper(rhs, lam, n_state, hk)
             snap = jax.lax.fori_loop(0, substeps, lambda k, y, t_j=t_j, hk=hk, part=part:
                                      part(y, t_j + k * hk), snap)
             at.append(observed(jnp.stack(snap), mp))

@@ -29,34 +29,17 @@ def _coeffs(mp) -> dict:
     return c
 
 
-def reference_solve(mp, duration: float, dt: float, average_from: float, *,
-                    method: str = "DOP853", rtol: float = 1e-11, atol: float = 1e-12,
-                    start: str = "rest") -> dict:
-    """Integrate with ``scipy.integrate.solve_ivp`` and return the same window statistics
-    as :func:`gyrowave.solvers.solve.statistics` (mean/rms power via quadrature, energy residual,
-    roll moment and drive power rms via quadrature, transient share).
-
-    ``method`` "Radau" (implicit, with the exact Jacobian for the 1-DOF second-order
-    model, finite differences otherwise) suits the stiff high-damping cells; "DOP853" the
-    rest. The returned ``ys`` hold (phi, phi_dot, beta, beta_dot[, theta, theta_dot]) at
-    the output times (beta_dot computed from the precession equation in the first-order
-    form).
-
-    The window is the whole-period one of docs/theory.md section 4 (written again here:
-    the largest even number 2m of wave periods after ``average_from``, halves of m
-    periods), its ends solved for exactly (``t_eval`` holds them); also returned:
-    ``power_drift`` [W], ``power_drift_share`` [-], ``window_periods``, ``t_w`` [s].
-    ``start`` 'steady': from the linear steady state (its own 2x2 solve), no ramp.
-    """
-    c = _coeffs(mp)
+def _equations(c: dict):
+    # The model's equations, written again for one cell's coefficients ``c``
+    # (:func:`_coeffs`): (motion, rhs, jac, potential) of the state phi, dphi, beta, dbeta,
+    # W, D, E_pto, Q, Sroll, Sdrive[, theta, dtheta] (dbeta is unused, held 0, in the
+    # first-order form).
     M, B, C, F, ph, w, ramp = (c[k] for k in ("inertia", "damping", "restoring",
                                                "excitation", "phase", "omega", "ramp"))
     h, J, Bg, cg, s, law = (c[k] for k in ("momentum", "gimbal_inertia", "pto_damping",
                                            "restoring_coefficient", "coupling_sign", "law"))
     R, B44, C44 = c["roll_inertia"], c["roll_damping"], c["roll_restoring"]
     first, roll = c["first_order"], c["roll"]
-    if first and J != 0:
-        raise ValueError("first-order precession needs J = 0")
     half_pi = math.pi / 2
 
     def torque(beta):
@@ -84,8 +67,6 @@ def reference_solve(mp, duration: float, dt: float, average_from: float, *,
         r = min(t / ramp, 1.0) if ramp > 0 else 1.0
         return r * F * math.cos(w * t + ph)
 
-    # state: phi, dphi, beta, dbeta, W, D, E_pto, Q, Sroll, Sdrive[, theta, dtheta]
-    # (dbeta is unused, held 0, in the first-order form)
     def motion(t, y):
         phi, dphi, beta = y[0], y[1], y[2]
         th, dth = (y[10], y[11]) if roll else (0.0, 0.0)
@@ -131,27 +112,68 @@ def reference_solve(mp, duration: float, dt: float, average_from: float, *,
         jm[7, 3] = 2 * p * 2 * Bg * dbeta
         return jm
 
-    n = int(round(duration / dt)) + 1
-    grid = np.linspace(0.0, duration, n)
-    period = 2 * math.pi / w
+    return motion, rhs, jac, potential
+
+
+def _whole_periods(duration: float, average_from: float, omega: float):
+    # the window (t_w, t_m, m): the largest even number 2m of wave periods after
+    # average_from, halves of m periods; [average_from, duration] and its middle if m = 0
+    period = 2 * math.pi / omega
     m_half = int((duration - average_from) // (2 * period))
     if m_half >= 1:
-        t_w, t_m = duration - 2 * m_half * period, duration - m_half * period
-    else:
-        t_w, t_m = average_from, 0.5 * (average_from + duration)
+        return duration - 2 * m_half * period, duration - m_half * period, m_half
+    return average_from, 0.5 * (average_from + duration), 0
+
+
+def _steady_start(c: dict, y0: list) -> None:
+    # y0 set to the linear steady state at t = 0 (its own 2x2 solve)
+    M, B, C, F, ph, om = (c[k] for k in ("inertia", "damping", "restoring", "excitation",
+                                          "phase", "omega"))
+    h, J, Bg, s = (c[k] for k in ("momentum", "gimbal_inertia", "pto_damping",
+                                  "coupling_sign"))
+    k = c["restoring_coefficient"] if c["law"] != "none" else 0.0
+    a = np.array([[C - om**2 * M + 1j * om * B, -1j * om * h],
+                  [-1j * om * s * h, k - om**2 * J + 1j * om * Bg]])
+    amp = np.linalg.solve(a, np.array([F * np.exp(1j * ph), 0.0]))
+    y0[0], y0[1] = amp[0].real, -om * amp[0].imag
+    y0[2] = math.pi / 2 + amp[1].real
+    if not c["first_order"]:
+        y0[3] = -om * amp[1].imag
+
+
+def reference_solve(mp, duration: float, dt: float, average_from: float, *,
+                    method: str = "DOP853", rtol: float = 1e-11, atol: float = 1e-12,
+                    start: str = "rest") -> dict:
+    """Integrate with ``scipy.integrate.solve_ivp`` and return the same window statistics
+    as :func:`gyrowave.solvers.solve.statistics` (mean/rms power via quadrature, energy residual,
+    roll moment and drive power rms via quadrature, transient share).
+
+    ``method`` "Radau" (implicit, with the exact Jacobian for the 1-DOF second-order
+    model, finite differences otherwise) suits the stiff high-damping cells; "DOP853" the
+    rest. The returned ``ys`` hold (phi, phi_dot, beta, beta_dot[, theta, theta_dot]) at
+    the output times (beta_dot computed from the precession equation in the first-order
+    form).
+
+    The window is the whole-period one of docs/theory.md section 4 (written again here:
+    the largest even number 2m of wave periods after ``average_from``, halves of m
+    periods), its ends solved for exactly (``t_eval`` holds them); also returned:
+    ``power_drift`` [W], ``power_drift_share`` [-], ``window_periods``, ``t_w`` [s].
+    ``start`` 'steady': from the linear steady state (its own 2x2 solve), no ramp.
+    """
+    c = _coeffs(mp)
+    first, roll = c["first_order"], c["roll"]
+    if first and c["gimbal_inertia"] != 0:
+        raise ValueError("first-order precession needs J = 0")
+    motion, rhs, jac, potential = _equations(c)
+    n = int(round(duration / dt)) + 1
+    grid = np.linspace(0.0, duration, n)
+    t_w, t_m, m_half = _whole_periods(duration, average_from, c["omega"])
     ts = np.unique(np.concatenate([grid, [t_w, t_m]]))
-    y0 = [0.0, 0.0, half_pi] + [0.0] * 7 + ([0.0, 0.0] if roll else [])
+    y0 = [0.0, 0.0, math.pi / 2] + [0.0] * 7 + ([0.0, 0.0] if roll else [])
     if start == "steady":
-        ramp = 0.0
-        om = w
-        k = cg if law != "none" else 0.0
-        a = np.array([[C - om**2 * M + 1j * om * B, -1j * om * h],
-                      [-1j * om * s * h, k - om**2 * J + 1j * om * Bg]])
-        amp = np.linalg.solve(a, np.array([F * np.exp(1j * ph), 0.0]))
-        y0[0], y0[1] = amp[0].real, -om * amp[0].imag
-        y0[2] = half_pi + amp[1].real
-        if not first:
-            y0[3] = -om * amp[1].imag
+        c["ramp"] = 0.0
+        motion, rhs, jac, potential = _equations(c)
+        _steady_start(c, y0)
     # The quadratures of the roll moment and drive power do not feed back, so leaving their
     # rows out of the Jacobian only slows the Newton iteration on them.
     implicit = method in ("Radau", "BDF", "LSODA")
@@ -169,11 +191,12 @@ def reference_solve(mp, duration: float, dt: float, average_from: float, *,
 
     def energy(i):
         row = y[i]
-        e = 0.5 * M * row[1] ** 2 + 0.5 * C * row[0] ** 2 + potential(row[2])
+        e = (0.5 * c["inertia"] * row[1] ** 2 + 0.5 * c["restoring"] * row[0] ** 2
+             + potential(row[2]))
         if not first:
-            e += 0.5 * J * rates[i] ** 2
+            e += 0.5 * c["gimbal_inertia"] * rates[i] ** 2
         if roll:
-            e += 0.5 * R * row[11] ** 2 + 0.5 * C44 * row[10] ** 2
+            e += 0.5 * c["roll_inertia"] * row[11] ** 2 + 0.5 * c["roll_restoring"] * row[10] ** 2
         return e
 
     delta_e = energy(len(ts) - 1) - energy(i0)
@@ -189,7 +212,7 @@ def reference_solve(mp, duration: float, dt: float, average_from: float, *,
                 rms_power=math.sqrt(d[7] / span), t_w=ts[i0],
                 power_drift=drift, power_drift_share=drift * span / d[6] if d[6] > 0
                 else float("nan"), window_periods=2 * m_half if m_half >= 1 else 0,
-                peak_power=float(np.max(Bg * win ** 2)),
+                peak_power=float(np.max(c["pto_damping"] * win ** 2)),
                 energy_residual=imbalance / (d[5] + d[6]),
                 roll_moment_rms=math.sqrt(d[8] / span),
                 drive_power_rms=math.sqrt(d[9] / span),
