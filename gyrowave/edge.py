@@ -10,13 +10,14 @@ each key and the rules tying keys together:
 * M = I55 + A55(omega) > 0 [kg m^2] and J = I_zz + I_g > 0 [kg m^2] for every cell (a
   sweep can combine axis values that are each valid into a cell that is not: J = 0 when
   ``flywheel.transverse_inertia`` and ``pto.inertia`` both reach 0);
-* for the fixed-step ``exprk4``, a step h = dt / substeps that resolves the faster of the
-  wave and the coupled precession-pitch oscillation (omega h <= MAX_PHASE_PER_STEP), and for
-  the published coupling h <= MAX_STEP_PUBLISHED (docs/theory.md section 7). With
-  ``simulation.substeps = 0`` (automatic) :func:`choose_step` first picks the substeps that
-  the fastest cell of the run, sweep or tuned box needs (never fewer than the config's
-  default, at most :data:`MAX_AUTO_SUBSTEPS`) and says so in one line; an explicit value
-  too small for a cell is refused.
+* for the fixed-step ``exprk4``, a step h = dt / substeps inside the step policy's validated
+  range (:func:`gyrowave.solvers.resolution.check_step`: the wave, the coupled
+  precession-pitch oscillation or the first-order rate, the free-roll model, the published
+  coupling's cap; docs/theory.md section 7). With ``simulation.substeps = 0`` (automatic)
+  :func:`choose_step` first picks the substeps that the fastest cell of the run, sweep or
+  tuned box needs (never fewer than the config's default, at most
+  :data:`gyrowave.solvers.resolution.MAX_AUTO_SUBSTEPS`) and says so in one line; an
+  explicit value too small for a cell is refused.
 
 A refusal is a :class:`~gyrowave.config.ConfigError` that names the key, the accepted
 range and, for a cell of a sweep, the cell (its ``key = value`` pairs).
@@ -121,8 +122,6 @@ def check_structure(cells: SystemParams) -> None:
 
 # SystemParams field -> the config key it comes from (names cells in messages)
 FIELD_KEYS = {field: key for key, field in CONFIG_FIELDS.items()}
-# The automatic cap of simulation.substeps = 0 (the step policy's)
-MAX_AUTO_SUBSTEPS = resolution.MAX_AUTO_SUBSTEPS
 
 
 def solver_settings(cfg: Config) -> SolverSettings:

@@ -1,6 +1,6 @@
 """Automatic exprk4 substeps (simulation.substeps = 0) adapt to the fastest cell of a sweep
-or the corners of a tuned box, up to gyrowave.edge.MAX_AUTO_SUBSTEPS, and say what they
-picked (issue 16 point 5); an explicit value too small for a cell is still refused.
+or the corners of a tuned box, up to gyrowave.solvers.resolution.MAX_AUTO_SUBSTEPS, and say
+what they picked (issue 16 point 5); an explicit value too small for a cell is still refused.
 
 Oracles: the guard's own refusal one substep below the pick (the pick is the fewest it
 accepts), and the same cell at a finer step (4x, 2x for the roll model) for the accuracy at
@@ -15,8 +15,9 @@ import pytest
 from conftest import SHORT_RUN
 
 from gyrowave.config import ConfigError, load_config
-from gyrowave.edge import MAX_AUTO_SUBSTEPS, prepare
+from gyrowave.edge import prepare
 from gyrowave.run import simulate
+from gyrowave.solvers.resolution import MAX_AUTO_SUBSTEPS
 
 
 def _picked(note: str) -> int:

@@ -339,7 +339,7 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
     :mod:`gyrowave.solvers.expint` and reduces the window while it runs; the diffrax solvers save
     the window's output samples and reduce them after (the step sequence does not depend
     on the output times). Not jitted itself; wrap with :func:`jax.jit` (``s`` static) or
-    vmap it. A failed solve has status != 0 and NaN statistics (never a number).
+    vmap it. A failed solve has status != STATUS_OK and NaN statistics (never a number).
     ``adjoint``: diffrax's, for the adaptive solvers (``diffrax.ForwardMode()`` lets the
     tuner push tangents through them; default RecursiveCheckpointAdjoint).
     ``differentiated``: with exprk4, the metrics of :data:`QUADRATURE_SLOT` (and the
