@@ -26,6 +26,7 @@ from . import __version__, edge
 from .compile_cache import enable_compile_cache
 from .config import Config, ConfigError, config_from_toml, load_config, parse_overrides
 from .hydro.table import HydroTable
+from .physics.derived import pto_power
 from .solvers.batch import broadcast_params, solve_batch
 from .solvers.solve import (
     METRIC_UNITS,
@@ -44,12 +45,6 @@ from .solvers.solve import (
 
 SERIES = {"t": "s", "pitch": "rad", "pitch_rate": "rad/s", "precession": "rad",
           "precession_rate": "rad/s", "power": "W"}
-
-
-def prepare(cfg: Config, table: HydroTable | None = None) -> HydroTable:
-    """The hydrodynamic table of ``cfg``, checked against it (raises ConfigError); the
-    checks are :func:`gyrowave.edge.prepare`'s."""
-    return edge.prepare(cfg, table).table
 
 
 # What to change when a trajectory fails (status code -> hint on the summary line).
@@ -226,7 +221,7 @@ def simulate(config: Config | str | Path | None = None,
     ys = out["ys"]
     beta_dot = ys[:, 3]
     series = dict(t=settings.ts, pitch=ys[:, 0], pitch_rate=ys[:, 1], precession=ys[:, 2],
-                  precession_rate=beta_dot, power=cfg.pto.damping * beta_dot**2)
+                  precession_rate=beta_dot, power=pto_power(cfg.pto.damping, beta_dot))
     summary = {k: float(out[k]) for k in METRICS}
     summary["status"] = int(out["status"])
     summary["num_steps"] = int(out["num_steps"])

@@ -56,6 +56,7 @@ from .config import Config, ConfigError
 from .edge import check_cells, check_wave, choose_step, solver_settings, system_params
 from .grid import SweepSpec
 from .hydro.table import COLUMNS, HydroTable, load_table
+from .physics.derived import pto_power
 from .physics.model import SystemParams
 from .progress import Progress
 from .solvers.batch import broadcast_params, padded_lanes, precompile, solve_batch
@@ -264,7 +265,7 @@ def compute_chunk(base: SystemParams, table: HydroTable, settings: SolverSetting
         damping = np.asarray(sps.pto_damping)[:, None]
         ok = np.isin(out["status"], STORED_STATUSES)[:, None]  # stored with the metrics
         out["series"] = {"precession": np.where(ok, ys[..., 2], np.nan),
-                         "power": np.where(ok, damping * ys[..., 3] ** 2, np.nan)}
+                         "power": np.where(ok, pto_power(damping, ys[..., 3]), np.nan)}
     return out
 
 
@@ -643,7 +644,7 @@ def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, 
     ``compile_s`` + ceil(``todo_chunks`` / ``threads``) x ``round_s`` + ``todo_chunks`` x
     ``commit_s``, the commits counted as if they did not overlap the computing) [s].
     """
-    from .physics.model import N_STATE
+    from .physics.model import n_states
 
     if resume and out is None:
         raise ConfigError("--dry-run --resume: needs --out CUBE.h5 (the cube to complete, "
@@ -675,7 +676,7 @@ def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, 
         todo_cells = sum(plan.chunk_size for i in pending if i != last) + (
             spec.n_cells - last * plan.chunk_size if last in pending else 0)
     threads = max(1, min(workers or available_cpus(), max(todo_chunks, 1)))
-    states = N_STATE + (2 if plan.base.roll else 0)  # BYTES_PER_SAMPLE assumes 9
+    states = n_states(plan.base)  # BYTES_PER_SAMPLE assumes 9
     samples = _samples_per_lane(spec, settings)
     call_bytes = plan.lanes_per_call * samples * states * 8 * 4
     result_bytes = plan.chunk_size * (8 * len(METRICS) + 16 + 8 * 2 * n_t)

@@ -51,6 +51,7 @@ import numpy as np
 from . import edge
 from .config import STATED, Config, ConfigError, load_config, parse_set, read_toml
 from .edge import CONFIG_FIELDS, system_params
+from .physics.derived import power_bound
 from .physics.model import WINDOW_EXTREMA, SystemParams, resolve
 from .solvers.solve import outside_model, trajectory
 from .spelling import python_names
@@ -1107,7 +1108,7 @@ def _power_scale(sp: SystemParams, table) -> np.ndarray:
 @eqx.filter_jit
 def _power_scale_batch(sp: SystemParams, table):
     mp = jax.vmap(lambda p: resolve(p, table))(sp)
-    return mp.excitation**2 / (8.0 * mp.damping)
+    return power_bound(mp)
 
 
 @python_names  # a Python caller's error names tune=, limits=, per=, not the CLI's flags

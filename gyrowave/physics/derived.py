@@ -13,7 +13,7 @@ same numbers: the operations and their order are the same.
     coupled_frequency    sqrt((|c| + h^2/M) / J) [rad/s]                (ModelParams)
     first_order_rate     (|c| + h^2/M) / B_g [1/s]                      (ModelParams)
     roll_frequencies     sqrt(C44/R), sqrt((|c| + h^2/M + h^2/R) / J)   (ModelParams)
-    pto_power            P = B_g beta_dot^2 [W]                         (either)
+    pto_power            P = B_g beta_dot^2 [W]                         (B_g, beta_dot)
     power_bound          |F5|^2 / (8 B55) [W]                           (ModelParams)
 """
 
@@ -86,10 +86,10 @@ def roll_frequencies(mp, xp=np) -> dict:
     return {"roll": xp.sqrt(mp.roll_restoring / mp.roll_inertia), "roll_coupled": coupled}
 
 
-def pto_power(p, beta_dot):
-    """P = B_g beta_dot^2 [W], the power the PTO absorbs at the precession rate
-    ``beta_dot`` [rad/s] (``p``: anything with ``pto_damping`` [N m s])."""
-    return p.pto_damping * beta_dot**2
+def pto_power(pto_damping, beta_dot):
+    """P = B_g beta_dot^2 [W], the power the PTO of damping ``pto_damping`` B_g [N m s]
+    absorbs at the precession rate ``beta_dot`` [rad/s] (arrays broadcast)."""
+    return pto_damping * beta_dot**2
 
 
 def power_bound(mp):

@@ -272,7 +272,7 @@ def vector_field(t, y, p: ModelParams):
                      - restoring_torque(beta, p.restoring_coefficient, p.restoring_law)
                      ) / p.gimbal_inertia
     phi_ddot = (m - p.damping * phi_dot - p.restoring * phi + gyro * beta_dot) / p.inertia
-    power = pto_power(p, beta_dot)
+    power = pto_power(p.pto_damping, beta_dot)
     coupling_work = (1.0 + p.coupling_sign) * gyro * phi_dot * beta_dot
     radiated = p.damping * phi_dot**2
     roll = []
@@ -393,7 +393,7 @@ def mechanical_energy(y, p: ModelParams):
 # The extrema the statistics take over the output samples of the window: the quantity of
 # one sample (state y on the last axis) and how samples combine.
 WINDOW_EXTREMA = {
-    "peak_power": (lambda y, mp: pto_power(mp, y[..., 3]), jnp.maximum),
+    "peak_power": (lambda y, mp: pto_power(mp.pto_damping, y[..., 3]), jnp.maximum),
     "precession_min": (lambda y, mp: y[..., 2], jnp.minimum),
     "precession_max": (lambda y, mp: y[..., 2], jnp.maximum),
     "pitch_amplitude": (lambda y, mp: jnp.abs(y[..., 0]), jnp.maximum),

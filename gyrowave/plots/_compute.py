@@ -29,6 +29,7 @@ def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
 
     from ..edge import CONFIG_FIELDS, check_cells, solver_settings, system_params
     from ..hydro.table import load_table
+    from ..physics.derived import pto_power
     from ..solvers.batch import LANE_MULTIPLE, broadcast_params, solve_batch
     from ..solvers.solve import METRICS
 
@@ -53,7 +54,7 @@ def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
     damping = np.asarray(lanes.pto_damping)[:, None]
     res = dict(t=np.asarray(settings.ts), pitch=ys[..., 0], pitch_rate=ys[..., 1],
                precession=ys[..., 2], precession_rate=ys[..., 3],
-               power=damping * ys[..., 3] ** 2, settings=settings, config=cfg)
+               power=pto_power(damping, ys[..., 3]), settings=settings, config=cfg)
     for k in (*METRICS, "status", "num_steps"):
         res[k] = np.asarray(out[k])
     return res
