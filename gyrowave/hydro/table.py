@@ -49,7 +49,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from ..config import Config, ConfigError, omega_of_period
+from ..config import ConfigError, omega_of_period
 
 COLUMNS = ("omega", "added_mass", "radiation_damping", "excitation_amplitude",
            "excitation_phase")
@@ -367,8 +367,9 @@ def _provenance_geometry(provenance: dict) -> dict[str, float]:
     return found
 
 
-def _check_geometry(cfg: Config, provenance: dict, source: str) -> None:
-    """Refuse a table computed for another hull or submergence than the configuration's."""
+def _check_geometry(cfg, provenance: dict, source: str) -> None:
+    """Refuse a table computed for another hull or submergence than the configuration's
+    (``cfg``: read by attribute, the hull keys of :data:`GEOMETRY_KEYS`)."""
     for k, v in _provenance_geometry(provenance).items():
         section, name = GEOMETRY_KEYS[k].split(".")
         mine = getattr(getattr(cfg, section), name)
@@ -381,8 +382,10 @@ def _check_geometry(cfg: Config, provenance: dict, source: str) -> None:
                 f"HYDRO.nc) and use it (--set hydro.source=HYDRO.nc)")
 
 
-def load_table(cfg: Config) -> HydroTable:
-    """The table named by ``hydro.source``, checked against the hull in ``cfg``."""
+def load_table(cfg) -> HydroTable:
+    """The table named by ``hydro.source``, checked against the hull in ``cfg`` (a
+    :class:`gyrowave.config.Config`, read by attribute: this module imports no config
+    class, only its error)."""
     src = cfg.hydro.source
     if src == "default":
         table = default_table()

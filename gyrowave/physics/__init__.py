@@ -1,4 +1,4 @@
-"""The physics: what the harvester is, written once, with no solver and no config keys.
+"""The physics: what the harvester is, written once, with no config keys.
 
 ``model`` (the parameters, the vector field, the energy), ``derived`` (each derived
 quantity of the parameters, over numpy or jax.numpy: M, h, J, the PTO spring, the coupled
