@@ -6,12 +6,12 @@ State ``y = (phi, phi_dot, beta, beta_dot, W, D, E_pto, Q, G[, theta, theta_dot]
     beta [rad], beta_dot [rad/s]   gimbal precession angle (pi/2 at rest) and rate
     W [J]      wave work on the hull,            integral of M(t) phi_dot
     D [J]      radiated energy,                  integral of B55 phi_dot^2 (+ B44 theta_dot^2;
-               with auv.roll_damping_ratio > 0 B44 includes the viscous roll damping)
+               with a roll damping ratio zeta > 0 B44 includes the viscous roll damping)
     E_pto [J]  energy absorbed by the PTO,       integral of P = B_g beta_dot^2
     Q [W^2 s]  integral of P^2 (for the rms power)
     G [J]      net work of the coupling terms,   integral of (1 + s) h sin(beta) phi_dot beta_dot
                (zero for the conservative and literal couplings; what the published one creates)
-    theta [rad], theta_dot [rad/s] hull roll and roll rate (only with ``roll``, auv.roll = true)
+    theta [rad], theta_dot [rad/s] hull roll and roll rate (only with ``roll``)
 
 The energy identity dE = W - D - E_pto + G holds exactly for every reading, so its
 residual measures the integration error (docs/theory.md section 4).
@@ -135,7 +135,7 @@ class ModelParams(eqx.Module):
     restoring_coefficient: jax.Array = _leaf()  # c [N m]
     coupling_sign: jax.Array = _leaf()  # s [-]
     roll_inertia: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # R = I44 + A44
-    # B44 [N m s]: radiation, plus the viscous estimate of auv.roll_damping_ratio
+    # B44 [N m s]: radiation, plus the viscous estimate of roll_damping_ratio
     roll_damping: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
     roll_restoring: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # C44 [N m/rad]
     restoring_law: str = eqx.field(static=True, default="sine")
@@ -359,7 +359,7 @@ def linear_steady_amplitudes(p: ModelParams):
 
 def steady_start_state(p: ModelParams, dtype=None):
     """The state at t = 0 of the linear steady state (:func:`linear_steady_amplitudes`),
-    quadratures zero (``simulation.start = "steady"``): phi = Re Phi, phi_dot =
+    quadratures zero (the steady start): phi = Re Phi, phi_dot =
     -omega Im Phi, beta = pi/2 + Re X, beta_dot = -omega Im X (held 0 in the first-order
     form, whose slot 3 is not integrated), theta = theta_dot = 0 with free roll (its
     forcing, h beta_dot cos beta, is second order in the angles)."""
