@@ -115,9 +115,7 @@ def check_structure(cells: SystemParams) -> None:
                 "pto.damping = 0 N m s with simulation.coupling = 'literal' and pto.inertia = "
                 "flywheel.transverse_inertia: the first-order precession equation needs "
                 "B_g > 0; accepted: pto.damping > 0")
-    # J > 0 of a second-order structure is checked per cell, naming it, at the
-    # configuration edge (gyrowave.edge.check_cells)
-
+    # J > 0 of a second-order structure is checked per cell, naming it, by check_cells
 
 
 # SystemParams field -> the config key it comes from (names cells in messages)
