@@ -65,7 +65,7 @@ jax.config.update("jax_enable_x64", True)
 from gyrowave.solvers.batch import broadcast_params, solve_batch
 from gyrowave.config import load_config
 from gyrowave.hydro.table import default_table
-from gyrowave.physics.model import system_params
+from gyrowave.edge import system_params
 from gyrowave.solvers.solve import SolverSettings
 from gyrowave.tuner import Problem, evaluate, parse_tune
 MODE = "{mode}"
@@ -150,9 +150,9 @@ def reach_optimum() -> dict:
     from gyrowave.config import load_config
     from gyrowave.edge import system_params
     from gyrowave.hydro.table import default_table
-    from gyrowave.run import simulate
     from gyrowave.solvers.batch import broadcast_params, solve_batch
     from gyrowave.solvers.solve import SolverSettings
+    from gyrowave.study.run import simulate
     from gyrowave.tuner import tune
 
     cfg = load_config(overrides=LINEAR)

@@ -22,20 +22,12 @@ The entry points use JAX's persistent compilation cache like the CLI (opt out wi
 The heavy modules (JAX, equinox, diffrax) load on first use of a name that needs them, so
 the command line can configure them first (see :mod:`gyrowave.cli`).
 
-The sweep engine is the module :mod:`gyrowave.sweeper` (and the tuner :mod:`gyrowave.tuner`),
+The sweep engine is the module :mod:`gyrowave.study.sweeper` (and the tuner :mod:`gyrowave.tuner`),
 so that ``gyrowave.sweep`` and ``gyrowave.tune`` are the functions, never shadowed by a
 submodule of the same name.
 """
 
 __version__ = "0.1.0"
-
-import os as _os  # noqa: E402
-
-# The API uses JAX's persistent compilation cache as the CLI does (gyrowave.compile_cache);
-# equinox's checks must then compile to NaN, not to host callbacks the cache will not
-# store. Before equinox's first import; never where the cache is off or the user chose.
-if _os.environ.get("GYROWAVE_CACHE_DIR", "").lower() != "off":
-    _os.environ.setdefault("EQX_ON_ERROR", "nan")
 
 from . import _moved  # noqa: E402
 
@@ -44,14 +36,14 @@ _moved.install()  # old module paths (gyrowave.model, ...) import their new home
 from .config import Config, ConfigError, load_config  # noqa: E402
 
 _LAZY = {
-    "simulate": "run", "RunResult": "run",
+    "simulate": "study.run", "RunResult": "study.run",
     "sweep": "api", "open_cube": "api", "open_run": "api", "InputFileError": "api",
-    "load_sweep": "grid", "SweepSpec": "grid",
+    "load_sweep": "study.grid", "SweepSpec": "study.grid",
     "HydroTable": "hydro.table", "load_table": "hydro.table",
     **{name: "solvers.solve" for name in (
         "STATUS_OK", "STATUS_SOLVER_FAILED", "STATUS_NON_FINITE", "STATUS_MAX_STEPS",
         "STATUS_INACCURATE", "STATUS_TEXT", "STATUS_OUTSIDE_MODEL")},
-    "NOT_COMPUTED": "cube",
+    "NOT_COMPUTED": "study.cube",
     "tune": "tuner", "TuneResult": "tuner",
     "summary": "report", "Summary": "report",
     "mission": "budget", "Mission": "budget",
@@ -66,6 +58,12 @@ __all__ = ["Config", "ConfigError", "load_config", "__version__", *_LAZY, *_SUBM
 def __getattr__(name):
     if name in _LAZY:
         import importlib
+
+        from .compile_cache import set_error_mode
+
+        # the API's entry: before its modules import equinox, which reads EQX_ON_ERROR
+        # once (gyrowave.compile_cache: NaN checks where the cache is on)
+        set_error_mode()
 
         return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
     if name in _SUBMODULES:

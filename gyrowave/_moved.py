@@ -24,6 +24,10 @@ MOVED: dict[str, str] = {
     "gyrowave.solve": "gyrowave.solvers.solve",
     "gyrowave.batch": "gyrowave.solvers.batch",
     "gyrowave.reference": "gyrowave.solvers.reference",
+    "gyrowave.grid": "gyrowave.study.grid",
+    "gyrowave.sweeper": "gyrowave.study.sweeper",
+    "gyrowave.cube": "gyrowave.study.cube",
+    "gyrowave.run": "gyrowave.study.run",
 }
 
 

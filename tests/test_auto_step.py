@@ -16,8 +16,8 @@ from conftest import SHORT_RUN
 
 from gyrowave.config import ConfigError, load_config
 from gyrowave.edge import prepare
-from gyrowave.run import simulate
 from gyrowave.solvers.resolution import MAX_AUTO_SUBSTEPS
+from gyrowave.study.run import simulate
 
 
 def _picked(note: str) -> int:

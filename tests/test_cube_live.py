@@ -18,24 +18,19 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from conftest import SHORT_SWEEP, SWEEP_CONFIG
 
 import gyrowave
-from gyrowave import cube
 from gyrowave.cli import main
 from gyrowave.config import ConfigError
-from gyrowave.cube import CHUNK_DONE, IN_USE, NOT_COMPUTED
-from gyrowave.grid import load_sweep
-from gyrowave.sweeper import run_sweep, summarize
+from gyrowave.study import cube, files
+from gyrowave.study.cube import CHUNK_DONE, IN_USE, NOT_COMPUTED
+from gyrowave.study.grid import load_sweep
+from gyrowave.study.sweeper import run_sweep, summarize
 
 ROOT = Path(__file__).resolve().parents[1]
-SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]
-CONFIG = """
-[sweep]
-chunk_size = 2
-[sweep.axes]
-"wave.omega" = [3.0, 4.76, 5.7]
-"pto.damping" = { start = 0.3, stop = 10.0, num = 2, spacing = "log" }
-"""
+SHORT = SHORT_SWEEP
+CONFIG = SWEEP_CONFIG
 
 def _writer_script(tmp_path: Path) -> Path:
     """The writer process: creates the cube, holds a CubeWriter open, commits chunk i with
@@ -44,10 +39,10 @@ def _writer_script(tmp_path: Path) -> Path:
     p.write_text(textwrap.dedent("""
         import sys
         import numpy as np
-        from gyrowave import cube
-        from gyrowave.grid import load_sweep
+        from gyrowave.study import cube
+        from gyrowave.study.grid import load_sweep
         from gyrowave.solvers.solve import METRICS
-        from gyrowave.sweeper import plan_sweep
+        from gyrowave.study.sweeper import plan_sweep
 
         config, out, *sets = sys.argv[1:]
         cfg, spec = load_sweep(config, sets)
@@ -165,14 +160,14 @@ def test_a_killed_writer_leaves_a_cube_that_reads_and_resumes(writer, config_fil
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     # HDF5's "open for write" flag is left in the superblock; gyrowave's readers read on
-    assert cube._superblock(out.read_bytes()[:64])[2] != 0
+    assert files._superblock(out.read_bytes()[:64])[2] != 0
     ds = gyrowave.open_cube(out)
     np.testing.assert_array_equal(ds.status.values.ravel(), [-1, -1, 0, 0, -1, -1])
     # a new writer (the lock died with the process) clears the flag and completes it
     cfg, spec = load_sweep(config_file, SHORT)
     summary = run_sweep(cfg, spec, out, resume=True, progress=False)
     assert summary["computed"] == 4 and summary["ok"] == 6
-    assert cube._superblock(out.read_bytes()[:64])[2] == 0
+    assert files._superblock(out.read_bytes()[:64])[2] == 0
     with h5py.File(out, "r") as f:  # the helper's values of chunk 1 are kept (not redone)
         np.testing.assert_array_equal(f["mean_power"][()].ravel()[2:4], [102, 103])
 
@@ -184,11 +179,11 @@ def test_clearing_a_stale_flag_changes_nothing_else_and_never_a_file_in_use(tmp_
             "fillvalue=np.nan); f.swmr_mode = True; d[:5] = 2; f.flush(); os._exit(9)")
     subprocess.run([sys.executable, "-c", code], check=False, timeout=120)
     before = p.read_bytes()
-    flags_at, sum_at, flags = cube._superblock(before[:64])
+    flags_at, sum_at, flags = files._superblock(before[:64])
     assert flags != 0
     # the checksum HDF5 wrote verifies with our lookup3 (and Jenkins' published vector)
-    assert int.from_bytes(before[sum_at:sum_at + 4], "little") == cube._lookup3(before[:sum_at])
-    assert cube._lookup3(b"Four score and seven years ago") == 0x17770551
+    assert int.from_bytes(before[sum_at:sum_at + 4], "little") == files._lookup3(before[:sum_at])
+    assert files._lookup3(b"Four score and seven years ago") == 0x17770551
     with h5py.File(p, "r", swmr=True):  # a reader has it open: not cleared
         assert not cube.clear_stale_flags(p)
     assert cube.clear_stale_flags(p)
@@ -207,7 +202,7 @@ def test_the_final_attributes_are_written_while_a_reader_holds_the_cube(
     """The run's timings are written at its end while a reader (say a lazy Dataset in a
     notebook) holds the file open: in SWMR mode (HDF5 >= 2.0), or by reopening without
     HDF5's file lock (earlier HDF5): either way the writer does not fail."""
-    from gyrowave.sweeper import plan_sweep
+    from gyrowave.study.sweeper import plan_sweep
 
     cfg, spec = load_sweep(config_file, SHORT)
     plan = plan_sweep(cfg, spec)
@@ -215,7 +210,7 @@ def test_the_final_attributes_are_written_while_a_reader_holds_the_cube(
     cube.create(out, cfg, spec, plan.settings, plan.n_chunks, "default", None,
                 plan.provenance())
     monkeypatch.setattr(cube, "SWMR_ATTRS", swmr_attrs)
-    code = (f"from gyrowave import cube\nf = cube.open_h5({str(out)!r})\n"
+    code = (f"from gyrowave.study import cube\nf = cube.open_h5({str(out)!r})\n"
             "print(f.swmr_mode, flush=True)\ninput()\nprint(f['status'].shape, flush=True)")
     with cube.CubeWriter(out, spec) as w:
         assert w.swmr
@@ -235,4 +230,4 @@ def test_the_final_attributes_are_written_while_a_reader_holds_the_cube(
     with cube.open_h5(out) as f:
         assert (f.attrs["time_wall_s"], f.attrs["runs"], f.attrs["time_first_chunk_s"]) == (
             1.5, 1, 0.25)
-    assert cube._superblock(out.read_bytes()[:64])[2] == 0  # closed cleanly
+    assert files._superblock(out.read_bytes()[:64])[2] == 0  # closed cleanly

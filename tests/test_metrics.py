@@ -18,7 +18,6 @@ import pytest
 from gyrowave.config import load_config
 from gyrowave.edge import system_params
 from gyrowave.physics.model import resolve
-from gyrowave.run import RunResult
 from gyrowave.solvers.batch import broadcast_params, solve_batch
 from gyrowave.solvers.reference import reference_solve
 from gyrowave.solvers.solve import (
@@ -29,7 +28,8 @@ from gyrowave.solvers.solve import (
     SolverSettings,
     not_settled,
 )
-from gyrowave.sweeper import summary_line
+from gyrowave.study.run import RunResult
+from gyrowave.study.sweeper import summary_line
 
 # the headline case, the low-frequency cell whose pitch mode has not decayed by 100 s, and
 # the cell whose window gains energy
