@@ -16,6 +16,14 @@ import warnings
 
 # old dotted path -> new dotted path
 MOVED: dict[str, str] = {
+    "gyrowave.model": "gyrowave.physics.model",
+    "gyrowave.gyroscope": "gyrowave.physics.gyroscope",
+    "gyrowave.analytic": "gyrowave.physics.analytic",
+    "gyrowave.fastmath": "gyrowave.solvers.fastmath",
+    "gyrowave.expint": "gyrowave.solvers.expint",
+    "gyrowave.solve": "gyrowave.solvers.solve",
+    "gyrowave.batch": "gyrowave.solvers.batch",
+    "gyrowave.reference": "gyrowave.solvers.reference",
     "gyrowave.tuner": "gyrowave.tuning",
     "gyrowave.tuner_source": "gyrowave.tuning.source",
     "gyrowave.tuner_record": "gyrowave.tuning.record",

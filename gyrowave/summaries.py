@@ -27,7 +27,7 @@ from .config import ConfigError
 LEAD = ("mean_power", "rms_power", "peak_power", "power_bound")
 SHARE = "share_of_limit"  # mean_power / power_bound [1]
 HEAD_KEYS = ("wave.omega", "pto.damping", "flywheel.spin_rpm")
-# gyrowave.solve.STATUS_OK, named here without importing JAX (a test holds them equal)
+# gyrowave.solvers.solve.STATUS_OK, named here without importing JAX (a test holds them equal)
 STATUS_OK = 0
 
 
@@ -176,7 +176,7 @@ def _share(mean, bound) -> float:
 
 
 def _metric_order(names) -> list[str]:
-    from .solve import METRICS
+    from .solvers.solve import METRICS
 
     names = list(names)
     known = [m for m in (*LEAD, *METRICS) if m in names]

@@ -41,7 +41,7 @@ def _writer_script(tmp_path: Path) -> Path:
         import numpy as np
         from gyrowave.study import cube
         from gyrowave.study.grid import load_sweep
-        from gyrowave.solve import METRICS
+        from gyrowave.solvers.solve import METRICS
         from gyrowave.study.sweeper import plan_sweep
 
         config, out, *sets = sys.argv[1:]

@@ -10,8 +10,9 @@ from conftest import SHORT_SWEEP
 import gyrowave
 from gyrowave.cli import main
 from gyrowave.config import load_config
-from gyrowave.model import initial_state, system_params
-from gyrowave.solve import METRICS
+from gyrowave.edge import system_params
+from gyrowave.physics.model import initial_state
+from gyrowave.solvers.solve import METRICS
 from gyrowave.study import cube
 from gyrowave.study.grid import load_sweep, sweep_spec
 from gyrowave.study.sweeper import estimate_sweep, run_sweep

@@ -1,5 +1,5 @@
-"""The default integrator: fixed-step exponential Runge-Kutta (gyrowave.expint), and the
-fast sin/cos it relies on (gyrowave.fastmath).
+"""The default integrator: fixed-step exponential Runge-Kutta (gyrowave.solvers.expint), and the
+fast sin/cos it relies on (gyrowave.solvers.fastmath).
 
 Checked against independent things: exact phi-functions in 120-digit arithmetic, numpy's
 sin/cos, the tight adaptive solve (tsit5 at rtol 1e-11, itself checked against SciPy in
@@ -19,20 +19,20 @@ from hypothesis import HealthCheck, assume, given, settings
 
 import gyrowave
 from gyrowave import fastmath
-from gyrowave.batch import broadcast_params, solve_batch
 from gyrowave.config import ConfigError, load_config
-from gyrowave.edge import check_cells, check_resolution, derived
-from gyrowave.expint import MAX_PHASE_PER_STEP, phi_functions
-from gyrowave.model import (
+from gyrowave.edge import check_cells, derived, system_params
+from gyrowave.physics.model import (
     BETA_DOT,
     N_STATE,
     damping_rate,
     initial_state,
     resolve,
-    system_params,
     vector_field,
 )
-from gyrowave.solve import (
+from gyrowave.solvers.batch import broadcast_params, solve_batch
+from gyrowave.solvers.expint import phi_functions
+from gyrowave.solvers.resolution import MAX_PHASE_PER_STEP, check_resolution
+from gyrowave.solvers.solve import (
     AUDIT_LIMIT,
     STATUS_INACCURATE,
     STATUS_OK,

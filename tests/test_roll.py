@@ -1,6 +1,6 @@
 """The pitch-and-roll model (auv.roll = true; docs/theory.md section 3.5).
 
-Checked against eq. 8 (the gyroscopic moment in matrix form, gyrowave.gyroscope), by the
+Checked against eq. 8 (the gyroscopic moment in matrix form, gyrowave.physics.gyroscope), by the
 exact energy identity of the vector field, by the trajectory's energy audit, and against
 the independent SciPy implementation, with the roll coefficients of the shipped table.
 """
@@ -11,22 +11,23 @@ import numpy as np
 import pytest
 
 import gyrowave
-from gyrowave.batch import broadcast_params, solve_batch
 from gyrowave.config import ConfigError, load_config
-from gyrowave.gyroscope import moment_matrix_form
+from gyrowave.edge import solver_settings, system_params
 from gyrowave.hydro.table import COLUMNS, HydroTable
-from gyrowave.model import (
+from gyrowave.physics.derived import roll_frequencies
+from gyrowave.physics.gyroscope import moment_matrix_form
+from gyrowave.physics.model import (
     ROLL_RATE,
     drive_power,
     initial_state,
     mechanical_energy,
     resolve,
-    roll_frequencies,
-    system_params,
     vector_field,
 )
-from gyrowave.reference import reference_solve
-from gyrowave.solve import STATUS_OK, SolverSettings, roll_substeps
+from gyrowave.solvers.batch import broadcast_params, solve_batch
+from gyrowave.solvers.reference import reference_solve
+from gyrowave.solvers.resolution import roll_substeps
+from gyrowave.solvers.solve import STATUS_OK, SolverSettings
 
 
 @pytest.fixture(scope="module")
@@ -174,12 +175,17 @@ def test_roll_needs_table_coefficients_and_the_conservative_reading(pitch_only_t
 
 
 def test_roll_step_resolves_the_roll_precession_oscillation():
-    """h / sqrt(R J) = 256 rad/s at 40 000 rpm: 25 substeps at dt 0.05 s."""
-    f = roll_frequencies(system_params(_cfg(**{"flywheel.spin_rpm": 40000.0})))
+    """h / sqrt(R J) = 256 rad/s at 40 000 rpm: 25 substeps at dt 0.05 s (the bound from
+    the config alone: no added masses)."""
+    # resolved without a table: the added masses left out
+    f = roll_frequencies(resolve(system_params(_cfg(**{"flywheel.spin_rpm": 40000.0})), None,
+                                 np))
     assert f["roll_coupled"] > 250 and f["roll"] == pytest.approx(np.sqrt(9.4137 / 0.62))
-    assert roll_substeps(_cfg(**{"flywheel.spin_rpm": 40000.0})) == 25
-    assert SolverSettings.from_config(_cfg(**{"flywheel.spin_rpm": 40000.0})).substeps == 25
-    assert SolverSettings.from_config(load_config(None)).substeps == 3  # 1-DOF unchanged
+    assert roll_substeps(f, 0.05) == 25
+    assert solver_settings(_cfg(**{"flywheel.spin_rpm": 40000.0})).substeps == 25
+    assert solver_settings(load_config(None)).substeps == 3  # 1-DOF unchanged
+    # the simulation section alone gives the coupling's default; the edge adds the roll step
+    assert SolverSettings.from_config(_cfg(**{"flywheel.spin_rpm": 40000.0})).substeps == 3
 
 
 def test_simulate_with_roll(roll_table):

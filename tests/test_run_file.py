@@ -10,7 +10,7 @@ import pytest
 import gyrowave
 from gyrowave.cli import main
 from gyrowave.config import ConfigError, config_from_toml
-from gyrowave.solve import METRIC_UNITS, METRICS
+from gyrowave.solvers.solve import METRIC_UNITS, METRICS
 from gyrowave.study.run import RunResult
 
 HEADLINE = ["wave.omega=4.76", "pto.damping=0.3", "flywheel.spin_rpm=30000"]

@@ -14,7 +14,7 @@ from conftest import SHORT_SWEEP, SWEEP_CONFIG
 
 import gyrowave
 from gyrowave.config import ConfigError
-from gyrowave.solve import METRICS, STATUS_MAX_STEPS, STATUS_NON_FINITE, STATUS_OK
+from gyrowave.solvers.solve import METRICS, STATUS_MAX_STEPS, STATUS_NON_FINITE, STATUS_OK
 from gyrowave.study import cube
 from gyrowave.study.cube import CHUNK_DONE, NOT_COMPUTED
 from gyrowave.study.grid import load_sweep

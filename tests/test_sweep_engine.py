@@ -23,9 +23,9 @@ from conftest import SHORT_SWEEP, SWEEP_CONFIG
 import gyrowave
 from gyrowave.cli import main
 from gyrowave.config import ConfigError, config_from_toml, load_config
+from gyrowave.edge import system_params
 from gyrowave.hydro.table import default_table, write_csv
-from gyrowave.model import system_params
-from gyrowave.solve import METRICS, STATUS_OK
+from gyrowave.solvers.solve import METRICS, STATUS_OK
 from gyrowave.study import cube, executors
 from gyrowave.study import plan as plan_module
 from gyrowave.study import sweeper as sweep

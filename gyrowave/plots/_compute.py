@@ -1,5 +1,5 @@
 """Trajectories for the figures computed on the fly: many lanes of the shipped batched
-solve (:func:`gyrowave.batch.solve_batch`) in one compiled call, series included."""
+solve (:func:`gyrowave.solvers.batch.solve_batch`) in one compiled call, series included."""
 
 from __future__ import annotations
 
@@ -27,14 +27,11 @@ def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
     """
     import jax
 
-    from ..batch import LANE_MULTIPLE, broadcast_params, solve_batch
-    try:  # the configuration edge (gyrowave.edge once merged; gyrowave.expint before)
-        from ..edge import check_cells
-    except ImportError:
-        from ..expint import check_cells
+    from ..edge import CONFIG_FIELDS, check_cells, solver_settings, system_params
     from ..hydro.table import load_table
-    from ..model import CONFIG_FIELDS, system_params
-    from ..solve import METRICS, SolverSettings
+    from ..physics.derived import pto_power
+    from ..solvers.batch import LANE_MULTIPLE, broadcast_params, solve_batch
+    from ..solvers.solve import METRICS
 
     values = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in (values or {}).items()}
     for k, v in values.items():
@@ -45,7 +42,7 @@ def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
     omegas = values.get("wave.omega", [cfg.wave.omega])
     for w in (np.min(omegas), np.max(omegas)):
         table.check_omega(float(w))
-    settings = SolverSettings.from_config(cfg)
+    settings = solver_settings(cfg)
     with jax.enable_x64(True):
         lanes = broadcast_params(system_params(cfg),
                                  {CONFIG_FIELDS[k]: v for k, v in values.items()}, n=n)
@@ -57,7 +54,7 @@ def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
     damping = np.asarray(lanes.pto_damping)[:, None]
     res = dict(t=np.asarray(settings.ts), pitch=ys[..., 0], pitch_rate=ys[..., 1],
                precession=ys[..., 2], precession_rate=ys[..., 3],
-               power=damping * ys[..., 3] ** 2, settings=settings, config=cfg)
+               power=pto_power(damping, ys[..., 3]), settings=settings, config=cfg)
     for k in (*METRICS, "status", "num_steps"):
         res[k] = np.asarray(out[k])
     return res

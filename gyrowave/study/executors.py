@@ -14,8 +14,8 @@ import signal
 import threading
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
-from ..batch import broadcast_params, precompile
 from ..config import ConfigError
+from ..solvers.batch import broadcast_params, precompile
 from .plan import IN_FLIGHT_PER_THREAD, Plan, available_cpus, compute_chunk
 
 

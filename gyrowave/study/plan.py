@@ -20,13 +20,14 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..batch import broadcast_params, padded_lanes, precompile, solve_batch
 from ..config import Config, ConfigError
 from ..cpus import available_cpus
-from ..edge import check_cells, check_wave, choose_step
+from ..edge import check_cells, check_wave, choose_step, solver_settings, system_params
 from ..hydro.table import COLUMNS, HydroTable, load_table
-from ..model import N_STATE, SystemParams, system_params
-from ..solve import METRICS, STORED_STATUSES, SolverSettings
+from ..physics.derived import pto_power
+from ..physics.model import SystemParams, n_states
+from ..solvers.batch import broadcast_params, padded_lanes, precompile, solve_batch
+from ..solvers.solve import METRICS, STORED_STATUSES, SolverSettings
 from . import cube
 from .grid import SweepSpec
 
@@ -43,7 +44,7 @@ IN_FLIGHT_PER_THREAD = 2  # chunks submitted but not committed, per thread or Da
 def state_count(p: SystemParams) -> int:
     """Components of the model's state for the cells of ``p``: 9, 11 with free roll
     (``auv.roll``: the roll angle and rate)."""
-    return N_STATE + (2 if p.roll else 0)
+    return n_states(p)
 
 
 def bytes_per_sample(p: SystemParams) -> int:
@@ -161,7 +162,7 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
     """
     table = load_table(cfg) if table is None else table
     check_wave(cfg, table, {k: spec.values(k) for k in spec.keys})
-    settings = SolverSettings.from_config(cfg)
+    settings = solver_settings(cfg)
     base = system_params(cfg)
     samples = samples_per_lane(spec, settings)
     per_lane = samples * bytes_per_sample(base)
@@ -214,7 +215,7 @@ def compute_chunk(base: SystemParams, table: HydroTable, settings: SolverSetting
         damping = np.asarray(sps.pto_damping)[:, None]
         ok = np.isin(out["status"], STORED_STATUSES)[:, None]  # stored with the metrics
         out["series"] = {"precession": np.where(ok, ys[..., 2], np.nan),
-                         "power": np.where(ok, damping * ys[..., 3] ** 2, np.nan)}
+                         "power": np.where(ok, pto_power(damping, ys[..., 3]), np.nan)}
     return out
 
 def samples_per_lane(spec: SweepSpec, settings: SolverSettings) -> int:

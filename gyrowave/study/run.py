@@ -23,11 +23,12 @@ import jax
 import numpy as np
 
 from .. import __version__, edge
-from ..batch import broadcast_params, solve_batch
 from ..compile_cache import enable_compile_cache
 from ..config import Config, ConfigError, assemble, config_from_toml
 from ..hydro.table import HydroTable
-from ..solve import (
+from ..physics.derived import pto_power
+from ..solvers.batch import broadcast_params, solve_batch
+from ..solvers.solve import (
     METRIC_UNITS,
     METRICS,
     STATUS_INACCURATE,
@@ -181,7 +182,7 @@ class RunResult:
             raise ConfigError(f"{path}: not a gyrowave run file (no 'config' attribute)")
         cfg = config_from_toml(attrs["config"])
         summary = {k: attrs[k] for k in (*METRICS, "status", "num_steps") if k in attrs}
-        return cls(cfg, series, summary, SolverSettings.from_config(cfg),
+        return cls(cfg, series, summary, edge.solver_settings(cfg),
                    str(attrs.get("hydro_source", "")), str(attrs.get("gyrowave_version", "")))
 
 
@@ -214,7 +215,7 @@ def simulate(config: Config | str | Path | None = None,
     ys = out["ys"]
     beta_dot = ys[:, 3]
     series = dict(t=settings.ts, pitch=ys[:, 0], pitch_rate=ys[:, 1], precession=ys[:, 2],
-                  precession_rate=beta_dot, power=cfg.pto.damping * beta_dot**2)
+                  precession_rate=beta_dot, power=pto_power(cfg.pto.damping, beta_dot))
     summary = {k: float(out[k]) for k in METRICS}
     summary["status"] = int(out["status"])
     summary["num_steps"] = int(out["num_steps"])

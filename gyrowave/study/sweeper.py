@@ -1,10 +1,10 @@
 """The sweep engine: a grid of cells, cut into chunks, solved by vmap, committed to a cube.
 
 Each chunk is one call of the compiled, vmapped one-trajectory solve
-(:func:`gyrowave.batch.solve_batch`) that reduces every trajectory to its metrics inside the
+(:func:`gyrowave.solvers.batch.solve_batch`) that reduces every trajectory to its metrics inside the
 solve. Every chunk has the same number of cells, ``chunk_size`` (the last one is padded by
 repeating its last cell), and every call a multiple of
-:data:`gyrowave.batch.LANE_MULTIPLE` lanes, so a sweep compiles once and a cell equals
+:data:`gyrowave.solvers.batch.LANE_MULTIPLE` lanes, so a sweep compiles once and a cell equals
 ``gyrowave simulate`` of the same point bit for bit whatever the chunk size.
 
 Order. With the fixed-step exprk4 every cell costs the same and cells keep the grid's order
@@ -49,7 +49,7 @@ import numpy as np
 from ..config import Config, ConfigError
 from ..hydro.table import HydroTable
 from ..progress import Progress
-from ..solve import (
+from ..solvers.solve import (
     METRICS,
     STATUS_OK,
     STATUS_OUTSIDE_MODEL,

@@ -24,8 +24,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..cpus import available_cpus
-from ..model import WINDOW_EXTREMA, SystemParams, resolve
-from ..solve import STATUS_OK, outside_model, trajectory
+from ..physics.derived import power_bound
+from ..physics.model import WINDOW_EXTREMA, SystemParams, resolve
+from ..solvers.solve import STATUS_OK, outside_model, trajectory
 from .spec import Limit, Tuned
 
 # Loss of a lane whose trajectory failed (status not STATUS_OK): far above any normalised
@@ -148,8 +149,8 @@ _COMPILED: set = set()  # (problem, lanes per call) evaluated once in this proce
 
 def lane_threads(n: int) -> int:
     """Threads for ``n`` lanes: this process's CPUs, at most one per
-    :data:`gyrowave.batch.LANE_MULTIPLE` lanes."""
-    from ..batch import LANE_MULTIPLE
+    :data:`gyrowave.solvers.batch.LANE_MULTIPLE` lanes."""
+    from ..solvers.batch import LANE_MULTIPLE
 
     return max(1, min(available_cpus(), -(-n // LANE_MULTIPLE)))
 
@@ -169,11 +170,11 @@ def evaluate(problem: Problem, u, args, pool: ThreadPoolExecutor | None = None):
     Measured on 2 cores (benchmarks/README.md): a forward-mode call runs on one core, and
     its cost per lane grows with the lanes of a call (the tangents fall out of cache: 3.4
     ms per lane-solve at 64 lanes, 4.8 at 512). Every call has the same number of lanes,
-    a multiple of :data:`gyrowave.batch.LANE_MULTIPLE` (the last lane repeated), so runs
+    a multiple of :data:`gyrowave.solvers.batch.LANE_MULTIPLE` (the last lane repeated), so runs
     of 1 to 8 lanes share one compilation; the first call of a shape runs alone (no two
     threads compile it).
     """
-    from ..batch import padded_lanes
+    from ..solvers.batch import padded_lanes
 
     n = u.shape[0]
     threads = lane_threads(n)
@@ -215,4 +216,4 @@ def power_scale(sp: SystemParams, table) -> np.ndarray:
 @eqx.filter_jit
 def _power_scale_batch(sp: SystemParams, table):
     mp = jax.vmap(lambda p: resolve(p, table))(sp)
-    return mp.excitation**2 / (8.0 * mp.damping)
+    return power_bound(mp)

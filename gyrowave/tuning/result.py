@@ -135,7 +135,7 @@ class TuneResult:
         """The limits at group ``g``'s result as measured: 'peak_power 11.03 W misses <= 10
         W' for one that failed, 'peak_power 9.99 W (<= 10 W met)' else; '' without limits."""
         self = self.grouped()
-        from ..solve import METRIC_UNITS
+        from ..solvers.solve import METRIC_UNITS
 
         out = []
         for lim in self.limits:

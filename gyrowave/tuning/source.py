@@ -152,7 +152,7 @@ def _slices(cube_cfg: Config, axes, given: dict, tuned_keys, per, base, path) ->
 
 def _check_axes(axes, slices, tuned, per, path) -> None:
     """Every cube axis tuned, the ``per`` axis, or fixed (raises ConfigError)."""
-    from ..model import CONFIG_FIELDS
+    from ..edge import CONFIG_FIELDS
 
     if per is not None and per not in axes:
         raise ConfigError(f"--per {per}: not an axis of {path}; axes: {', '.join(axes)}")
@@ -175,7 +175,7 @@ class _Cells:
     tuned axes' values), ``inside`` (the cells inside the tuned bounds)."""
 
     def __init__(self, c, axes, slices, tuned, per, objective, limits):
-        from ..solve import STATUS_OK
+        from ..solvers.solve import STATUS_OK
 
         ok = c["data"]["status"] == STATUS_OK
         keys = list(axes)

@@ -19,7 +19,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..config import STATED, Config, ConfigError, parse_set
-from ..model import CONFIG_FIELDS, WINDOW_EXTREMA
+from ..edge import CONFIG_FIELDS
+from ..physics.model import WINDOW_EXTREMA
 
 # a stated key (wave.period) -> the key the model reads (wave.omega)
 RESOLVED_KEY = {stated: resolved for stated, (resolved, _, _) in STATED.items()}

@@ -19,8 +19,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import edge
 from ..config import Config, ConfigError, load_config, parse_set, read_toml
-from ..model import CONFIG_FIELDS, system_params
+from ..edge import CONFIG_FIELDS, system_params
 from ..spelling import python_names
 from .lane import Problem, evaluate, lane_pool, power_scale, unchecked
 from .optimise import MU_START, Run, optimise
@@ -161,11 +162,10 @@ def _lanes(cfg: Config, table, tuned, starts, plan):
     """(every lane's SystemParams, the solver settings, the step note): the configuration
     edge (gyrowave.edge: omega in the table, M, J > 0, the exprk4 step) checked at every
     corner of the tuned box, for every per value, and the step chosen for them."""
-    from ..batch import broadcast_params
     from ..edge import check_cells, choose_step
-    from ..solve import SolverSettings
+    from ..solvers.batch import broadcast_params
 
-    solver_settings = SolverSettings.from_config(cfg)
+    solver_settings = edge.solver_settings(cfg)
     n_groups, n_starts, k = starts.shape
     base = system_params(cfg)
     per_field = (CONFIG_FIELDS[RESOLVED_KEY.get(plan.per, plan.per)]
@@ -195,13 +195,12 @@ def warm_up(config: Config | None, tune: Mapping[str, tuple[float, float]] | Seq
     while the cube it will start from is being swept. One evaluation at the middle of the
     box; :func:`tune` then finds the program compiled (where its lanes give the same
     calls, :func:`evaluate`)."""
-    from ..batch import broadcast_params
     from ..hydro.table import load_table
-    from ..solve import SolverSettings
+    from ..solvers.batch import broadcast_params
 
     cfg = config if isinstance(config, Config) else load_config(config)
     tuned = parse_tune(tune, cfg)
-    problem = Problem(tuned=tuned, settings=unchecked(SolverSettings.from_config(cfg)),
+    problem = Problem(tuned=tuned, settings=unchecked(edge.solver_settings(cfg)),
                       objective=objective, limits=(), smoothing=TuneSettings().smoothing)
     sps = broadcast_params(system_params(cfg), {}, n=lanes)
     with jax.enable_x64(True):  # as optimise's first round passes them

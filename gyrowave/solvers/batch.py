@@ -1,8 +1,8 @@
-"""Many trajectories at once: the one-trajectory solve of :mod:`gyrowave.solve`, vmapped.
+"""Many trajectories at once: the one-trajectory solve of :mod:`gyrowave.solvers.solve`, vmapped.
 
 There is no second copy of the physics here: a batch is a :class:`SystemParams` whose leaves
 carry a leading axis, each lane is resolved against the table and solved by
-:func:`gyrowave.solve.trajectory`, and the batch is reduced to its metrics inside the same
+:func:`gyrowave.solvers.solve.trajectory`, and the batch is reduced to its metrics inside the same
 compiled call. One compiled function serves every batch of the same size and settings, the
 exprk4 step (``substeps``, passed traced) excepted: every step shares it.
 """
@@ -17,8 +17,8 @@ import equinox as eqx
 import jax
 import numpy as np
 
-from .hydro.table import HydroTable
-from .model import SystemParams, resolve
+from ..hydro.table import HydroTable
+from ..physics.model import SystemParams, resolve
 from .solve import METRICS, SolverSettings, trajectory
 
 OUTPUTS = (*METRICS, "status", "num_steps")
@@ -82,7 +82,18 @@ def _solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings,
                                           substeps=substeps))(sps)
 
 
-_PRECOMPILED: set = set()  # (lanes, settings, series) compiled in this process
+def jit_key(*args) -> tuple:
+    """What :func:`eqx.filter_jit` keys a compiled program of ``args`` on: the pytree
+    structure of the arguments (every static field of a module included: the restoring
+    law, the first-order and roll flags, the table's source and its roll columns' presence),
+    the shape and dtype of every array leaf (traced) and the value of every other leaf
+    (static: the settings, ``with_series``). Equal keys find the same program."""
+    leaves, treedef = jax.tree_util.tree_flatten(args)
+    return treedef, tuple(("array", tuple(np.shape(x)), np.dtype(x.dtype).str)
+                          if eqx.is_array(x) else x for x in leaves)
+
+
+_PRECOMPILED: set = set()  # jit_key of every program precompile compiled in this process
 
 
 def precompile(sps: SystemParams, table: HydroTable, settings: SolverSettings, *,
@@ -91,17 +102,18 @@ def precompile(sps: SystemParams, table: HydroTable, settings: SolverSettings, *
     so that threads calling it next share one compilation instead of racing to compile.
 
     Returns the seconds spent (tracing, lowering, XLA compilation; 0 if this process has
-    already compiled that shape and settings): the one compilation a sweep waits for.
+    already compiled that program: the same :func:`jit_key` of the arguments): the one
+    compilation a sweep waits for.
     """
     sps, _ = _pad(sps)
     static, substeps = _compiled(settings)
-    key = (len(np.atleast_1d(sps.omega)), sps.restoring_law, sps.first_order, sps.roll,
-           repr(static), bool(with_series), len(np.atleast_1d(table.omega)))
+    args = (sps, table, static, substeps, bool(with_series))
+    key = jit_key(*args)
     if key in _PRECOMPILED:
         return 0.0
     t0 = time.perf_counter()
     with jax.enable_x64(True):
-        _solve_batch.lower(sps, table, static, substeps, bool(with_series)).compile()
+        _solve_batch.lower(*args).compile()
     _PRECOMPILED.add(key)
     return time.perf_counter() - t0
 
@@ -112,7 +124,7 @@ def solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings, 
     """Solve every lane of ``sps``; returns numpy arrays of :data:`OUTPUTS` over the lanes.
 
     Float64 is enabled for the call. ``with_series`` also returns ``ys`` (n, n_out, 9).
-    A failed lane has ``status != 0`` and NaN metrics; the others are unaffected. The call
+    A failed lane has ``status != STATUS_OK`` and NaN metrics; the others are unaffected. The call
     is padded to :func:`padded_lanes` lanes; only the n asked for are returned.
     ``lanes_per_call`` (a multiple of LANE_MULTIPLE): solve in calls of that many lanes
     instead, so that batches of any size share one compiled program (the figures' runs

@@ -1,7 +1,7 @@
 """A fixed-step exponential Runge-Kutta integrator for the stiff PTO damping.
 
 The precession equation is linear in beta_dot with the rate lambda = B_g / J
-(:func:`gyrowave.model.damping_rate`): 1 470 1/s at B_g = 10 N m s. An explicit solver
+(:func:`gyrowave.physics.model.damping_rate`): 1 470 1/s at B_g = 10 N m s. An explicit solver
 must then take ~2 ms steps whatever its tolerance. Writing the vector field as
 
     y' = L y + N(t, y),   L = diag(0, 0, 0, -lambda, 0, 0, 0, 0),   N = f - L y,
@@ -16,13 +16,13 @@ Runge-Kutta method of order four; every state component but beta_dot uses those 
 
 The step is fixed: ``dt / substeps``. Output times fall on steps, so no interpolation is
 needed, and every lane of a vmapped batch takes the same steps (no lane waits for a
-stiffer one). N is the model's own :func:`gyrowave.model.vector_field` minus the linear
+stiffer one). N is the model's own :func:`gyrowave.physics.model.vector_field` minus the linear
 term: there is no second copy of the equations.
 
-Accuracy is a property of the step, not controlled within a run: the configuration edge
-(:func:`gyrowave.edge.check_resolution`) refuses a step outside the validated range below,
-and :func:`auto_substeps` gives the default step;
-every trajectory's energy audit (``integration_error``, :mod:`gyrowave.solve`) checks it
+Accuracy is a property of the step, not controlled within a run: the step policy
+(:mod:`gyrowave.solvers.resolution`: the validated limits, the default and automatic
+substeps, the step checks the configuration edge applies) sets it, and every trajectory's
+energy audit (``integration_error``, :mod:`gyrowave.solvers.solve`) checks it
 afterwards. tests/test_expint.py and benchmarks/README.md have the measured errors.
 """
 
@@ -33,13 +33,14 @@ import math
 import jax
 import jax.numpy as jnp
 
-from .model import (
+from ..physics.model import (
     BETA_DOT,
     WINDOW_EXTREMA,
     WINDOW_SUMS,
     ModelParams,
     damping_rate,
     initial_state,
+    n_states,
     observed,
     vector_field,
 )
@@ -105,35 +106,55 @@ def _explicit_tableau():
     return _coefficients(phi0, phi0)
 
 
-# Largest omega h [rad] of the fastest non-stiff oscillation at which the method is
-# validated. On the paper grid the coupled precession-pitch oscillation reaches 42.8 rad/s
-# (omega h = 0.71 at h = 1/60 s) and every one of the 8 000 cells is within 4.3e-4 of the
-# adaptive reference in mean power; with the spin raised to 71 000 rpm (omega h = 1.09) the
-# worst of 15 cells is 6.5e-4 (tests/test_expint.py, slow).
-MAX_PHASE_PER_STEP = 1.1
+def _stepper(rhs, lam, n_state: int, h):
+    # One step of length h [s] (traced allowed) of the scheme for the right-hand side
+    # ``rhs`` (N, a list of components) with the stiff rate ``lam``: the stiff
+    # coefficients depend on h.
+    ea, eb = _explicit_tableau()
+    z = -h * lam
+    sa, sb = tableau(z)  # coefficients of the stiff component, one set per trajectory
+    e_node = {c: jnp.exp(c * z) for c in set(NODES) | {1.0}}
+
+    def times_h(row):  # h a_j, once per trajectory; None for a zero explicit weight
+        return tuple(None if isinstance(w, float) and w == 0.0 else h * w for w in row)
+
+    hea, hsa = [times_h(r) for r in ea], [times_h(r) for r in sa]
+    heb, hsb = times_h(eb), times_h(sb)
+
+    def combine(y, ci, coeff_e, coeff_s, ns):
+        # e^{c z} y + sum_j (h a_j) N_j, componentwise (only BETA_DOT is exponential)
+        out = []
+        for m in range(n_state):
+            stiff = m == BETA_DOT
+            acc = e_node[ci] * y[m] if stiff else y[m]
+            for j, n_j in enumerate(ns):
+                w = coeff_s[j] if stiff else coeff_e[j]
+                if w is not None:
+                    acc = acc + w * n_j[m]
+            out.append(acc)
+        return tuple(out)
+
+    def step(y, t):
+        ns = []
+        for i, ci in enumerate(NODES):
+            u = y if i == 0 else combine(y, ci, hea[i], hsa[i], ns)
+            ns.append(rhs(t + ci * h, u))
+        return combine(y, 1.0, heb, hsb, ns)
+
+    return step
 
 
-# The published coupling creates energy and drives the gimbal into large, fast excursions
-# that the linear frequencies above do not see: on the paper grid at h = 1/60 s its worst
-# cell is 5 % off (181 cells beyond 1e-3); at h = 1/240 s all 8 000 are within 4.6e-4.
-MAX_STEP_PUBLISHED = 0.05 / 12
-DEFAULT_STEP = {"conservative": 0.05 / 3, "published": MAX_STEP_PUBLISHED,  # [s]
-                "literal": 0.05 / 3}
-
-
-# The literal reading's first-order form is integrated explicitly (no stiff linear term):
-# its rate lambda = (c + h^2/M)/B_g (gyrowave.model.first_order_rate) must keep h lambda
-# inside the validated range. RK4's real stability limit is 2.79; on the paper grid the rate
-# peaks at 126.7 1/s (5.7 rad/s, B_g 0.1 N m s, 40 000 rpm: h lambda = 2.11 at h = 1/60 s),
-# where the mean power is within 4e-5 of the reference (6.8e-5 at 4.72 rad/s, h lambda
-# 1.96; tests/test_readings.py).
-MAX_FIRST_ORDER_RATE_STEP = 2.2
-
-
-def auto_substeps(dt: float, coupling: str) -> int:
-    """The default number of steps per output step ``dt`` [s] for a coupling: the fewest
-    with h <= DEFAULT_STEP (3 and 12 at dt = 0.05 s)."""
-    return max(1, math.ceil(dt / DEFAULT_STEP[coupling] - 1e-9))
+def _window_identity(s0, mp: ModelParams, window_start) -> dict:
+    # The window's running extrema and sums at t = 0 (observed state s0): its values there
+    # if the window starts at 0, else (nothing seen yet) the identity of each reduction.
+    acc0 = {k: quantity(s0, mp) for k, (quantity, _) in WINDOW_EXTREMA.items()}
+    acc0 = {k: jnp.where(window_start == 0, v, jnp.full_like(
+                v, jnp.inf if WINDOW_EXTREMA[k][1] is jnp.minimum else -jnp.inf))
+            for k, v in acc0.items()}
+    sums0 = {k: quantity(0.0, s0, mp) for k, quantity in WINDOW_SUMS.items()}
+    acc0.update({k: jnp.where(window_start == 0, v, jnp.zeros_like(v))
+                 for k, v in sums0.items()})
+    return acc0
 
 
 def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_start,
@@ -141,9 +162,9 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
               marks: tuple = (), y_init=None):
     """One trajectory on the output grid t_i = i dt, i < n_out, reduced over its window.
 
-    Returns ``(window, ys)``: ``window`` is the :func:`gyrowave.solve.summarize_window` of
+    Returns ``(window, ys)``: ``window`` is the :func:`gyrowave.solvers.solve.summarize_window` of
     the output samples i >= ``window_start``, accumulated while integrating (no history is
-    kept), and ``ys`` the observed states (:func:`gyrowave.model.observed`) at every output
+    kept), and ``ys`` the observed states (:func:`gyrowave.physics.model.observed`) at every output
     time (n_out, 9 or 11) if ``keep_series``, else None. ``dt`` [s] is the output step,
     ``substeps`` the integration steps per output step (an int, or a traced integer:
     one compiled program then serves every step). Not jitted itself; vmap over ``mp``.
@@ -154,18 +175,17 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     are unchanged.
 
     ``window_start`` may be traced (a per-lane index: the whole-period window of
-    :func:`gyrowave.solve.window_times` starts at a different output step in every lane).
+    :func:`gyrowave.solvers.solve.window_times` starts at a different output step in every lane).
     ``marks``: times [s] (traced allowed, 0 <= t <= (n_out - 1) dt) at which the exact
     state is wanted: the state at the output step j = floor(t / dt) is kept while
     integrating and advanced after the loop by ``substeps`` steps of (t - j dt) / substeps
     (no longer than the loop's, so as accurate), so the quadratures there are integrals to
     the time itself, not to an output sample; returned as ``window["marks"]`` (len(marks),
     n_state), observed. ``y_init``: the state at t = 0 (default
-    :func:`gyrowave.model.initial_state`, at rest).
+    :func:`gyrowave.physics.model.initial_state`, at rest).
     """
     h = dt / substeps
-    n_state = initial_state(mp).shape[0]  # static: 9, or 11 with free roll
-    ea, eb = _explicit_tableau()
+    n_state = n_states(mp)  # static: 9, or 11 with free roll
     lam = damping_rate(mp)
 
     def rhs(t, y):
@@ -175,41 +195,7 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
         return [jax.lax.stop_gradient(o) if m in (passive or ()) else o
                 for m, o in enumerate(out)]
 
-    def make_step(h):
-        # one step of length h [s] (traced allowed): the stiff coefficients depend on it
-        z = -h * lam
-        sa, sb = tableau(z)  # coefficients of the stiff component, one set per trajectory
-        e_node = {c: jnp.exp(c * z) for c in set(NODES) | {1.0}}
-
-        def times_h(row):  # h a_j, once per trajectory; None for a zero explicit weight
-            return tuple(None if isinstance(w, float) and w == 0.0 else h * w for w in row)
-
-        hea, hsa = [times_h(r) for r in ea], [times_h(r) for r in sa]
-        heb, hsb = times_h(eb), times_h(sb)
-
-        def combine(y, ci, coeff_e, coeff_s, ns):
-            # e^{c z} y + sum_j (h a_j) N_j, componentwise (only BETA_DOT is exponential)
-            out = []
-            for m in range(n_state):
-                stiff = m == BETA_DOT
-                acc = e_node[ci] * y[m] if stiff else y[m]
-                for j, n_j in enumerate(ns):
-                    w = coeff_s[j] if stiff else coeff_e[j]
-                    if w is not None:
-                        acc = acc + w * n_j[m]
-                out.append(acc)
-            return tuple(out)
-
-        def step(y, t):
-            ns = []
-            for i, ci in enumerate(NODES):
-                u = y if i == 0 else combine(y, ci, hea[i], hsa[i], ns)
-                ns.append(rhs(t + ci * h, u))
-            return combine(y, 1.0, heb, hsb, ns)
-
-        return step
-
-    step = make_step(h)
+    step = _stepper(rhs, lam, n_state, h)
     # the output step j_k at or before each mark, and what is left to it [s]
     mark_step = [jnp.clip(jnp.floor(t / dt), 0, n_out - 1).astype(jnp.int32) for t in marks]
 
@@ -233,14 +219,7 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     state0 = initial_state(mp) if y_init is None else y_init
     s0 = observed(state0, mp)
     y0 = tuple(state0[m] for m in range(n_state))
-    acc0 = {k: quantity(s0, mp) for k, (quantity, _) in WINDOW_EXTREMA.items()}
-    # before the window (window_start > 0): nothing seen yet, the identity of each reduction
-    acc0 = {k: jnp.where(window_start == 0, v, jnp.full_like(
-                v, jnp.inf if WINDOW_EXTREMA[k][1] is jnp.minimum else -jnp.inf))
-            for k, v in acc0.items()}
-    sums0 = {k: quantity(0.0, s0, mp) for k, quantity in WINDOW_SUMS.items()}
-    acc0.update({k: jnp.where(window_start == 0, v, jnp.zeros_like(v))
-                 for k, v in sums0.items()})
+    acc0 = _window_identity(s0, mp, window_start)
     (y, y_start, acc, snaps), ys = jax.lax.scan(
         advance, (y0, s0, acc0, tuple(y0 for _ in marks)), jnp.arange(n_out - 1))
     window = dict(y_start=y_start, y_end=observed(jnp.stack(y), mp), **acc)
@@ -249,7 +228,7 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
         for t, j, snap in zip(marks, mark_step, snaps):
             t_j = j * dt
             hk = (t - t_j) / substeps
-            part = make_step(hk)
+            part = _stepper(rhs, lam, n_state, hk)
             snap = jax.lax.fori_loop(0, substeps, lambda k, y, t_j=t_j, hk=hk, part=part:
                                      part(y, t_j + k * hk), snap)
             at.append(observed(jnp.stack(snap), mp))

@@ -3,9 +3,9 @@
 Everything here is written for one trajectory; batches come from ``jax.vmap`` over the
 parameter pytree. :class:`SolverSettings` is static (hashable): it fixes the output grid
 and the solver, so one compiled function serves every parameter value (and, the exprk4 step
-being passed traced by :mod:`gyrowave.batch`, every step size).
+being passed traced by :mod:`gyrowave.solvers.batch`, every step size).
 
-The default solver is ``exprk4`` (:mod:`gyrowave.expint`): a fixed-step exponential
+The default solver is ``exprk4`` (:mod:`gyrowave.solvers.expint`): a fixed-step exponential
 Runge-Kutta method that integrates the PTO damping term, linear in beta_dot with the rate
 B_g / J (1 470 1/s at B_g = 10 N m s), exactly, so its step h = dt / substeps (1/60 s) is
 set by the waves and the coupled oscillation (~41 rad/s at 40 000 rpm), not by the
@@ -29,8 +29,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import expint
-from .model import (
+from ..physics.derived import power_bound
+from ..physics.model import (
     N_STATE,
     WINDOW_EXTREMA,
     WINDOW_SUMS,
@@ -38,10 +38,10 @@ from .model import (
     initial_state,
     mechanical_energy,
     observed,
-    power_bound,
     steady_start_state,
     vector_field,
 )
+from . import expint, resolution
 
 # Status codes stored with every result.
 STATUS_OK = 0
@@ -96,10 +96,13 @@ class SolverSettings:
 
     @classmethod
     def from_config(cls, cfg) -> SolverSettings:
+        """The settings of a config's ``simulation`` section; ``simulation.substeps = 0``
+        (automatic) gives the coupling's default
+        (:func:`gyrowave.solvers.resolution.default_substeps`). The free-roll model's step
+        and the cells' automatic choice are the configuration edge's
+        (:func:`gyrowave.edge.solver_settings`, :func:`gyrowave.edge.choose_step`)."""
         s = cfg.simulation
-        substeps = s.substeps or expint.auto_substeps(s.dt, s.coupling)
-        if cfg.auv.roll and not s.substeps:  # the roll-precession oscillation sets the step
-            substeps = max(substeps, roll_substeps(cfg))
+        substeps = s.substeps or resolution.default_substeps(s.dt, s.coupling)
         return cls(duration=s.duration, dt=s.dt, average_from=s.average_from,
                    solver=s.solver, rtol=s.rtol, atol=s.atol, max_steps=s.max_steps,
                    substeps=substeps, max_hull_angle=s.max_hull_angle, start=s.start)
@@ -125,24 +128,6 @@ class SolverSettings:
         booleans)."""
         return {f"solver_{k}": int(v) if isinstance(v, bool) else v
                 for k, v in dataclasses.asdict(self).items()}
-
-
-# Largest omega h [rad] of the free-roll model's fastest oscillation at which exprk4 is
-# validated. On the paper grid at omega h = 1.1 (13 substeps at 40 000 rpm) 3 of 8 000 cells
-# failed the energy audit (B_g 0.1 N m s, 40 000 rpm; worst |integration_error| 1e-3); at
-# 0.55 (26 substeps) none did, the worst being 3.7e-5.
-MAX_PHASE_PER_STEP_ROLL = 0.55
-
-
-def roll_substeps(cfg) -> int:
-    """exprk4 substeps per output step that resolve the free-roll model's fastest
-    oscillation (:func:`gyrowave.model.roll_frequencies`, bounded from the config alone) at
-    omega h <= :data:`MAX_PHASE_PER_STEP_ROLL`: 25 at 40 000 rpm, dt 0.05 s."""
-    from .model import roll_frequencies, system_params
-
-    f = roll_frequencies(system_params(cfg))
-    fastest = float(max(np.max(v) for v in f.values()))
-    return max(1, math.ceil(fastest * cfg.simulation.dt / MAX_PHASE_PER_STEP_ROLL - 1e-9))
 
 
 def outside_model(stats, max_hull_angle: float):
@@ -237,7 +222,7 @@ def summarize_window(ys, ts, mp: ModelParams, first=0) -> dict:
     (n, 9 or 11) at the times ``ts`` (n,) [s], from sample ``first`` on (traced allowed):
     the end states, the :data:`WINDOW_EXTREMA` and the :data:`WINDOW_SUMS`. The
     exponential integrator accumulates the same quantities while it runs
-    (:func:`gyrowave.expint.integrate`)."""
+    (:func:`gyrowave.solvers.expint.integrate`)."""
     inside = jnp.arange(ys.shape[0]) >= first
     extrema = {}
     for k, (quantity, combine) in WINDOW_EXTREMA.items():
@@ -338,7 +323,7 @@ METRIC_UNITS = {"mean_power": "W", "rms_power": "W", "peak_power": "W", "power_b
 MAY_BE_NONFINITE = ("power_bound", "transient_share", "power_drift_share")
 
 
-# The quadrature slot (gyrowave.model; the quadratures are slots 4 to N_STATE - 1) each
+# The quadrature slot (gyrowave.physics.model; the quadratures are slots 4 to N_STATE - 1) each
 # differentiable window mean is made of.
 QUADRATURE_SLOT = {"mean_power": 6, "rms_power": 7}
 
@@ -347,14 +332,14 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
                adjoint=None, differentiated: tuple[str, ...] | None = None,
                substeps=None) -> dict:
     """Solve one trajectory: statistics, status, steps and, with ``full_series``, the
-    observed state (:func:`gyrowave.model.observed`) at every output time ``ys``
+    observed state (:func:`gyrowave.physics.model.observed`) at every output time ``ys``
     (n_out, 9, or 11 with free roll).
 
     ``s.fixed_step`` (exprk4) integrates with the fixed-step exponential method of
-    :mod:`gyrowave.expint` and reduces the window while it runs; the diffrax solvers save
+    :mod:`gyrowave.solvers.expint` and reduces the window while it runs; the diffrax solvers save
     the window's output samples and reduce them after (the step sequence does not depend
     on the output times). Not jitted itself; wrap with :func:`jax.jit` (``s`` static) or
-    vmap it. A failed solve has status != 0 and NaN statistics (never a number).
+    vmap it. A failed solve has status != STATUS_OK and NaN statistics (never a number).
     ``adjoint``: diffrax's, for the adaptive solvers (``diffrax.ForwardMode()`` lets the
     tuner push tangents through them; default RecursiveCheckpointAdjoint).
     ``differentiated``: with exprk4, the metrics of :data:`QUADRATURE_SLOT` (and the
@@ -364,7 +349,7 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
     step, in place of ``s.substeps`` (may be traced: one compiled program for every step).
 
     The statistics window is each lane's own (:func:`window_times`, from its omega);
-    ``s.start`` 'steady' starts from :func:`gyrowave.model.steady_start_state` with the
+    ``s.start`` 'steady' starts from :func:`gyrowave.physics.model.steady_start_state` with the
     forcing at full amplitude from t = 0 (the ramp is not applied: the state already
     holds the full response), 'rest' from rest with the ramp.
     """
