@@ -364,7 +364,7 @@ def test_shipped_table_convergence_provenance_is_self_consistent(table):
     finer triple, by the recorded amounts, within the recorded error (a recorded bias: one
     sign). The coarse triple's order (about 1.6, what the former table used) is below the
     asymptotic one for B55 and X5."""
-    from gyrowave.hydro import bem
+    from gyrowave.hydro import hull
     from gyrowave.hydro.convergence import effective_size, observed_order, richardson
 
     prov = default_provenance()
@@ -373,7 +373,7 @@ def test_shipped_table_convergence_provenance_is_self_consistent(table):
     assert [m["panel_size_m"] for m in meshes] == [0.04, 0.028, 0.02]
     hs = []
     for m in meshes + [conv["check_mesh"]]:
-        _, faces, _ = bem._capsule_quarter(2.0, 0.243, m["panel_size_m"])
+        _, faces, _ = hull.capsule_quarter(2.0, 0.243, m["panel_size_m"])
         assert m["nb_panels"] == 4 * len(faces)  # this mesher's panels, mirrored twice
         assert m["h_eff_m"] == pytest.approx(effective_size(m["area_m2"], m["nb_panels"]),
                                              abs=1e-6)

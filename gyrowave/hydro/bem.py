@@ -5,6 +5,10 @@ pitch radiation damping ``B55(omega)`` and the pitch wave-excitation moment
 of a fully submerged capsule-shaped AUV hull (a circular cylinder closed by two
 hemispheres) in regular head waves, in infinitely deep water.
 
+The hull, its mesh and body are in :mod:`gyrowave.hydro.hull`; the datasets' NetCDF
+files and their reduction to the pitch table in :mod:`gyrowave.hydro.dataset`; this
+module solves, and its public names include theirs.
+
 Capytaine is an optional dependency: it is imported lazily, inside the
 functions, so that ``import gyrowave.hydro.bem`` works without it. A function
 that needs it raises :class:`ImportError` asking to ``pip install capytaine``.
@@ -97,13 +101,25 @@ Times (2-core machine, Capytaine 3.0.0, one frequency, Pitch and Roll): 1.2 s
 (1080 panels), 3.2 s (2184), 6.6 s (4320), 26 s (8624), unloaded.
 """
 
+
 from __future__ import annotations
 
-import math
 from datetime import UTC, datetime
-from pathlib import Path
 
 import numpy as np
+
+# the hull (hull.py) and the datasets (dataset.py) live beside this module; their public
+# names stay importable from here
+from .dataset import TABLE_KEYS, read_netcdf, roll_excitation, table_from_dataset, write_netcdf
+from .hull import (
+    DEFAULT_PANEL_SIZE,
+    PITCH,
+    ROLL,
+    capsule_mesh,
+    centre_of_gravity,
+    import_capytaine,
+    pitch_body,
+)
 
 __all__ = [
     "DEFAULT_OMEGAS",
@@ -115,14 +131,12 @@ __all__ = [
     "read_netcdf",
     "table_from_dataset",
     "TABLE_KEYS",
+    "centre_of_gravity",
+    "roll_excitation",
 ]
 
 #: Default angular frequencies of the shipped table [rad/s].
 DEFAULT_OMEGAS = np.linspace(0.2, 8.0, 80)
-
-#: Default largest panel edge length [m] (see the module docstring for the
-#: measured convergence).
-DEFAULT_PANEL_SIZE = 0.04
 
 #: Head waves: propagating toward -x (coming from the bow at +x) [rad].
 HEAD_WAVE_DIRECTION = np.pi
@@ -134,227 +148,6 @@ HEAD_WAVE_DIRECTION = np.pi
 #: (indirect) at 1440 panels; see the module docstring.
 DEFAULT_METHOD = "direct"
 METHODS = ("direct", "indirect")
-
-#: Keys of the dict returned by :func:`table_from_dataset`, in CSV order.
-TABLE_KEYS = (
-    "omega",
-    "added_mass",
-    "radiation_damping",
-    "excitation_amplitude",
-    "excitation_phase",
-)
-
-_PITCH = "Pitch"
-_ROLL = "Roll"
-
-
-def _import_capytaine():
-    try:
-        import capytaine as cpt
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "gyrowave.hydro.bem needs Capytaine to compute hydrodynamic coefficients: "
-            "pip install capytaine   (or: pip install 'gyrowave[hydro]')"
-        ) from exc
-    return cpt
-
-
-def _check_geometry(length, diameter, submergence=None, *, allow_sphere=False):
-    """The hull rule, the same as the configuration's (``auv.diameter < auv.length``):
-    ``diameter < length``; ``allow_sphere`` also accepts ``length == diameter`` (a sphere,
-    the degenerate capsule: validation runs against exact sphere results only)."""
-    length = float(length)
-    diameter = float(diameter)
-    if not (diameter > 0 and length > 0):
-        raise ValueError(f"length and diameter must be positive, got {length}, {diameter}")
-    if length < diameter or (length == diameter and not allow_sphere):
-        raise ValueError(
-            f"a capsule hull needs diameter < length, got diameter={diameter} m, "
-            f"length={length} m"
-        )
-    if submergence is not None and not float(submergence) > diameter / 2:
-        raise ValueError(
-            f"the hull must be fully submerged: submergence={submergence} m must be > "
-            f"diameter/2 = {diameter / 2} m"
-        )
-
-
-def _capsule_quarter(length, diameter, panel_size):
-    """Vertices and faces of the x >= 0, y >= 0 quarter of a capsule centred at 0.
-
-    Returns (vertices (n, 3) array, faces list of lists of vertex indices,
-    (n_meridian_cylinder_half, n_meridian_cap, n_sectors_half)).
-    """
-    r = diameter / 2.0
-    half_cyl = length / 2.0 - r
-    # Meridian (profile) of the x >= 0 half, from the mid-section (x=0) to the nose tip.
-    n_cyl = max(1, math.ceil(half_cyl / panel_size)) if half_cyl > 0 else 0
-    n_cap = max(2, math.ceil((0.5 * math.pi * r) / panel_size))
-    # Sectors around the axis over the half turn y >= 0 (theta in [0, pi]).
-    n_th = max(2, math.ceil(math.pi * r / panel_size))
-
-    xs = list(np.linspace(0.0, half_cyl, n_cyl + 1)) if n_cyl > 0 else [0.0]
-    rhos = [r] * len(xs)
-    phis = np.linspace(0.0, 0.5 * math.pi, n_cap + 1)[1:]  # angle from the mid-plane of the cap
-    xs += list(half_cyl + r * np.sin(phis))
-    rhos += list(r * np.cos(phis))
-    rhos[-1] = 0.0  # exact tip
-    xs = np.asarray(xs)
-    rhos = np.asarray(rhos)
-
-    theta = np.linspace(0.0, math.pi, n_th + 1)  # y = rho sin(theta) >= 0, z = rho cos(theta)
-    n_ring = len(xs) - 1  # rings 0..n_ring-1 have rho > 0, the last point is the tip
-    vertices = []
-    for i in range(n_ring):
-        for t in theta:
-            vertices.append((xs[i], rhos[i] * math.sin(t), rhos[i] * math.cos(t)))
-    tip = len(vertices)
-    vertices.append((xs[-1], 0.0, 0.0))
-
-    def vid(i, j):
-        return i * (n_th + 1) + j
-
-    faces = []
-    # Orientation: with P(x, theta) = (x, rho sin(theta), rho cos(theta)),
-    # dP/dx x dP/dtheta is along +e_rho (outward) on the cylinder, so faces are
-    # listed (i, j) -> (i+1, j) -> (i+1, j+1) -> (i, j+1) (right-hand rule gives
-    # the outward normal; checked for every face in the tests).
-    for i in range(n_ring - 1):
-        for j in range(n_th):
-            faces.append([vid(i, j), vid(i + 1, j), vid(i + 1, j + 1), vid(i, j + 1)])
-    i = n_ring - 1
-    for j in range(n_th):
-        faces.append([vid(i, j), tip, vid(i, j + 1)])
-    return np.asarray(vertices, dtype=float), faces, (n_cyl, n_cap, n_th)
-
-
-def capsule_mesh(length, diameter, submergence, *, panel_size=DEFAULT_PANEL_SIZE, name=None):
-    """Capytaine mesh of a capsule (cylinder with hemispherical ends).
-
-    The hull axis is along ``x`` (bow at ``+x``), the centre of the hull is at
-    ``(0, 0, -submergence)`` and the normals point outward (into the fluid).
-
-    The surface is a structured surface of revolution: the meridian is cut
-    into segments of length at most ``panel_size`` (straight part and quarter
-    circles of the caps), the circumference into ``2 * ceil(pi r / panel_size)``
-    sectors, so no panel edge is longer than ``panel_size``. The last ring of
-    each cap is made of triangles meeting at the tip. The mesh is returned as
-    a :class:`capytaine.ReflectionSymmetricMesh` (planes ``xOz`` and ``yOz``)
-    for a 4x faster resolution; call ``.merged()`` for a plain mesh.
-
-    Parameters
-    ----------
-    length : float
-        Overall length of the hull, caps included [m].
-    diameter : float
-        Hull diameter [m]; must be <= length.
-    submergence : float
-        Depth of the hull axis below the free surface [m]; must be
-        > diameter/2 (fully submerged). Use ``numpy.inf``-free values; for an
-        infinite fluid, see ``free_surface=np.inf`` in :func:`compute_dataset`.
-    panel_size : float, optional
-        Largest panel edge length [m] (default :data:`DEFAULT_PANEL_SIZE`).
-    name : str, optional
-        Mesh name.
-
-    Returns
-    -------
-    capytaine.ReflectionSymmetricMesh
-        The closed hull surface.
-    """
-    cpt = _import_capytaine()
-    _check_geometry(length, diameter, allow_sphere=True)  # the mesher itself handles a sphere
-    panel_size = float(panel_size)
-    if not panel_size > 0:
-        raise ValueError(f"panel_size must be positive, got {panel_size}")
-    vertices, faces, _ = _capsule_quarter(float(length), float(diameter), panel_size)
-    vertices[:, 2] -= float(submergence)
-    name = name or f"capsule_L{length:g}_D{diameter:g}_z{-float(submergence):g}"
-    quarter = cpt.Mesh(vertices=vertices, faces=faces, name=f"quarter_of_{name}")
-    half = cpt.ReflectionSymmetricMesh(quarter, plane="xOz", name=f"half_of_{name}")
-    return cpt.ReflectionSymmetricMesh(half, plane="yOz", name=name)
-
-
-def centre_of_gravity(length, diameter, submergence, vcg_from_top, lcg_from_bow):
-    """Position of the centre of gravity in Capytaine's axes [m].
-
-    Parameters
-    ----------
-    length, diameter, submergence : float
-        Hull length, diameter and axis depth [m] (see :func:`capsule_mesh`).
-    vcg_from_top : float
-        Vertical distance of the CoG below the top of the hull [m].
-    lcg_from_bow : float
-        Longitudinal distance of the CoG aft of the bow tip [m].
-
-    Returns
-    -------
-    numpy.ndarray, shape (3,)
-        ``(length/2 - lcg_from_bow, 0, -submergence + diameter/2 - vcg_from_top)``.
-    """
-    return np.array(
-        [
-            float(length) / 2.0 - float(lcg_from_bow),
-            0.0,
-            -float(submergence) + float(diameter) / 2.0 - float(vcg_from_top),
-        ]
-    )
-
-
-def pitch_body(
-    length,
-    diameter,
-    submergence,
-    vcg_from_top,
-    lcg_from_bow,
-    *,
-    panel_size=DEFAULT_PANEL_SIZE,
-    name="auv",
-    roll=False,
-    allow_sphere=False,
-):
-    """Capytaine floating body with the dof ``"Pitch"`` (and optionally ``"Roll"``) about
-    the CoG.
-
-    Parameters
-    ----------
-    length : float
-        Overall hull length [m].
-    diameter : float
-        Hull diameter [m].
-    submergence : float
-        Depth of the hull axis [m], > diameter/2.
-    vcg_from_top : float
-        CoG distance below the top of the hull [m].
-    lcg_from_bow : float
-        CoG distance aft of the bow tip [m].
-    panel_size : float, optional
-        Largest panel edge [m] (see :func:`capsule_mesh`).
-    name : str, optional
-        Body name.
-    roll : bool, optional
-        Also add the dof ``"Roll"``: a rotation about ``+x`` (the hull axis direction)
-        through the centre of gravity.
-
-    Returns
-    -------
-    capytaine.FloatingBody
-        Body whose dof ``"Pitch"`` is a rotation about ``+y`` through
-        the centre of gravity (:func:`centre_of_gravity`), with ``"Roll"`` about ``+x``
-        if asked; the CoG is also stored as ``center_of_mass``.
-    allow_sphere : bool, optional
-        Accept ``length == diameter`` (a sphere), for validation runs; the hull rule is
-        ``diameter < length``, the configuration's.
-    """
-    cpt = _import_capytaine()
-    _check_geometry(length, diameter, submergence, allow_sphere=allow_sphere)
-    mesh = capsule_mesh(length, diameter, submergence, panel_size=panel_size)
-    cog = centre_of_gravity(length, diameter, submergence, vcg_from_top, lcg_from_bow)
-    body = cpt.FloatingBody(mesh=mesh, center_of_mass=cog, name=name)
-    body.add_rotation_dof(rotation_center=cog, direction=(0.0, 1.0, 0.0), name=_PITCH)
-    if roll:
-        body.add_rotation_dof(rotation_center=cog, direction=(1.0, 0.0, 0.0), name=_ROLL)
-    return body
 
 
 def compute_dataset(
@@ -426,10 +219,26 @@ def compute_dataset(
         amplitude), with provenance attributes ``gyrowave_*`` (all the
         inputs, panel count, Capytaine version, date).
     """
-    cpt = _import_capytaine()
-    import xarray as xr
-
+    cpt = import_capytaine()
     omegas = np.atleast_1d(np.asarray(omegas, dtype=float))
+    free_surface = _check_inputs(omegas, method, free_surface)
+    body = pitch_body(
+        length, diameter, submergence, vcg_from_top, lcg_from_bow, panel_size=panel_size,
+        roll=roll, allow_sphere=allow_sphere,
+    )
+    solver = cpt.BEMSolver(method=method)
+    if free_surface == 0.0:
+        ds = _solve_free_surface(solver, body, omegas, rho, g, wave_direction, roll, progress)
+    else:
+        ds = _solve_unbounded(cpt, solver, body, omegas, rho, g, roll, progress)
+    ds.attrs.update(_provenance(cpt, body, length, diameter, submergence, vcg_from_top,
+                                lcg_from_bow, panel_size, method, rho, g, wave_direction,
+                                free_surface))
+    return ds
+
+
+def _check_inputs(omegas, method, free_surface):
+    """Refuse bad frequencies, formulation or free surface; the free surface as a float."""
     if omegas.ndim != 1 or omegas.size == 0 or not np.all(omegas > 0):
         raise ValueError("omegas must be a non-empty 1-D array of positive frequencies [rad/s]")
     if method not in METHODS:
@@ -440,303 +249,83 @@ def compute_dataset(
             f"free_surface must be 0.0 (free surface at z = 0) or numpy.inf (unbounded "
             f"fluid), got {free_surface}"
         )
-    body = pitch_body(
-        length, diameter, submergence, vcg_from_top, lcg_from_bow, panel_size=panel_size,
-        roll=roll, allow_sphere=allow_sphere,
-    )
-    dofs = [_PITCH, _ROLL] if roll else [_PITCH]
-    solver = cpt.BEMSolver(method=method)
-    if free_surface == 0.0:
-        coords = {
-            "omega": omegas,
-            "radiating_dof": dofs,
-            "water_depth": [np.inf],
-            "rho": [float(rho)],
-            "g": [float(g)],
-            "wave_direction": [float(wave_direction)],
-        }
-        test_matrix = xr.Dataset(coords=coords)
-        ds = solver.fill_dataset(test_matrix, body, progress_bar=bool(progress))
-    else:
-        # Capytaine's test matrices have no ``free_surface`` key (fill_dataset only warns
-        # "Unrecognized key" and solves *with* a free surface) and assemble_dataset drops
-        # free_surface=inf results, so the unbounded-fluid problems are built and
-        # assembled here.
-        if roll:
-            raise ValueError("roll=True needs the free surface (free_surface=0.0)")
-        problems = [
-            cpt.RadiationProblem(body=body, free_surface=np.inf, water_depth=np.inf,
-                                 omega=float(w), radiating_dof=_PITCH, rho=float(rho),
-                                 g=float(g))
-            for w in omegas
-        ]
-        results = solver.solve_all(problems, progress_bar=bool(progress))
-        results = sorted(results, key=lambda r: r.omega)  # solve_all may regroup them
-        dims = ("omega", "radiating_dof", "influenced_dof")
-        a = np.array([[[r.added_mass[_PITCH]]] for r in results], dtype=float)
-        b = np.array([[[r.radiation_damping[_PITCH]]] for r in results], dtype=float)
-        ds = xr.Dataset(
-            {"added_mass": (dims, a), "radiation_damping": (dims, b)},
-            coords={
-                "omega": np.array([float(r.omega) for r in results]),
-                "radiating_dof": [_PITCH],
-                "influenced_dof": [_PITCH],
-                "rho": float(rho),
-                "g": float(g),
-                "water_depth": np.inf,
-                "free_surface": np.inf,
-            },
-        )
-    cog = centre_of_gravity(length, diameter, submergence, vcg_from_top, lcg_from_bow)
-    ds.attrs.update(
-        {
-            "gyrowave_module": __name__,
-            "gyrowave_length_m": float(length),
-            "gyrowave_diameter_m": float(diameter),
-            "gyrowave_submergence_m": float(submergence),
-            "gyrowave_vcg_from_top_m": float(vcg_from_top),
-            "gyrowave_lcg_from_bow_m": float(lcg_from_bow),
-            "gyrowave_rotation_centre_m": [float(c) for c in cog],
-            "gyrowave_panel_size_m": float(panel_size),
-            "gyrowave_nb_panels": int(body.mesh.nb_faces),
-            "gyrowave_mesh_area_m2": float(body.mesh.merged().faces_areas.sum()),
-            "gyrowave_method": str(method),
-            "gyrowave_rho_kg_m3": float(rho),
-            "gyrowave_g_m_s2": float(g),
-            "gyrowave_wave_direction_rad": float(wave_direction),
-            "gyrowave_free_surface": float(free_surface),
-            "gyrowave_water_depth": "infinite",
-            "gyrowave_capytaine_version": str(cpt.__version__),
-            "gyrowave_date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-        }
-    )
-    return ds
+    return free_surface
 
 
-def _netcdf_safe_attrs(attrs):
-    out = {}
-    for key, value in attrs.items():
-        if isinstance(value, bool | np.bool_):
-            out[key] = int(value)
-        elif isinstance(value, str | int | float | np.integer | np.floating):
-            out[key] = value
-        elif isinstance(value, list | tuple | np.ndarray) and all(
-            isinstance(v, int | float | np.integer | np.floating) for v in np.ravel(value)
-        ):
-            out[key] = np.asarray(value)
-        elif value is None:
-            out[key] = "None"
-        else:
-            out[key] = str(value)
-    return out
+def _solve_free_surface(solver, body, omegas, rho, g, wave_direction, roll, progress):
+    """Radiation and diffraction with the free surface at ``z = 0``, infinite depth."""
+    import xarray as xr
+
+    coords = {
+        "omega": omegas,
+        "radiating_dof": [PITCH, ROLL] if roll else [PITCH],
+        "water_depth": [np.inf],
+        "rho": [float(rho)],
+        "g": [float(g)],
+        "wave_direction": [float(wave_direction)],
+    }
+    test_matrix = xr.Dataset(coords=coords)
+    return solver.fill_dataset(test_matrix, body, progress_bar=bool(progress))
 
 
-def write_netcdf(ds, path):
-    """Write a Capytaine dataset to NetCDF.
+def _solve_unbounded(cpt, solver, body, omegas, rho, g, roll, progress):
+    """Pitch radiation in an unbounded fluid (no free surface), assembled here.
 
-    Complex variables are split along a new ``complex`` dimension
-    (``re``/``im``) with :func:`capytaine.io.xarray.separate_complex_values`,
-    the dof coordinates are stored as strings and non-serialisable attributes
-    as strings (as :func:`capytaine.io.xarray.save_dataset_as_netcdf` does).
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        Dataset as returned by :func:`compute_dataset`.
-    path : str or pathlib.Path
-        Output file (``.nc``).
-
-    Returns
-    -------
-    pathlib.Path
-        The path written.
-    """
-    _import_capytaine()
-    from capytaine.io.xarray import separate_complex_values
-
-    path = Path(path)
-    out = separate_complex_values(ds)
-    out.attrs = _netcdf_safe_attrs(out.attrs)
-    encoding = {}
-    for name in ("radiating_dof", "influenced_dof"):
-        if name in out.coords:
-            out[name] = out[name].astype(str)
-            encoding[name] = {"dtype": "U"}
-    for name in list(out.variables):
-        out[name].attrs = _netcdf_safe_attrs(out[name].attrs)
-    out.to_netcdf(path, encoding=encoding)
-    return path
-
-
-def read_netcdf(path):
-    """Read a NetCDF file written by :func:`write_netcdf` or by Capytaine.
-
-    Parameters
-    ----------
-    path : str or pathlib.Path
-        NetCDF file.
-
-    Returns
-    -------
-    xarray.Dataset
-        Dataset loaded in memory, complex values merged back
-        (:func:`capytaine.io.xarray.merge_complex_values`).
+    Capytaine's test matrices have no ``free_surface`` key (fill_dataset only warns
+    "Unrecognized key" and solves *with* a free surface) and assemble_dataset drops
+    free_surface=inf results, so the unbounded-fluid problems are built and assembled here.
     """
     import xarray as xr
 
-    with xr.open_dataset(path) as opened:
-        ds = opened.load()
-    if "complex" in ds.coords or "complex" in ds.dims:
-        ds = _merge_complex(ds)
-    return ds
+    if roll:
+        raise ValueError("roll=True needs the free surface (free_surface=0.0)")
+    problems = [
+        cpt.RadiationProblem(body=body, free_surface=np.inf, water_depth=np.inf,
+                             omega=float(w), radiating_dof=PITCH, rho=float(rho),
+                             g=float(g))
+        for w in omegas
+    ]
+    results = solver.solve_all(problems, progress_bar=bool(progress))
+    results = sorted(results, key=lambda r: r.omega)  # solve_all may regroup them
+    dims = ("omega", "radiating_dof", "influenced_dof")
+    a = np.array([[[r.added_mass[PITCH]]] for r in results], dtype=float)
+    b = np.array([[[r.radiation_damping[PITCH]]] for r in results], dtype=float)
+    return xr.Dataset(
+        {"added_mass": (dims, a), "radiation_damping": (dims, b)},
+        coords={
+            "omega": np.array([float(r.omega) for r in results]),
+            "radiating_dof": [PITCH],
+            "influenced_dof": [PITCH],
+            "rho": float(rho),
+            "g": float(g),
+            "water_depth": np.inf,
+            "free_surface": np.inf,
+        },
+    )
 
 
-def _merge_complex(ds):
-    """Merge re/im parts (along the ``complex`` dim) without requiring Capytaine."""
-    ds = ds.copy()
-    for name in list(ds.data_vars):
-        da = ds[name]
-        if "complex" in da.dims:
-            labels = [str(v) for v in np.asarray(ds["complex"].values)]
-            re = da.isel(complex=labels.index("re"))
-            im = da.isel(complex=labels.index("im"))
-            ds[name] = re + 1j * im
-            ds[name].attrs = da.attrs
-    if "complex" in ds.coords or "complex" in ds.variables:
-        ds = ds.drop_vars("complex")
-    return ds
-
-
-def _as_str_list(values):
-    out = []
-    for v in np.asarray(values).ravel():
-        out.append(v.decode() if isinstance(v, bytes) else str(v))
-    return out
-
-
-def table_from_dataset(ds):
-    """Extract the pitch table from a Capytaine dataset.
-
-    Accepts a dataset computed in memory (:func:`compute_dataset`), one read
-    back with :func:`read_netcdf` or any Capytaine NetCDF/Dataset (complex
-    values already merged, or split along a ``complex`` dimension). The
-    ``"Pitch"`` radiating/influenced dof is selected, and the wave direction
-    closest to ``pi`` (head waves, see the module docstring). Other singleton
-    dimensions (``rho``, ``g``, ``water_depth``, ...) are squeezed; a
-    non-singleton extra dimension is an error.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        Capytaine dataset with ``added_mass``, ``radiation_damping`` and
-        ``excitation_force`` (or ``Froude_Krylov_force`` + ``diffraction_force``).
-
-    Returns
-    -------
-    dict of str -> numpy.ndarray
-        1-D float arrays sorted by omega, keys :data:`TABLE_KEYS`:
-
-        ``omega`` [rad/s]; ``added_mass`` A55 [kg m^2];
-        ``radiation_damping`` B55 [N m s]; ``excitation_amplitude`` |F5|
-        [N m per m of wave amplitude]; ``excitation_phase`` [rad], equal to
-        ``-arg(F5)`` (Capytaine's ``exp(-i omega t)`` convention), wrapped to
-        (-pi, pi], so that in a regular wave of amplitude ``a`` (crest at
-        ``x = 0`` at ``t = 0``) the moment is
-        ``M(t) = a * excitation_amplitude * cos(omega * t + excitation_phase)``.
-
-    Raises
-    ------
-    ValueError
-        If the dataset has no ``omega``, no ``"Pitch"`` dof, no radiation
-        coefficients or no excitation force.
-    """
-    if "complex" in ds.dims or "complex" in ds.coords:
-        ds = _merge_complex(ds)
-
-    if "omega" not in ds.coords and "omega" not in ds.variables:
-        raise ValueError("dataset has no 'omega' coordinate (angular frequency)")
-    for name in ("added_mass", "radiation_damping"):
-        if name not in ds:
-            raise ValueError(f"dataset has no '{name}' variable (radiation problem results)")
-
-    if "excitation_force" in ds:
-        exc = ds["excitation_force"]
-    elif "Froude_Krylov_force" in ds and "diffraction_force" in ds:
-        exc = ds["Froude_Krylov_force"] + ds["diffraction_force"]
-    else:
-        raise ValueError(
-            "dataset has no excitation: need 'excitation_force' or both "
-            "'Froude_Krylov_force' and 'diffraction_force' (diffraction problem results)"
-        )
-
-    def pick_dof(da, dim):
-        if dim not in da.dims:
-            raise ValueError(f"variable '{da.name}' has no '{dim}' dimension")
-        names = _as_str_list(da[dim].values)
-        if _PITCH not in names:
-            raise ValueError(
-                f"no '{_PITCH}' dof in '{dim}' of '{da.name}' (available: {names})"
-            )
-        return da.isel({dim: names.index(_PITCH)})
-
-    A = pick_dof(pick_dof(ds["added_mass"], "radiating_dof"), "influenced_dof")
-    B = pick_dof(pick_dof(ds["radiation_damping"], "radiating_dof"), "influenced_dof")
-    F = pick_dof(exc, "influenced_dof")
-    if "wave_direction" in F.dims:
-        beta = np.asarray(F["wave_direction"].values, dtype=float)
-        dist = np.abs(np.angle(np.exp(1j * (beta - np.pi))))
-        F = F.isel(wave_direction=int(np.argmin(dist)))
-
-    def to_1d(da, what):
-        extra = [d for d in da.dims if d != "omega"]
-        for d in extra:
-            if da.sizes[d] != 1:
-                raise ValueError(
-                    f"cannot reduce '{what}' to a function of omega: dimension '{d}' has "
-                    f"{da.sizes[d]} values; select one first (e.g. ds.sel({d}=...))"
-                )
-            da = da.isel({d: 0})
-        if "omega" not in da.dims:
-            raise ValueError(f"'{what}' does not depend on 'omega'")
-        return da
-
-    A, B, F = to_1d(A, "added_mass"), to_1d(B, "radiation_damping"), to_1d(F, "excitation")
-    omega = np.asarray(A["omega"].values, dtype=float)
-    order = np.argsort(omega)
-    a = np.real(np.asarray(A.values)).astype(float)
-    b = np.real(np.asarray(B.values)).astype(float)
-    # Align the excitation with A/B's omega (same coordinate in Capytaine datasets).
-    F = F.sel(omega=A["omega"].values)
-    f = np.asarray(F.values).astype(complex)
-    out = {
-        "omega": omega[order].copy(),
-        "added_mass": a[order].copy(),
-        "radiation_damping": b[order].copy(),
-        "excitation_amplitude": np.abs(f)[order].astype(float),
-        "excitation_phase": (-np.angle(f))[order].astype(float),
+def _provenance(cpt, body, length, diameter, submergence, vcg_from_top, lcg_from_bow,
+                panel_size, method, rho, g, wave_direction, free_surface):
+    """The ``gyrowave_*`` attributes of a computed dataset: every input, the mesh, the
+    Capytaine version and the date."""
+    cog = centre_of_gravity(length, diameter, submergence, vcg_from_top, lcg_from_bow)
+    return {
+        "gyrowave_module": __name__,
+        "gyrowave_length_m": float(length),
+        "gyrowave_diameter_m": float(diameter),
+        "gyrowave_submergence_m": float(submergence),
+        "gyrowave_vcg_from_top_m": float(vcg_from_top),
+        "gyrowave_lcg_from_bow_m": float(lcg_from_bow),
+        "gyrowave_rotation_centre_m": [float(c) for c in cog],
+        "gyrowave_panel_size_m": float(panel_size),
+        "gyrowave_nb_panels": int(body.mesh.nb_faces),
+        "gyrowave_mesh_area_m2": float(body.mesh.merged().faces_areas.sum()),
+        "gyrowave_method": str(method),
+        "gyrowave_rho_kg_m3": float(rho),
+        "gyrowave_g_m_s2": float(g),
+        "gyrowave_wave_direction_rad": float(wave_direction),
+        "gyrowave_free_surface": float(free_surface),
+        "gyrowave_water_depth": "infinite",
+        "gyrowave_capytaine_version": str(cpt.__version__),
+        "gyrowave_date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
     }
-    rad = _as_str_list(ds["added_mass"]["radiating_dof"].values)
-    if _ROLL in rad:
-        for key, var in (("roll_added_mass", "added_mass"),
-                         ("roll_radiation_damping", "radiation_damping")):
-            da = to_1d(ds[var].sel(radiating_dof=_ROLL, influenced_dof=_ROLL), var)
-            out[key] = np.real(np.asarray(da.values)).astype(float)[order].copy()
-    return out
-
-
-def roll_excitation(ds):
-    """Complex roll excitation ``F4(omega)`` of a dataset computed with ``roll=True``
-    (Capytaine's convention, per metre of wave amplitude [N m/m]), head waves, sorted by
-    omega; ``None`` if the dataset has no roll dof. Zero by symmetry in head waves (the
-    hull and the incident wave are symmetric about the xOz plane, a roll moment is odd)."""
-    exc = ds["excitation_force"] if "excitation_force" in ds else (
-        ds["Froude_Krylov_force"] + ds["diffraction_force"])
-    if _ROLL not in _as_str_list(exc["influenced_dof"].values):
-        return None
-    F = exc.sel(influenced_dof=_ROLL)
-    if "wave_direction" in F.dims:
-        beta = np.asarray(F["wave_direction"].values, dtype=float)
-        F = F.isel(wave_direction=int(np.argmin(np.abs(np.angle(np.exp(1j * (beta - np.pi)))))))
-    F = F.squeeze()
-    order = np.argsort(np.asarray(F["omega"].values, dtype=float))
-    return np.atleast_1d(np.asarray(F.values).astype(complex))[order]
