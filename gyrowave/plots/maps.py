@@ -6,7 +6,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-import matplotlib.colors as mcolors
 import numpy as np
 
 from . import style
@@ -16,7 +15,9 @@ DAMPING_AXIS = {"start": 0.1, "stop": 10.0, "num": 10, "spacing": "log"}
 COUPLING_RPM = 40000.0
 
 
-def _dataset(cube):
+def as_dataset(cube):
+    """The cube ``cube`` names: a path opened with :func:`gyrowave.open_cube`, or a Dataset
+    as given."""
     from ..api import open_cube
 
     return open_cube(cube) if isinstance(cube, str | Path) else cube
@@ -59,21 +60,6 @@ def map_axes(ds, x: str | None = None, y: str | None = None, panels: str | None 
             else {d: 0 for d in dims}
         fixed = {d: int(best[d]) for d in rest}
     return x, y, panels, fixed
-
-
-def _norm(values):
-    v = np.asarray(values, dtype=float)
-    pos = v[np.isfinite(v) & (v > 0)]
-    hi = pos.max() if pos.size else 1.0
-    lo = max(pos.min(), hi * 1e-6) if pos.size else 1e-6
-    return mcolors.LogNorm(vmin=lo, vmax=max(hi, lo * 10))
-
-
-def _cmap(name):
-    import matplotlib.pyplot as plt
-
-    cm = plt.get_cmap(name)
-    return cm.with_extremes(bad="0.78", under=cm(0.0))
 
 
 def draw_cells(ax, xs, ys, values, *, xspacing: str | None = None,
@@ -198,7 +184,7 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     """
     from ..config import ConfigError
 
-    ds = _dataset(cube)
+    ds = as_dataset(cube)
     if metric not in ds:
         raise ConfigError(f"--metric {metric!r}: not in the cube; accepted: "
                           f"{', '.join(v for v in ds.data_vars if v.endswith('_power'))}")
@@ -217,18 +203,57 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     legend_cols = 3 if cols >= 3 else 1  # the legend of the marks, under the maps
     height = 2.5 * rows + 0.7 + 0.3 * -(-3 // legend_cols)
     fig, axes = style.figure(rows, cols, width=width, height=height)
-    norm, cmap = _norm(values), _cmap(style.POWER_CMAP)
     xs, ys = sel[x].values, sel[y].values
     finite = np.isfinite(values)
     best = np.unravel_index(np.nanargmax(np.where(finite, values, -np.inf)), values.shape) \
         if finite.any() else None
-    mesh = None
     flat = list(axes.flat)
+    mesh, contoured = _power_panels(flat[:n], cols, (x, y, panels), xs, ys, values, ratios,
+                                    flags, best, pvals)
+    style.colorbar(fig, mesh, ax=flat[:n], label=style.label(metric), shrink=0.9, extend="min")
+    if rows * cols > n + 1:  # no empty slot: the last panel spans the rest of its row
+        grid = flat[n].get_gridspec()
+        for extra in flat[n:]:
+            extra.remove()
+        with style.style():
+            flat[n] = fig.add_subplot(grid[rows - 1, n % cols:])
+    bound = sel["power_bound"].transpose(*order).values
+    _best_over_y(flat[n], flat[0], cols > 1, (x, y, panels), xs, values,
+                 bound if panels else bound[None], metric)
+    handles = _map_legend_handles(contoured, best is not None, flags)
+    if handles:
+        fig.legend(handles=handles, loc="outside lower center",
+                   ncols=min(legend_cols, len(handles)), frameon=False)
+    where = ""
+    if best is not None:
+        b = values[best]
+        where = (f"best {b:.3g} W at {x} = {xs[best[2]]:.3g}, {y} = {ys[best[1]]:.3g}"
+                 + (f", {panels} = {pvals[best[0]]:g}" if panels else ""))
+    held = "".join(f", {d} = {float(sel[d].values):g}" for d in fixed)
+    coupling = _coupling_of(ds)
+    style.suptitle(fig, f"{metric.replace('_', ' ')}, {style.coupling_name(coupling)}"
+                   f" coupling{held}" + (f"\n{where}" if where else ""))
+    style.clear_legends(fig)
+    fig.gyrowave_data = dict(x=x, y=y, panels=panels, fixed=fixed, values=values,
+                             **{name: mask for name, (mask, _) in flags.items()})
+    fig.gyrowave_data.setdefault("not_settled", np.zeros(values.shape, bool))
+    return fig
+
+
+def _power_panels(axes, cols, dims, xs, ys, values, ratios, flags, best, pvals):
+    """Draw the power map's panels, one per panel value on ``axes``: cells on one shared
+    colour scale, the 10 %-of-the-limit contour, the flagged cells' marks, the best cell's
+    star, titles and outer labels. Returns (the last QuadMesh, whether a contour was
+    drawn)."""
+    x, y, panels = dims
+    n = len(axes)
+    norm, cmap = style.log_norm(values), style.map_cmap(style.POWER_CMAP)
+    mesh = None
     contoured = False
-    for k, ax in enumerate(flat[:n]):
+    for k, ax in enumerate(axes):
         if k:  # one x and y axis for every panel, labelled at the outer edges only
-            ax.sharex(flat[0])
-            ax.sharey(flat[0])
+            ax.sharex(axes[0])
+            ax.sharey(axes[0])
         mesh = draw_cells(ax, xs, ys, values[k], norm=norm, cmap=cmap)
         r = ratios[k]
         if np.nanmax(np.where(np.isfinite(r), r, 0)) > 0.1 and min(r.shape) > 1:
@@ -252,24 +277,22 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
             ax.set_ylabel(style.label(y))
         else:
             ax.tick_params(labelleft=False)
-    style.colorbar(fig, mesh, ax=flat[:n], label=style.label(metric), shrink=0.9, extend="min")
-    if rows * cols > n + 1:  # no empty slot: the last panel spans the rest of its row
-        grid = flat[n].get_gridspec()
-        for extra in flat[n:]:
-            extra.remove()
-        with style.style():
-            flat[n] = fig.add_subplot(grid[rows - 1, n % cols:])
-    ax = flat[n]
-    best_x = np.nanmax(np.where(finite, values, np.nan), axis=(0, 1))
-    bound_x = np.nanmax(np.where(np.isfinite(values), np.broadcast_to(
-        (sel["power_bound"].transpose(*order).values if panels
-         else sel["power_bound"].transpose(*order).values[None]), values.shape), np.nan),
-        axis=(0, 1))
+    return mesh, contoured
+
+
+def _best_over_y(ax, first, right, dims, xs, values, bound, metric):
+    """The power map's last panel: the best ``metric`` over y and the panels at each x,
+    against the absorption limit ``bound`` (shaped like ``values``) there; x shared with the
+    maps' ``first`` axes; its y axis on the right when it ends the last column."""
+    x, y, panels = dims
+    best_x = np.nanmax(np.where(np.isfinite(values), values, np.nan), axis=(0, 1))
+    bound_x = np.nanmax(np.where(np.isfinite(values), np.broadcast_to(bound, values.shape),
+                                 np.nan), axis=(0, 1))
     ax.semilogy(xs, best_x, "o-", ms=3, color=style.COLORS[0],
                 label=f"best {metric.replace('_', ' ')}")
     ax.semilogy(xs, bound_x, "--", color="k", lw=1, label="absorption limit")
-    ax.sharex(flat[0])  # the maps' x axis (its scale and ticks)
-    if cols > 1:  # it ends in the last column: its y axis on the right, so the columns of
+    ax.sharex(first)  # the maps' x axis (its scale and ticks)
+    if right:  # it ends in the last column: its y axis on the right, so the columns of
         ax.yaxis.tick_right()  # maps keep even gaps
         ax.yaxis.set_label_position("right")
         ax.spines["right"].set_visible(True)
@@ -278,24 +301,6 @@ def power_map(cube, metric: str = "mean_power", *, x: str | None = None,
     ax.set_title(f"best over {y.split('.')[-1]}" + (f"\nand {panels.split('.')[-1]}"
                                                     if panels else ""), loc="left")
     style.legend(ax)
-    handles = _map_legend_handles(contoured, best is not None, flags)
-    if handles:
-        fig.legend(handles=handles, loc="outside lower center",
-                   ncols=min(legend_cols, len(handles)), frameon=False)
-    where = ""
-    if best is not None:
-        b = values[best]
-        where = (f"best {b:.3g} W at {x} = {xs[best[2]]:.3g}, {y} = {ys[best[1]]:.3g}"
-                 + (f", {panels} = {pvals[best[0]]:g}" if panels else ""))
-    held = "".join(f", {d} = {float(sel[d].values):g}" for d in fixed)
-    coupling = _coupling_of(ds)
-    style.suptitle(fig, f"{metric.replace('_', ' ')}, {style.coupling_name(coupling)}"
-                   f" coupling{held}" + (f"\n{where}" if where else ""))
-    style.clear_legends(fig)
-    fig.gyrowave_data = dict(x=x, y=y, panels=panels, fixed=fixed, values=values,
-                             **{name: mask for name, (mask, _) in flags.items()})
-    fig.gyrowave_data.setdefault("not_settled", np.zeros(values.shape, bool))
-    return fig
 
 
 def _coupling_of(ds) -> str:
@@ -355,19 +360,53 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
     cell along further axes); None sweeps them (:func:`coupling_cubes`). ``note``: a line
     under the title on where the grid comes from (the demo: a coarser plane of its grid).
     """
-    from matplotlib.colors import Normalize
-
     from ..config import ConfigError
 
     if cubes is None:
         cubes = coupling_cubes(config, overrides)
     elif not isinstance(cubes, Mapping):
-        cubes = {_coupling_of(ds): ds for ds in map(_dataset, cubes)}
-    cubes = {k: _dataset(v) for k, v in cubes.items()}
+        cubes = {_coupling_of(ds): ds for ds in map(as_dataset, cubes)}
+    cubes = {k: as_dataset(v) for k, v in cubes.items()}
     readings = list(cubes)
     if len(set(readings)) < 2:
         raise ConfigError("coupling needs cubes of two or more readings (simulation.coupling)"
                           f"; got {', '.join(readings)}")
+    grids = _reading_grids(cubes, metric)
+    others = [r for r in readings if r != "conservative"]
+    ncols = max(len(readings), len(others) + 1)
+    fig = style.bare_figure(width=3.1 * ncols + 0.9, height=6.9)
+    top, bottom = fig.subfigures(2, 1, height_ratios=(1.0, 1.08))
+    with style.style():
+        maps = top.subplots(1, len(readings), squeeze=False, sharex=True, sharey=True)[0]
+        lower = bottom.subplots(1, len(others) + 1, squeeze=False)[0]
+    _power_row(top, maps, grids, metric)
+    _created_row(bottom, lower[:len(others)], grids, others)
+    _best_over_damping(lower[-1], grids, metric)
+    fig.legend(handles=lower[-1].get_lines(), loc="outside lower center",
+               ncols=len(readings) + 1, frameon=False, title="right panel: best over B_g",
+               title_fontsize=8)
+    g, x, y = grids[readings[0]]
+    c0 = next(iter(cubes.values()))
+    spin = ""
+    if "flywheel.spin_rpm" in g.coords:
+        spin = f", {float(g['flywheel.spin_rpm']):g} rpm"
+    elif "config" in c0.attrs:
+        from ..config import config_from_toml
+
+        spin = f", {config_from_toml(c0.attrs['config']).flywheel.spin_rpm:g} rpm"
+    cells = f"{g.sizes[x]} ω × {g.sizes[y]} B_g cells"
+    style.suptitle(fig, f"The readings of the gyroscopic coupling on one grid of {cells}"
+                   f"{spin}" + (f"\n{note}" if note else ""))
+    fig.gyrowave_data = {name: g for name, (g, _, _) in grids.items()}
+    return fig
+
+
+def _reading_grids(cubes, metric: str) -> dict:
+    """Reading -> (its ω x B_g plane, x, y): the plane through the best cell along further
+    axes, ``metric`` kept where a result (failed or outside-the-model cells: NaN). Raises
+    ConfigError when a reading is on another grid than the first."""
+    from ..config import ConfigError
+
     grids = {}
     for name, ds in cubes.items():
         x, y, panels, fixed = map_axes(ds, "wave.omega" if "wave.omega" in ds.dims else None,
@@ -387,17 +426,17 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
                 or not np.allclose(g[y], first[0][first[2]]):
             raise ConfigError(f"coupling: the {name} cube is on another grid; sweep every "
                               "reading on the same axes")
-    others = [r for r in readings if r != "conservative"]
-    ncols = max(len(readings), len(others) + 1)
-    fig = style.bare_figure(width=3.1 * ncols + 0.9, height=6.9)
-    top, bottom = fig.subfigures(2, 1, height_ratios=(1.0, 1.08))
-    with style.style():
-        maps = top.subplots(1, len(readings), squeeze=False, sharex=True, sharey=True)[0]
-        lower = bottom.subplots(1, len(others) + 1, squeeze=False)[0]
-    norm = _norm(np.concatenate([g[metric].values.ravel() for g, _, _ in grids.values()]))
-    cmap = _cmap(style.POWER_CMAP)
+    return grids
+
+
+def _power_row(top, maps, grids: dict, metric: str) -> None:
+    """The coupling figure's top row: ``metric`` of each reading on one log colour scale,
+    each titled with its best cell."""
+    norm = style.log_norm(np.concatenate([g[metric].values.ravel()
+                                          for g, _, _ in grids.values()]))
+    cmap = style.map_cmap(style.POWER_CMAP)
     mesh = None
-    for k, name in enumerate(readings):
+    for k, name in enumerate(grids):
         g, x, y = grids[name]
         ax = maps[k]
         mesh = draw_cells(ax, g[x].values, g[y].values, g[metric].values, norm=norm, cmap=cmap)
@@ -409,6 +448,14 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
         ax.set_title(f"{style.coupling_name(name)}\nbest cell {np.nanmax(g[metric].values):.3g} W",
                      loc="left")
     style.colorbar(top, mesh, ax=maps, label=style.label(metric), shrink=0.9, extend="min")
+
+
+def _created_row(bottom, lower, grids: dict, others: list) -> None:
+    """The coupling figure's lower maps: the energy each non-conservative reading (``others``)
+    creates, as a share of the dissipated energy, on one linear scale from zero; titled as
+    none (round-off) within :data:`ROUNDOFF_MARGIN` integration errors."""
+    from matplotlib.colors import Normalize
+
     cons = grids.get("conservative", (None,))[0]
     shares = {name: grids[name][0]["energy_residual"].values for name in others}
     finite = np.concatenate([v[np.isfinite(v)] for v in shares.values()] or [np.zeros(1)])
@@ -426,7 +473,7 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
             ax.set_ylabel(style.label(y))
         share = shares[name]
         m = draw_cells(ax, g[x].values, g[y].values, share, norm=share_norm,
-                       cmap=_cmap(style.RATIO_CMAP))
+                       cmap=style.map_cmap(style.RATIO_CMAP))
         ax.set_xlabel(style.label(x))
         size = float(np.nanmax(np.abs(share))) if np.isfinite(share).any() else 0.0
         if size <= ROUNDOFF_MARGIN * _integration_error(g, cons):
@@ -435,9 +482,13 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
         else:
             ax.set_title(f"{style.coupling_name(name)}\ncreated: up to {size:.2g} × "
                          "dissipated", loc="left")
-    style.colorbar(bottom, m, ax=lower[:len(others)], label="created / dissipated energy [-]",
-                    shrink=0.9)
-    ax = lower[-1]
+    style.colorbar(bottom, m, ax=lower, label="created / dissipated energy [-]", shrink=0.9)
+
+
+def _best_over_damping(ax, grids: dict, metric: str) -> None:
+    """The coupling figure's right panel: each reading's best ``metric`` over B_g against ω,
+    beside the absorption limit."""
+    readings = list(grids)
     for k, name in enumerate(readings):
         g, x, y = grids[name]
         ax.semilogy(g[x].values, np.nanmax(g[metric].values, axis=0),
@@ -450,18 +501,3 @@ def coupling(cubes=None, config=None, overrides=None, metric: str = "mean_power"
     style.scale_axis(ax, "x", g[x].values)
     ax.set(xlabel=style.label(x), ylabel=f"best {metric.replace('_', ' ')} over B_g [W]")
     ax.set_title("best over B_g, beside\nthe absorption limit", loc="left")
-    fig.legend(handles=ax.get_lines(), loc="outside lower center", ncols=len(readings) + 1,
-               frameon=False, title="right panel: best over B_g", title_fontsize=8)
-    c0 = next(iter(cubes.values()))
-    spin = ""
-    if "flywheel.spin_rpm" in g.coords:
-        spin = f", {float(g['flywheel.spin_rpm']):g} rpm"
-    elif "config" in c0.attrs:
-        from ..config import config_from_toml
-
-        spin = f", {config_from_toml(c0.attrs['config']).flywheel.spin_rpm:g} rpm"
-    cells = f"{g.sizes[x]} ω × {g.sizes[y]} B_g cells"
-    style.suptitle(fig, f"The readings of the gyroscopic coupling on one grid of {cells}"
-                   f"{spin}" + (f"\n{note}" if note else ""))
-    fig.gyrowave_data = {name: g for name, (g, _, _) in grids.items()}
-    return fig

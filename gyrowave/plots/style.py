@@ -233,6 +233,26 @@ def colorbar(parent, mappable, **kw):
     return cb
 
 
+def log_norm(values):
+    """A log colour scale over the positive finite ``values``: from the smallest (at least
+    1e-6 of the largest) to the largest, at least a decade wide (1e-6 to 1 when none is
+    positive). A map's power scale."""
+    import matplotlib.colors as mcolors
+
+    v = np.asarray(values, dtype=float)
+    pos = v[np.isfinite(v) & (v > 0)]
+    hi = pos.max() if pos.size else 1.0
+    lo = max(pos.min(), hi * 1e-6) if pos.size else 1e-6
+    return mcolors.LogNorm(vmin=lo, vmax=max(hi, lo * 10))
+
+
+def map_cmap(name: str):
+    """Colour map ``name`` as the maps draw it: cells without a value grey (0.78), values
+    under the scale in its lowest colour."""
+    cm = plt.get_cmap(name)
+    return cm.with_extremes(bad="0.78", under=cm(0.0))
+
+
 def cell_edges(values, log: bool) -> np.ndarray:
     """Edges of the cells centred on sorted ``values`` (n + 1): midpoints, geometric on a
     log axis, so each cell spans half-way to its neighbours as the axis draws them."""

@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.ticker import MaxNLocator
 
 from . import style
-from .maps import _cmap, _dataset, _norm, draw_cells
+from .maps import as_dataset, draw_cells
 
 GRID_NUM = 9  # computed background: cells per tuned key, over its bounds
 LINE_NUM = 17  # ... with one tuned key
@@ -84,7 +84,7 @@ def _cube_background(rec, cube, keys, metric):
     key that is not drawn: the nearest axis value). Returns (DataArray, note)."""
     from ..config import ConfigError, config_from_toml
 
-    ds = _dataset(cube)
+    ds = as_dataset(cube)
     name = str(cube) if isinstance(cube, str | Path) else "the cube"
     if metric not in ds:
         raise ConfigError(f"{name}: has no {metric}; expected a gyrowave sweep cube")
@@ -191,8 +191,8 @@ def tune(record, cube=None, overrides=None, metric: str | None = None, *,
     x = keys[0]
     if len(keys) == 2:
         y = keys[1]
-        mesh = draw_cells(ax, bg[x].values, bg[y].values, bg.values, norm=_norm(bg.values),
-                          cmap=_cmap(style.POWER_CMAP),
+        mesh = draw_cells(ax, bg[x].values, bg[y].values, bg.values,
+                          norm=style.log_norm(bg.values), cmap=style.map_cmap(style.POWER_CMAP),
                           **{f"{w}spacing": "log" if tuned[k][2] else None
                              for w, k in (("x", x), ("y", y))})
         style.colorbar(fig, mesh, ax=ax, label=style.label(metric), extend="min")
