@@ -148,6 +148,7 @@ class Mission:
         return out
 
     def to_json(self, path: str | Path) -> None:
+        """Write :meth:`to_dict` to ``path`` as JSON (infinite and NaN values as null)."""
         Path(path).write_text(json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n")
 
     def table(self) -> str:
@@ -292,20 +293,35 @@ def mission(config: Config | str | Path | None = None, overrides=None,
             source: str | Path | None = None, *, on_simulate=None) -> Mission:
     """The mission budget (module docstring) of one harvested power.
 
-    Parameters
-    ----------
-    config : a :class:`Config`, a TOML path (its ``[mission]`` section is read), or None.
-    overrides : ``{"mission.hotel_load": 10.0, "wave.omega": 4.2}`` or ``["mission.hotel_
-        load=10", ...]``: ``mission.*`` keys set the budget, the others the simulated case.
-    source : a run file (its mean power), a sweep cube (its best cell of status OK), a tune
-        record (its tuned mean power) or a schedule record (its best value; every value's
-        budget in ``schedule``). The flywheel is the file's case.
-
     The power is, in this order: ``mission.harvested_power`` if given (the flywheel is
     ``config``'s); else ``source``; else ``config`` simulated (:func:`gyrowave.simulate`).
-    ``on_simulate``: called (no arguments) just before a simulation, if one is needed (the
-    command line enables JAX's compilation cache there). Raises :class:`ConfigError` on bad
-    input.
+
+    Parameters
+    ----------
+    config : Config, str, pathlib.Path or None
+        A :class:`Config`, a TOML path (its ``[mission]`` section is read), or None (the
+        paper's case).
+    overrides : dict or list of str, optional
+        ``{"mission.hotel_load": 10.0, "wave.omega": 4.2}`` or
+        ``["mission.hotel_load=10", ...]``: ``mission.*`` keys set the budget, the others
+        the simulated case.
+    source : str or pathlib.Path, optional
+        A run file (its mean power), a sweep cube (its best cell of status OK), a tune
+        record (its tuned mean power) or a schedule record (its best value; every value's
+        budget in ``schedule``). The flywheel is the file's case.
+    on_simulate : callable, optional
+        Called (no arguments) just before a simulation, if one is needed (the command line
+        enables JAX's compilation cache there).
+
+    Returns
+    -------
+    Mission
+        The budget.
+
+    Raises
+    ------
+    ConfigError
+        On bad input (a key and its accepted range named).
     """
     from .api import config_of
     from .config import read_toml

@@ -37,6 +37,7 @@ def in_notebook() -> bool:
 
 
 def widgets_available() -> bool:
+    """Whether ipywidgets imports (tqdm's notebook bar needs it)."""
     try:
         import ipywidgets  # noqa: F401
     except ImportError:
@@ -87,6 +88,7 @@ class Progress:
             self._bar = tqdm(file=self.stream, dynamic_ncols=True, **kw)
 
     def update(self, n: int) -> None:
+        """Advance the count by ``n`` (and the bar, if one is shown)."""
         self.done += n
         if self._bar is not None:
             self._bar.update(n)

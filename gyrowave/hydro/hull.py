@@ -38,9 +38,14 @@ def import_capytaine():
 
 
 def check_geometry(length, diameter, submergence=None, *, allow_sphere=False):
-    """The hull rule, the same as the configuration's (``auv.diameter < auv.length``):
+    """Refuse a hull outside the rule (a :class:`ValueError` naming the values [m]).
+
+    The rule is the configuration's (``auv.diameter < auv.length``): positive
     ``diameter < length``; ``allow_sphere`` also accepts ``length == diameter`` (a sphere,
-    the degenerate capsule: validation runs against exact sphere results only)."""
+    the degenerate capsule: validation runs against exact sphere results only). With
+    ``submergence`` [m] (the axis depth), the hull must be fully submerged
+    (``submergence > diameter / 2``).
+    """
     length = float(length)
     diameter = float(diameter)
     if not (diameter > 0 and length > 0):
@@ -60,8 +65,22 @@ def check_geometry(length, diameter, submergence=None, *, allow_sphere=False):
 def capsule_quarter(length, diameter, panel_size):
     """Vertices and faces of the x >= 0, y >= 0 quarter of a capsule centred at 0.
 
-    Returns (vertices (n, 3) array, faces list of lists of vertex indices,
-    (n_meridian_cylinder_half, n_meridian_cap, n_sectors_half)).
+    Parameters
+    ----------
+    length, diameter : float
+        Hull length, caps included, and diameter [m].
+    panel_size : float
+        Largest panel edge [m].
+
+    Returns
+    -------
+    vertices : numpy.ndarray, shape (n, 3)
+        Vertex positions [m].
+    faces : list of list of int
+        Vertex indices of each panel (quadrangles, triangles at the tip), outward normals.
+    counts : tuple of int
+        (segments of the half cylinder's meridian, of a cap's meridian, sectors over the
+        half turn).
     """
     r = diameter / 2.0
     half_cyl = length / 2.0 - r
@@ -214,6 +233,9 @@ def pitch_body(
     roll : bool, optional
         Also add the dof ``"Roll"``: a rotation about ``+x`` (the hull axis direction)
         through the centre of gravity.
+    allow_sphere : bool, optional
+        Accept ``length == diameter`` (a sphere), for validation runs; the hull rule is
+        ``diameter < length``, the configuration's.
 
     Returns
     -------
@@ -221,9 +243,6 @@ def pitch_body(
         Body whose dof ``"Pitch"`` is a rotation about ``+y`` through
         the centre of gravity (:func:`centre_of_gravity`), with ``"Roll"`` about ``+x``
         if asked; the CoG is also stored as ``center_of_mass``.
-    allow_sphere : bool, optional
-        Accept ``length == diameter`` (a sphere), for validation runs; the hull rule is
-        ``diameter < length``, the configuration's.
     """
     cpt = import_capytaine()
     check_geometry(length, diameter, submergence, allow_sphere=allow_sphere)

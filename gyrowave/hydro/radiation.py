@@ -429,6 +429,7 @@ def impulse_response_from_damping(omega, damping, t, *, tail="inverse-square"):
     t : array_like
         Times [s], >= 0.
     tail : {"inverse-square", "none"}
+        B beyond the last frequency (above; default ``"inverse-square"``).
 
     Returns
     -------

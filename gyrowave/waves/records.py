@@ -66,10 +66,12 @@ class FrequencyGrid:
 
     @property
     def components(self) -> int:
+        """The number of components [-]."""
         return self.k_last - self.k_first + 1
 
     @property
     def k(self) -> np.ndarray:
+        """The component indices [-]: frequency k d_omega each."""
         return np.arange(self.k_first, self.k_last + 1)
 
     @property
@@ -152,10 +154,12 @@ class Record(eqx.Module):
 
     @property
     def k(self) -> np.ndarray:
+        """The component indices [-]: frequency k d_omega each."""
         return np.arange(self.k_first, self.k_first + self.amplitude.shape[-1])
 
     @property
     def d_omega(self) -> float:
+        """Component spacing 2 pi / T_r [rad/s]."""
         return 2 * math.pi / self.repeat_period
 
     @property
