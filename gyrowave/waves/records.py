@@ -233,7 +233,10 @@ def _periodic_samples(rec: Record, amp, phase, n: int):
     if n < 2 * k_last + 2:
         raise ValueError(f"n = {n} samples per period; at least 2 k_last + 2 = "
                          f"{2 * k_last + 2} needed")
-    coeff = (n / 2) * amp * jnp.exp(1j * phase)
+    # the casts standard promotion makes, explicit (the suite runs with strict promotion)
+    phase = jnp.asarray(phase)
+    phase = phase.astype(np.promote_types(phase.dtype, np.complex64))
+    coeff = ((n / 2) * amp).astype(phase.dtype) * jnp.exp(1j * phase)
     spec = jnp.zeros(amp.shape[:-1] + (n // 2 + 1,), dtype=coeff.dtype)
     spec = spec.at[..., rec.k_first:k_last + 1].set(coeff)
     return jnp.fft.irfft(spec, n=n, axis=-1)
@@ -262,7 +265,7 @@ def deepest_trough(rec: Record, oversample: int = 8, newton_steps: int = 3):
     n = 1 << math.ceil(math.log2(2 * oversample * (k_last + 1)))
     samples = elevation_on_period(rec, n)
     h = rec.repeat_period / n
-    t = jnp.argmin(samples, axis=-1) * h
+    t = jnp.asarray(jnp.argmin(samples, axis=-1), dtype=float) * h
     w = jnp.asarray(rec.omega)
     for _ in range(newton_steps):
         arg = w * t[..., None] + rec.phase
