@@ -322,15 +322,15 @@ def write_csv(table: HydroTable, path: str | Path, comments: list[str] | None = 
 
 def read_netcdf(path: str | Path) -> tuple[HydroTable, dict]:
     """Read a Capytaine NetCDF dataset; returns the table and its provenance attributes."""
-    from . import bem
+    from . import dataset
 
     try:
-        ds = bem.read_netcdf(path)
+        ds = dataset.read_netcdf(path)
     except (FileNotFoundError, OSError, ValueError) as e:  # ValueError: xarray, not NetCDF
         first = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise ConfigError(f"hydro.source: cannot read {path} as NetCDF: {first}") from None
     try:
-        cols = bem.table_from_dataset(ds)
+        cols = dataset.table_from_dataset(ds)
     except (ValueError, KeyError) as e:
         raise ConfigError(f"{path}: {e}") from None
     return from_columns(cols, str(path)), dict(ds.attrs)
