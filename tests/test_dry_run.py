@@ -5,17 +5,18 @@ import math
 
 import numpy as np
 import pytest
+from conftest import SHORT_SWEEP
 
 import gyrowave
-from gyrowave import cube
 from gyrowave.cli import main
 from gyrowave.config import load_config
-from gyrowave.grid import load_sweep, sweep_spec
 from gyrowave.model import initial_state, system_params
 from gyrowave.solve import METRICS
-from gyrowave.sweeper import estimate_sweep, run_sweep
+from gyrowave.study import cube
+from gyrowave.study.grid import load_sweep, sweep_spec
+from gyrowave.study.sweeper import estimate_sweep, run_sweep
 
-SHORT = ["simulation.duration=60.0", "simulation.average_from=30.0", "simulation.ramp=10.0"]
+SHORT = SHORT_SWEEP
 CONFIG = """
 [sweep]
 chunk_size = 32
@@ -79,8 +80,8 @@ def test_the_estimate_matches_a_real_run(config_file, tmp_path):
 
 
 def test_memory_counts_the_models_states():
-    """Nine states, eleven with free roll (BYTES_PER_SAMPLE assumes nine): the estimate
-    takes the count from the model's initial state."""
+    """Nine states, eleven with free roll: the estimate and the plan take the count from
+    the model (as its initial state has it)."""
     for roll, states in ((False, 9), (True, 11)):
         cfg = load_config(None, [*SHORT, f"auv.roll={str(roll).lower()}"])
         assert initial_state(system_params(cfg)).shape[-1] == states
