@@ -148,3 +148,28 @@ def test_every_moved_module_path_still_imports_the_same_module_with_a_warning():
 def test_an_unknown_module_path_still_fails(old):
     with pytest.raises(ModuleNotFoundError):
         importlib.import_module(old)
+
+
+def test_the_readme_package_map_matches_the_tree():
+    """Every module appears in the README's package map, in its folder's row, and every
+    module the map names exists."""
+    import re
+
+    text = (ROOT.parent / "README.md").read_text()
+    table = text.split("## Package map", 1)[1].split("\n## ", 1)[0]
+    rows = [line.split("|")[1:3] for line in table.splitlines() if line.startswith("| `")]
+    mapped: dict[str, set[str]] = {"": set()}
+    for first, idea in rows:
+        folder = re.fullmatch(r"\s*`(\w+)/`\s*", first)
+        names = set(re.findall(r"`(\w+\.py)`", first + idea))
+        if folder:
+            mapped.setdefault(folder.group(1), set()).update(names)
+        else:
+            mapped[""].update(n for n in re.findall(r"`(?:gyrowave/)?(\w+\.py)`", first))
+    tree: dict[str, set[str]] = {}
+    for path in ROOT.rglob("*.py"):
+        folder = path.parent.relative_to(ROOT).as_posix()
+        folder = "" if folder == "." else folder
+        if path.name != "__init__.py" or folder == "":
+            tree.setdefault(folder, set()).add(path.name)
+    assert mapped == tree

@@ -58,7 +58,7 @@ UNITS = {"omega": "rad/s", "added_mass": "kg m^2", "radiation_damping": "N m s",
          "excitation_amplitude": "N m/m", "excitation_phase": "rad",
          "roll_added_mass": "kg m^2", "roll_radiation_damping": "N m s"}
 #: How the table is interpolated between nodes (module docstring); part of
-#: :func:`gyrowave.sweeper.table_digest`, so a cube computed with another interpolant is
+#: :func:`gyrowave.study.plan.table_digest`, so a cube computed with another interpolant is
 #: not resumed with this one.
 INTERPOLATION = ("not-a-knot cubic spline; B55, B44 as log(B + 1e-12 max B) against "
                  "log(omega); X5 complex")

@@ -30,9 +30,10 @@ How it works (docs/theory.md, "Gradients and the tuner"):
   HIGH / LOW > 10 (a decade or more; :func:`parse_tune` says which). The optimiser works on
   the unconstrained u, so every evaluated point is inside the bounds.
 - **Gradients in forward mode.** One evaluation is the sweeps' lane
-  (:func:`gyrowave.model.resolve` then :func:`gyrowave.solve.trajectory`, the exprk4 scan
-  by default) pushed forward along the k tuned directions at once (``jax.vmap`` of
-  ``jax.jvp``): the primal and k tangents run through the scan together, so memory stays
+  (:func:`gyrowave.physics.model.resolve` then
+  :func:`gyrowave.solvers.solve.trajectory`, the exprk4 scan by default) pushed forward
+  along the k tuned directions at once (``jax.vmap`` of ``jax.jvp``): the primal and k
+  tangents run through the scan together, so memory stays
   flat (no stored trajectory) and a gradient costs about 1 + k forward solves (only the
   objective's quadrature carries a tangent; :func:`~gyrowave.tuning.lane.evaluate` spreads
   the lanes over the CPUs in calls of :data:`LANE_CHUNK`). The adaptive diffrax solvers
@@ -43,7 +44,7 @@ How it works (docs/theory.md, "Gradients and the tuner"):
   derivative is the forward-mode Jacobian above, so linearising it stores k numbers.
 - **Limits** (``peak_power <= 500``, ``precession_min >= 0.5`` ...) are handled by an
   augmented Lagrangian on a smooth extremum (log-sum-exp over the window's output samples
-  of the same quantity :data:`gyrowave.model.WINDOW_EXTREMA` reduces, a smooth maximum or
+  of the same quantity :data:`gyrowave.physics.model.WINDOW_EXTREMA` reduces, a smooth maximum or
   minimum as the metric is one), which bounds the true sampled extremum from the limit's
   safe side (shifted by its largest overshoot for a ``>=`` on a maximum or ``<=`` on a
   minimum); the result is checked against the true extrema.

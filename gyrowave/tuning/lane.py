@@ -1,8 +1,8 @@
 """The tuner's lane: the objective at the tuned values, through the sweeps' one solve.
 
 A :class:`Problem` maps the unconstrained u of each tuned key to its value, puts the values
-into the lane's :class:`~gyrowave.model.SystemParams`, resolves them and runs
-:func:`gyrowave.solve.trajectory` (the exprk4 scan, or diffrax in ``ForwardMode``); its loss
+into the lane's :class:`~gyrowave.physics.model.SystemParams`, resolves them and runs
+:func:`gyrowave.solvers.solve.trajectory` (the exprk4 scan, or diffrax in ``ForwardMode``); its loss
 is -objective / scale plus the augmented-Lagrangian terms of the limits (a log-sum-exp
 smooth extremum of each limited metric). :func:`evaluate_batch` pushes the k unit tangents
 through every lane at once (forward mode: memory stays flat, a gradient costs about 1 + k

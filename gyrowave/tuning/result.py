@@ -62,7 +62,7 @@ class TuneResult:
     from_cube: np.ndarray | None = None
     # how the exprk4 step was chosen when simulation.substeps = 0 (automatic): one line
     step_note: str = ""
-    # per group: the result lies outside the model (gyrowave.solve.outside_model: hull
+    # per group: the result lies outside the model (gyrowave.solvers.solve.outside_model: hull
     # angle above simulation.max_hull_angle, or precession leaving (0, pi)): not a result
     outside_model: np.ndarray | None = None
 

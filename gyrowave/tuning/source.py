@@ -32,6 +32,7 @@ from ..config import (
     config_from_toml,
     flatten_doc,
     load_config,
+    override_pairs,
     read_toml,
 )
 from .spec import LIMIT_MET, Tuned, TuneSettings, parse_tune
@@ -61,8 +62,8 @@ class Plan:
 
 
 def _given_values(config, overrides, base: Config | None) -> dict:
-    from ..config import parse_set
-
+    """Every key the caller stated: the base config's, else the file's, then the overrides
+    (``{"section.key": value}`` or ``--set`` strings)."""
     given = {}
     if base is not None:
         for section, body in base.to_dict().items():
@@ -70,9 +71,7 @@ def _given_values(config, overrides, base: Config | None) -> dict:
                 given[f"{section}.{k}"] = v
     elif config is not None:
         given.update(flatten_doc(read_toml(config), str(config)))
-    for item in overrides or []:
-        k, v = parse_set(item)
-        given[k] = v
+    given.update(override_pairs(overrides))
     return given
 
 

@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..config import STATED, Config, ConfigError, parse_set
+from ..config import STATED, Config, ConfigError
 from ..edge import CONFIG_FIELDS
 from ..physics.model import WINDOW_EXTREMA
 
@@ -115,22 +115,6 @@ def settings_from(section: Mapping[str, Any],
         return dataclasses.replace(settings, **{k: getattr(checked, k) for k in section})
     section.update(settings or {})
     return TuneSettings.from_mapping(section)
-
-
-def split_overrides(overrides) -> tuple[list[str], dict[str, Any]]:
-    """``overrides`` (a mapping or ``--set`` strings) as (the config's ``--set`` strings,
-    the ``tune.*`` values by setting name)."""
-    if isinstance(overrides, Mapping):
-        overrides = [f"{k}={v!r}" if isinstance(v, str) else f"{k}={v}"
-                     for k, v in overrides.items()]
-    plain, tune_set = [], {}
-    for item in overrides or []:
-        key, value = parse_set(item)
-        if key.startswith("tune."):
-            tune_set[key[5:]] = value
-        else:
-            plain.append(item)
-    return plain, tune_set
 
 
 @dataclasses.dataclass(frozen=True)

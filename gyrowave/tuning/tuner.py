@@ -20,7 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import edge
-from ..config import Config, ConfigError, load_config, parse_set, read_toml
+from ..config import Config, ConfigError, assemble, load_config
 from ..edge import CONFIG_FIELDS, system_params
 from ..spelling import python_names
 from .lane import Problem, evaluate, lane_pool, power_scale, unchecked
@@ -34,7 +34,6 @@ from .spec import (
     parse_limits,
     parse_tune,
     settings_from,
-    split_overrides,
 )
 from .stops import BEST_CELL
 
@@ -79,10 +78,11 @@ def tune(config: Config | str | Path | None = None,
 
     enable_compile_cache()  # as the CLI (gyrowave.compile_cache)
     t_start = time.perf_counter()
-    plain, tune_set = split_overrides(overrides)
-    cfg, section = _base_config(config, plain, source)
-    section.update(tune_set)
-    ts = settings_from(section, settings)
+    # the config (none to build where a cube gives it) and the [tune] section, with their
+    # overrides: the one config entry (gyrowave.config.assemble)
+    inputs = assemble(config, overrides, ("tune",), build=source is None)
+    cfg, plain = inputs.config, inputs.config_overrides
+    ts = settings_from(inputs.section("tune"), settings)
     check_objective(objective)
     lims = parse_limits(limits)
     if source is not None:
@@ -123,23 +123,6 @@ def tune(config: Config | str | Path | None = None,
     if plan is not None:
         keep_best_cell(result, plan)
     return result if per_axis is not None else result.as_point()
-
-
-def _base_config(config, plain: list[str], source) -> tuple[Config | None, dict[str, Any]]:
-    """(the config to tune, None where a cube gives it; the config file's ``[tune]``
-    section) from ``config`` (a :class:`Config`, a TOML path or None) and the plain
-    ``--set`` overrides."""
-    section: dict[str, Any] = {}
-    if isinstance(config, Config):
-        return config.replace(**dict(parse_set(o) for o in plain)), section
-    doc = read_toml(config) if config is not None else None
-    if doc is not None:
-        body = doc.get("tune", {})
-        if not isinstance(body, dict):
-            raise ConfigError(f"{config}: 'tune' must be a [tune] table")
-        section.update(body)
-    cfg = load_config(config, plain, doc=doc) if source is None else None
-    return cfg, section
 
 
 def _point_starts(tune, cfg: Config, per):
