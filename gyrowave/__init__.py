@@ -40,7 +40,7 @@ _LAZY = {
     "sweep": "api", "open_cube": "api", "open_run": "api", "InputFileError": "api",
     "load_sweep": "study.grid", "SweepSpec": "study.grid",
     "HydroTable": "hydro.table", "load_table": "hydro.table",
-    **{name: "solvers.solve" for name in (
+    **{name: "solvers.status" for name in (  # the codes without JAX
         "STATUS_OK", "STATUS_SOLVER_FAILED", "STATUS_NON_FINITE", "STATUS_MAX_STEPS",
         "STATUS_INACCURATE", "STATUS_TEXT", "STATUS_OUTSIDE_MODEL")},
     "NOT_COMPUTED": "study.cube",

@@ -21,14 +21,13 @@ from typing import Any
 import numpy as np
 
 from .config import ConfigError
+from .solvers.status import STATUS_OK
 
 # The columns of a cell shown first, in this order; the other metrics follow in the file's
 # order (solve.METRICS for the engine's own, then any other).
 LEAD = ("mean_power", "rms_power", "peak_power", "power_bound")
 SHARE = "share_of_limit"  # mean_power / power_bound [1]
 HEAD_KEYS = ("wave.omega", "pto.damping", "flywheel.spin_rpm")
-# gyrowave.solvers.solve.STATUS_OK, named here without importing JAX (a test holds them equal)
-STATUS_OK = 0
 
 
 @dataclasses.dataclass

@@ -215,10 +215,3 @@ def test_runs_and_sweeps_echo_the_wave_as_stated(tmp_path, capsys):
                         overrides={**SHORT_RUN, "wave.height": 0.3}, progress=False)
     line = ds.attrs["summary_line"]
     assert " at wave.omega=" in line and "(H = 0.3 m; absorption limit there " in line, line
-
-
-def test_the_summary_names_the_engines_ok_status():
-    """The tables read without JAX: their ok code is a name of their own, the engine's."""
-    from gyrowave import solve, summaries
-
-    assert summaries.STATUS_OK == solve.STATUS_OK

@@ -17,9 +17,11 @@ def _coefficients(cfg, omegas, table):
     complex value)."""
     import jax
 
+    from ..physics.derived import pitch_inertia
+
     with jax.enable_x64(True):
         a55, b55, amp, ph = (np.asarray(v) for v in table.at(np.asarray(omegas, dtype=float)))
-    return (cfg.auv.pitch_inertia + a55, b55, cfg.auv.pitch_restoring,
+    return (pitch_inertia(cfg.auv, a55), b55, cfg.auv.pitch_restoring,
             cfg.wave.amplitude * amp, ph)
 
 

@@ -43,22 +43,18 @@ from ..physics.model import (
 )
 from . import expint, resolution
 
-# Status codes stored with every result.
-STATUS_OK = 0
-STATUS_SOLVER_FAILED = 1
-STATUS_NON_FINITE = 2
-STATUS_MAX_STEPS = 3
-STATUS_INACCURATE = 4
-# A trajectory that integrated well but lies outside the model (:func:`outside_model`): its
-# metrics are kept (so a user sees how far outside), its status marks them; maps, best
-# cells, summaries and the tuner take only STATUS_OK cells as results.
-STATUS_OUTSIDE_MODEL = 5
-STATUS_TEXT = {STATUS_OK: "ok", STATUS_SOLVER_FAILED: "solver failure",
-               STATUS_NON_FINITE: "non-finite result", STATUS_MAX_STEPS: "max steps reached",
-               STATUS_INACCURATE: "inaccurate (energy audit)",
-               STATUS_OUTSIDE_MODEL: "outside the model"}
-# The statuses whose metrics (and series) are stored; every other one has NaN metrics.
-STORED_STATUSES = (STATUS_OK, STATUS_OUTSIDE_MODEL)
+# Status codes stored with every result (their one home, JAX-free: gyrowave.solvers.status)
+from .status import (  # noqa: E402
+    STATUS_INACCURATE,
+    STATUS_MAX_STEPS,
+    STATUS_NON_FINITE,
+    STATUS_OK,
+    STATUS_OUTSIDE_MODEL,
+    STATUS_SOLVER_FAILED,
+)
+from .status import STATUS_TEXT as STATUS_TEXT  # noqa: E402  (re-exported)
+from .status import STORED_STATUSES as STORED_STATUSES  # noqa: E402  (re-exported)
+
 # |integration_error| above this marks a trajectory inaccurate (status 4, NaN). In the
 # validated settings it stays below 4e-5 (exprk4) or 1e-8 (tsit5 at rtol 1e-8).
 AUDIT_LIMIT = 1e-3
