@@ -210,10 +210,10 @@ GRID_STEADY_MOVE_PERCENT = ("0.70", "0.011")
 ROLL_HEADLINE_MEAN_W = "1.779"  # simulate, auto substeps (README: 1.30 W -> 1.78 W)
 ROLL_HEADLINE_DRIVE_POWER_RMS = "135"  # W
 ROLL_GRID_SUBSTEPS = 26
-ROLL_BEST_CELL_W = "3.529"  # roll free at the 1-DOF best cell (README 3.53)
-ROLL_GRID_MAX_W = "3.678"  # inside the model (README 3.68)
+ROLL_BEST_CELL_W = "3.532"  # roll free at the 1-DOF best cell (README 3.53)
+ROLL_GRID_MAX_W = "3.681"  # inside the model (README 3.68)
 ROLL_GRID_MAX_AT = {"wave.omega": "4.72", "pto.damping": "2.98", "flywheel.spin_rpm": "40000"}
-ROLL_GRID_MAX_ALL_W = "3.760"  # over every cell: "[... 3.761 W at (4.72, 3.79, 40 000), roll 24°]"
+ROLL_GRID_MAX_ALL_W = "3.764"  # over every cell: "[... 3.764 W at (4.72, 3.79, 40 000), roll 22°]"
 ROLL_GRID_MAX_ALL_ROLL_DEG = "22"
 ROLL_GRID_SUM_W = ("3454", "3149")  # 1-DOF, roll free: over the cells inside the model
 ROLL_CHANGE_PERCENT = {"best": "-33", "max": "-30", "headline": "37", "sum": "-8.8",
@@ -223,7 +223,7 @@ ROLL_CELLS_ABOVE_1MW = (7059, 5396)  # 1-DOF cells > 1 mW: all, inside the model
 ROLL_MEDIAN_CHANGE_PERCENT = "-0.7"
 ROLL_MEDIAN_SIZE_PERCENT = "5.7"  # README "6 % either way"
 ROLL_DECILES_PERCENT = ("-19", "27")  # 10 % lose more than, 10 % gain more than
-ROLL_EXTREMES_PERCENT = ("-34", "436")
+ROLL_EXTREMES_PERCENT = ("-34", "437")
 ROLL_ALL_STATS_PERCENT = ("9.8", "-29", "64", "-93", "5700")  # over every cell > 1 mW
 # docs/theory.md section 3.6: cells outside the model on the paper grid (10 deg)
 OUTSIDE_1DOF = 0
@@ -234,10 +234,10 @@ OUTSIDE_ROLL_BY_PRECESSION = 241
 OUTSIDE_ROLL_MAX_DEG = ("135", "91")  # roll, pitch
 OUTSIDE_ROLL_BY_RPM = {5000: 0, 10000: 20, 40000: 460}
 OUTSIDE_ROLL_FROM_OMEGA = "1.77"
-ROLL_CHAOTIC = 757  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
+ROLL_CHAOTIC = 756  # roll-free cells > 1 mW differing > 1 % between 26 and 52 substeps
 ROLL_INSIDE_STEPS_AGREE = 1e-4  # "inside it the two steps agree within 1e-4"
 ROLL_CHAOTIC_OF = 7068
-ROLL_SUM_MOVE_PERCENT = "0.11"  # the grid sum between 26 and 52 substeps
+ROLL_SUM_MOVE_PERCENT = "0.0001"  # the grid sum (inside the model) between 26 and 52 substeps
 ROLL_FIGURES_MOVE_BELOW = 0.001  # "the figures above move by < 0.1 % between the two steps"
 
 
@@ -533,8 +533,8 @@ def test_theory_roll_free_paper_grid_chaotic_cells(tmp_path_factory):
     a, b = (_roll_grid_comparison(one, r, ~out26) for r in (r26, r52))  # inside the model
     for k in ("best", "max", "sum"):
         assert abs(b[k] / a[k] - 1) < ROLL_FIGURES_MOVE_BELOW, k
-    # the sum carries the chaotic cells' realizations: 0.11 % (under 0.1 % over the former
-    # window [100, 200] s, whose realizations differed)
+    # the sum over the cells inside the model: 1e-4 % (the chaotic cells, whose
+    # realizations moved the sum over every cell by 0.11 %, all lie outside it)
     assert abs(b["sum"] / a["sum"] - 1) * 100 == printed(ROLL_SUM_MOVE_PERCENT)
 
 
@@ -876,8 +876,8 @@ ROLL_INERTIA_HEADLINE_W = ("1.033", "1.779", "1.650", "1.446")
 ROLL_INERTIA_HEADLINE_CHANGE_PERCENT = (None, "37", "27", "11")
 ROLL_INERTIA_HEADLINE_OUTSIDE_DEG = ("19", "42")  # pitch, roll at 0.45 kg m^2
 # the 40 000 rpm plane: cells outside, maximum inside [W], at the 1-DOF best cell [W]
-ROLL_INERTIA_PLANE = {0.45: (659, "3.124", "2.905", "39"), 0.62: (460, "3.678", "3.529", None),
-                      0.79: (318, "3.891", "3.685", None), 1.24: (220, "4.202", "3.978", None)}
+ROLL_INERTIA_PLANE = {0.45: (659, "3.124", "2.902", "39"), 0.62: (460, "3.681", "3.532", None),
+                      0.79: (318, "3.891", "3.688", None), 1.24: (220, "4.205", "3.981", None)}
 ROLL_INERTIA_SUBSTEPS = {0.45: 28}  # where the edge asks for more than ROLL_GRID_SUBSTEPS
 ROLL_INERTIA_MAX_CHANGE_PERCENT = ("-40", "-30", "-26", "-20")
 # "at the headline case 1.786 W -> 1.777 / 1.767 / 1.750 W at zeta = 2 / 5 / 10 %" ...
@@ -1042,10 +1042,10 @@ def test_theory_small_waves_tuner(table):
 
 
 # "On the 40 000 rpm plane ... the literal reading has none outside (pitch <= 5.8°), the
-#  published one 774 of 1 000 (764 by pitch, 32 by the precession) ... best cell inside the
+#  published one 773 of 1 000 (763 by pitch, 32 by the precession) ... best cell inside the
 #  model is 20.8 W at (5.21, 0.886), and 29 of the cells inside still beat the absorption
 #  limit (30 of all 1 000)"
-PLANE_OUTSIDE = {"literal": (0, 0, 0), "published": (774, 764, 32)}
+PLANE_OUTSIDE = {"literal": (0, 0, 0), "published": (773, 763, 32)}
 PLANE_LITERAL_MAX_PITCH_DEG = "5.8"
 PLANE_PUBLISHED_BEST = ("20.8", {"wave.omega": "5.21", "pto.damping": "0.886"})
 PLANE_PUBLISHED_ABOVE_LIMIT = (29, 30)  # inside the model, all
