@@ -876,7 +876,7 @@ ROLL_INERTIA_HEADLINE_W = ("1.033", "1.779", "1.650", "1.446")
 ROLL_INERTIA_HEADLINE_CHANGE_PERCENT = (None, "37", "27", "11")
 ROLL_INERTIA_HEADLINE_OUTSIDE_DEG = ("19", "42")  # pitch, roll at 0.45 kg m^2
 # the 40 000 rpm plane: cells outside, maximum inside [W], at the 1-DOF best cell [W]
-ROLL_INERTIA_PLANE = {0.45: (659, "3.124", "2.902", "39"), 0.62: (460, "3.681", "3.532", None),
+ROLL_INERTIA_PLANE = {0.45: (659, "3.125", "2.902", "39"), 0.62: (460, "3.681", "3.532", None),
                       0.79: (318, "3.891", "3.688", None), 1.24: (220, "4.205", "3.981", None)}
 ROLL_INERTIA_SUBSTEPS = {0.45: 28}  # where the edge asks for more than ROLL_GRID_SUBSTEPS
 ROLL_INERTIA_MAX_CHANGE_PERCENT = ("-40", "-30", "-26", "-20")
