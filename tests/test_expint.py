@@ -138,7 +138,7 @@ def _explicit_rk4(mp, h: float, n: int):
     what exprk4 would be without its exact treatment of the damping term."""
 
     def step(y, i):
-        t = i * h
+        t = jnp.asarray(i, dtype=float) * h
         k1 = vector_field(t, y, mp)
         k2 = vector_field(t + h / 2, y + h / 2 * k1, mp)
         k3 = vector_field(t + h / 2, y + h / 2 * k2, mp)

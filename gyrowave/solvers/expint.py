@@ -184,7 +184,12 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     n_state), observed. ``y_init``: the state at t = 0 (default
     :func:`gyrowave.physics.model.initial_state`, at rest).
     """
-    h = dt / substeps
+    # Strict dtype promotion: the casts standard promotion would insert, written once
+    # (substeps and window_start may be per-lane int32; the output index i is int64).
+    substeps_i = substeps if isinstance(substeps, int) else jnp.asarray(substeps, int)
+    substeps_f = float(substeps) if isinstance(substeps, int) else jnp.asarray(substeps, float)
+    window_start = jnp.asarray(window_start, int)
+    h = dt / substeps_f
     n_state = n_states(mp)  # static: 9, or 11 with free roll
     lam = damping_rate(mp)
 
@@ -201,12 +206,13 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
 
     def advance(carry, i):  # from output time i to i + 1; one loop, so one compiled step
         y, y_start, acc, snaps = carry
-        y = jax.lax.fori_loop(0, substeps, lambda k, y: step(y, (i * substeps + k) * h), y)
-        snaps = tuple(tuple(jnp.where(i + 1 == j, a, b) for a, b in zip(y, snap))
+        y = jax.lax.fori_loop(0, substeps, lambda k, y: step(
+            y, jnp.asarray(i * substeps_i + jnp.asarray(k, int), float) * h), y)
+        snaps = tuple(tuple(jnp.where(i + 1 == jnp.asarray(j, int), a, b) for a, b in zip(y, snap))
                       for j, snap in zip(mark_step, snaps))
         sample = observed(jnp.stack(y), mp)
         inside = i + 1 >= window_start
-        t_out = (i + 1) * dt
+        t_out = jnp.asarray(i + 1, float) * dt
         acc = {**{k: jnp.where(inside, combine(acc[k], quantity(sample, mp)), acc[k])
                   for k, (quantity, combine) in WINDOW_EXTREMA.items()},
                **{k: jnp.where(inside, acc[k] + quantity(t_out, sample, mp), acc[k])
@@ -226,11 +232,11 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     if marks:  # the exact state at each mark: the rest of the way from its output step
         at = []
         for t, j, snap in zip(marks, mark_step, snaps):
-            t_j = j * dt
-            hk = (t - t_j) / substeps
+            t_j = jnp.asarray(j, float) * dt
+            hk = (t - t_j) / substeps_f
             part = _stepper(rhs, lam, n_state, hk)
             snap = jax.lax.fori_loop(0, substeps, lambda k, y, t_j=t_j, hk=hk, part=part:
-                                     part(y, t_j + k * hk), snap)
+                                     part(y, t_j + jnp.asarray(k, float) * hk), snap)
             at.append(observed(jnp.stack(snap), mp))
         window["marks"] = jnp.stack(at)
     return window, (jnp.concatenate([s0[None], ys]) if keep_series else None)

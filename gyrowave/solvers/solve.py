@@ -219,7 +219,7 @@ def summarize_window(ys, ts, mp: ModelParams, first=0) -> dict:
     the end states, the :data:`WINDOW_EXTREMA` and the :data:`WINDOW_SUMS`. The
     exponential integrator accumulates the same quantities while it runs
     (:func:`gyrowave.solvers.expint.integrate`)."""
-    inside = jnp.arange(ys.shape[0]) >= first
+    inside = jnp.arange(ys.shape[0]) >= jnp.asarray(first, int)
     extrema = {}
     for k, (quantity, combine) in WINDOW_EXTREMA.items():
         ident = jnp.inf if combine is jnp.minimum else -jnp.inf
@@ -377,7 +377,7 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
         window = summarize_window(ys[i0 - first:], jnp.asarray(s.ts[i0:]), mp, i_w - i0)
         window.update(y_first=window["y_start"], y_start=marks[0], y_mid=marks[1])
         finite = jnp.all(jnp.isfinite(ys))
-    window.update(t_w=t_w, t_m=t_m, periods=periods, t_first=i_w * s.dt)
+    window.update(t_w=t_w, t_m=t_m, periods=periods, t_first=jnp.asarray(i_w, float) * s.dt)
     stats = statistics(window, mp, s)
     finite = finite & jnp.all(
         jnp.stack([jnp.isfinite(v) for k, v in stats.items() if k not in MAY_BE_NONFINITE]))
