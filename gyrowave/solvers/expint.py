@@ -233,7 +233,9 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
         at = []
         for t, j, snap in zip(marks, mark_step, snaps):
             t_j = jnp.asarray(j, float) * dt
-            hk = (t - t_j) / substeps_f
+            # cast here, not substeps_f: XLA compiled the shared cast to other last bits
+            hk = (t - t_j) / (substeps if isinstance(substeps, int)
+                              else jnp.asarray(substeps, float))
             part = _stepper(rhs, lam, n_state, hk)
             snap = jax.lax.fori_loop(0, substeps, lambda k, y, t_j=t_j, hk=hk, part=part:
                                      part(y, t_j + jnp.asarray(k, float) * hk), snap)
