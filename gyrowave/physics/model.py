@@ -345,14 +345,18 @@ def linear_steady_amplitudes(p: ModelParams):
 
     solved by Cramer's rule (a 2x2 complex system; J = 0 for the literal first-order
     form). Traceable; NaN where the system is singular."""
+
+    def cx(x):  # strict promotion: the float -> complex cast standard promotion inserts
+        return jnp.asarray(x, complex)
+
     w = p.omega
     c = pto_spring(p, jnp)
-    a11 = p.restoring - w**2 * p.inertia + 1j * w * p.damping
-    a12 = -1j * w * p.momentum
-    a21 = -1j * w * p.coupling_sign * p.momentum
-    a22 = c - w**2 * p.gimbal_inertia + 1j * w * p.pto_damping
+    a11 = cx(p.restoring - w**2 * p.inertia) + 1j * cx(w) * cx(p.damping)
+    a12 = -1j * cx(w) * cx(p.momentum)
+    a21 = -1j * cx(w) * cx(p.coupling_sign) * cx(p.momentum)
+    a22 = cx(c - w**2 * p.gimbal_inertia) + 1j * cx(w) * cx(p.pto_damping)
     det = a11 * a22 - a12 * a21
-    f = p.excitation * jnp.exp(1j * p.phase)
+    f = cx(p.excitation) * jnp.exp(1j * cx(p.phase))
     det = jnp.where(det == 0, jnp.nan, det)
     return f * a22 / det, -a21 * f / det
 
