@@ -16,6 +16,8 @@ os.environ.setdefault("GYROWAVE_CACHE_DIR", "off")
 os.environ.setdefault("EQX_ON_ERROR", "nan")
 
 jax.config.update("jax_enable_x64", True)
+# Strict dtype promotion (diffrax's, optimistix's habit): mixed dtypes need an explicit cast.
+jax.config.update("jax_numpy_dtype_promotion", "strict")
 
 
 @pytest.fixture(scope="session")
