@@ -157,6 +157,13 @@ class SimulationConfig:
                       "simulation.ramp) or 'steady' (the linear steady state of pitch and "
                       "precession at the cell's omega, the forcing at full amplitude from "
                       "t = 0: simulation.ramp is not applied)", choices=("rest", "steady"))
+    radiation: str = key("constant", "", "pitch radiation model: 'constant' (the added "
+                          "mass A55 [kg m^2] and damping B55 [N m s] of the table at the "
+                          "wave frequency: regular waves only) or 'state-space' (the Cummins "
+                          "equation: I55 + A_inf [kg m^2] and the fluid's memory, a "
+                          "state-space fit of the table's A55 and B55 with R^2 >= 0.99, its "
+                          "states appended to the state; roll keeps constant coefficients; "
+                          "docs/theory.md section 12)", choices=("constant", "state-space"))
 
 
 @dataclass(frozen=True)

@@ -39,9 +39,16 @@ import dataclasses
 import numpy as np
 
 from .config import Config, ConfigError, stated_value
-from .hydro.table import HydroTable, load_table
+from .hydro.table import HydroTable, for_radiation, load_table
 from .physics import derived as quantities
-from .physics.model import COUPLING_SIGN, TRANSVERSE_SIGN, ModelParams, SystemParams, resolve
+from .physics.model import (
+    COUPLING_SIGN,
+    TRANSVERSE_SIGN,
+    ModelParams,
+    SystemParams,
+    resolve,
+    steady_radiation,
+)
 from .solvers import resolution
 from .solvers.solve import SolverSettings
 
@@ -81,7 +88,7 @@ def system_params(cfg) -> SystemParams:
                       restoring_law=cfg.pto.restoring_law,
                       first_order=bool(coupling == "literal" and
                                        values["pto_inertia"] == values["transverse_inertia"]),
-                      roll=bool(cfg.auv.roll))
+                      roll=bool(cfg.auv.roll), radiation=cfg.simulation.radiation)
     check_structure(sp)
     return sp
 
@@ -168,10 +175,13 @@ def step_frequencies(cells: SystemParams, table: HydroTable | None,
     """What the step policy (:func:`gyrowave.solvers.resolution.check_step`) needs of
     ``cells``, broadcast to their shape: ``wave``, ``coupled`` [rad/s], the
     ``first_order_rate`` [1/s] of a first-order structure, ``roll`` and ``roll_coupled``
-    [rad/s] with free roll."""
+    [rad/s] with free roll, ``radiation`` [rad/s] with radiation with memory (the largest
+    pole modulus of the memory states, :func:`memory_frequency`)."""
     mp = resolved(cells, table) if mp is None else mp
     d = derived(cells, table, mp)
     out = {"wave": d["wave"], "coupled": d["coupled"]}
+    if mp.radiation_order:
+        out["radiation"] = memory_frequency(mp)
     with np.errstate(divide="ignore", invalid="ignore"):
         if cells.first_order:  # no precession oscillation: the explicit rate sets the step
             out["first_order_rate"] = quantities.first_order_rate(mp, np)
@@ -179,6 +189,13 @@ def step_frequencies(cells: SystemParams, table: HydroTable | None,
             out.update(quantities.roll_frequencies(mp, np))
     shape = _shape(cells)
     return {k: np.broadcast_to(np.asarray(v, dtype=float), shape) for k, v in out.items()}
+
+
+def memory_frequency(mp: ModelParams) -> float:
+    """The largest pole modulus |p| [rad/s] of the memory states' matrix A
+    (``mp.radiation_order`` > 0): what the exprk4 step must resolve of them (8.35 rad/s for
+    the shipped table's order-4 fit; omega h = 0.14 at h = 1/60 s)."""
+    return float(np.max(np.abs(np.linalg.eigvals(np.asarray(mp.radiation_a, dtype=float)))))
 
 
 def describe_cell(cells: SystemParams, index: int, keys: tuple[str, ...] = ()) -> str:
@@ -263,7 +280,8 @@ def check_steady_start(cells: SystemParams, mp: ModelParams) -> None:
     shape = _shape(cells)
     w = np.broadcast_to(mp.omega, shape)
     c = quantities.pto_spring(mp, np)
-    a11 = mp.restoring - w**2 * mp.inertia + 1j * w * mp.damping
+    inertia, damping = steady_radiation(mp, np)  # the fit's at omega, with memory
+    a11 = mp.restoring - w**2 * inertia + 1j * w * damping
     a22 = c - w**2 * mp.gimbal_inertia + 1j * w * mp.pto_damping
     det = a11 * a22 + mp.coupling_sign * w**2 * mp.momentum ** 2
     scale = np.abs(a11 * a22) + w**2 * mp.momentum ** 2
@@ -335,8 +353,10 @@ def check_wave(cfg: Config, table: HydroTable, axes: dict | None = None) -> None
 
 def prepare(cfg: Config, table: HydroTable | None = None) -> Prepared:
     """The one-cell plan of ``cfg`` (``gyrowave simulate``): load ``hydro.source`` unless
-    ``table`` is given, and apply every check of this module (raises ConfigError)."""
-    table = load_table(cfg) if table is None else table
+    ``table`` is given (then given the radiation model ``cfg`` asks for,
+    :func:`gyrowave.hydro.table.for_radiation`), and apply every check of this module
+    (raises ConfigError)."""
+    table = load_table(cfg) if table is None else for_radiation(table, cfg)
     check_wave(cfg, table)
     params = system_params(cfg)
     settings, note = choose_step(params, table, solver_settings(cfg), cfg)

@@ -41,6 +41,8 @@ spline of B55 itself 0.17 %; of log B55, PCHIP 0.065 %, the spline 0.018 %.
 from __future__ import annotations
 
 import csv
+import dataclasses
+import hashlib
 import json
 from importlib import resources
 from pathlib import Path
@@ -116,6 +118,31 @@ GEOMETRY_KEYS = {"length": "auv.length", "diameter": "auv.diameter",
                  "lcg_from_bow": "auv.lcg_from_bow"}
 
 
+class RadiationMemory(eqx.Module):
+    """The fluid's memory in pitch: the state-space realisation of the table's radiation
+    kernel (:class:`gyrowave.hydro.radiation.RadiationFit`, balanced), as the solve
+    integrates it. Memory states ``x`` (n,): ``x' = a x + b phi'``, radiation moment
+    ``c . x`` [N m]; ``K(jw) = c (jw I - a)^-1 b`` [N m s]. The order n is the shape of
+    ``a`` (static under jit).
+
+    Attributes
+    ----------
+    a : (n, n) [1/s];  b : (n,) [units of x per rad/s of pitch rate];
+    c : (n,) [N m per unit of x];  a_inf : A_inf [kg m^2], the infinite-frequency pitch
+    added mass the fit used (:func:`radiation_a_inf`)
+    """
+
+    a: jnp.ndarray
+    b: jnp.ndarray
+    c: jnp.ndarray
+    a_inf: jnp.ndarray
+
+    @property
+    def order(self) -> int:
+        """The number of memory states n."""
+        return int(np.shape(self.a)[0])
+
+
 class HydroTable(eqx.Module):
     """Pitch hydrodynamic coefficients over frequency (a pytree of 1-D float64 arrays)."""
 
@@ -126,6 +153,9 @@ class HydroTable(eqx.Module):
     excitation_phase: jnp.ndarray
     roll_added_mass: jnp.ndarray | None = None        # A44(omega) [kg m^2] about the CoG
     roll_radiation_damping: jnp.ndarray | None = None # B44(omega) [N m s]
+    # the pitch radiation's state-space model (simulation.radiation = 'state-space'), fitted
+    # to this table's A55 and B55 by with_radiation_memory; None for the constant model
+    memory: RadiationMemory | None = None
     source: str = eqx.field(static=True, default="arrays")
 
     @property
@@ -187,6 +217,16 @@ class HydroTable(eqx.Module):
                               "auv.roll = true needs")
         return (self.interp("roll_added_mass", omega, xp),
                 self.interp("roll_radiation_damping", omega, xp))
+
+    def radiation_memory(self) -> RadiationMemory:
+        """The table's state-space radiation model (:func:`with_radiation_memory`); raises
+        :class:`ConfigError` if it carries none."""
+        if self.memory is None:
+            raise ConfigError(f"simulation.radiation = 'state-space': the hydrodynamic table "
+                              f"({self.source}) carries no radiation state-space model; load "
+                              "it with gyrowave.hydro.table.load_table, or give it one with "
+                              "gyrowave.hydro.table.with_radiation_memory")
+        return self.memory
 
     def check_omega(self, omega: float, key: str = "wave.omega") -> None:
         """Raise :class:`ConfigError` if ``omega`` is outside the table."""
@@ -385,7 +425,13 @@ def _check_geometry(cfg, provenance: dict, source: str) -> None:
 def load_table(cfg) -> HydroTable:
     """The table named by ``hydro.source``, checked against the hull in ``cfg`` (a
     :class:`gyrowave.config.Config`, read by attribute: this module imports no config
-    class, only its error)."""
+    class, only its error), with its radiation state-space model when
+    ``simulation.radiation = 'state-space'`` (:func:`for_radiation`)."""
+    return for_radiation(_load_source(cfg), cfg)
+
+
+def _load_source(cfg) -> HydroTable:
+    # the table of hydro.source, checked against the hull of cfg
     src = cfg.hydro.source
     if src == "default":
         table = default_table()
@@ -403,3 +449,79 @@ def load_table(cfg) -> HydroTable:
         return table
     raise ConfigError(f"hydro.source = {src!r}: unknown file type; accepted: 'default', "
                       ".csv or .nc")
+
+
+# --- radiation with memory (simulation.radiation = 'state-space'; docs/theory.md section 12)
+
+def radiation_a_inf(table: HydroTable) -> float:
+    """The infinite-frequency pitch added mass A_inf [kg m^2] of ``table``: the one place
+    the state-space radiation model takes it from. A table that carries its own (an
+    ``a_inf`` attribute) gives it; the shipped table ('default') without one takes
+    :func:`gyrowave.hydro.radiation.default_a_inf` (Capytaine's omega = inf problem on the
+    table's coarsest mesh); any other table without one is refused (ConfigError naming
+    what is missing)."""
+    own = getattr(table, "a_inf", None)
+    if own is not None:
+        return float(np.asarray(own))
+    if table.source == "default":
+        from .radiation import default_a_inf
+
+        return float(default_a_inf()["a_inf_kg_m2"])
+    raise ConfigError(
+        f"simulation.radiation = 'state-space' needs the infinite-frequency pitch added mass "
+        f"A_inf [kg m^2] of the hull, which the hydrodynamic table ({table.source}) does not "
+        "carry; accepted: simulation.radiation = 'constant', the shipped table "
+        "(hydro.source = 'default'), or a table that carries A_inf")
+
+
+_FITS: dict = {}  # radiation_fit's cache (RadiationFit), by table content
+
+
+def radiation_fit(table: HydroTable):
+    """The state-space fit (:func:`gyrowave.hydro.radiation.fit_radiation`, its defaults:
+    R^2 >= 0.99 on A55 and B55, stable, passive) of ``table``'s pitch A55 and B55 with
+    :func:`radiation_a_inf`, computed once per table content (cached by the SHA-256 of the
+    frequencies, both columns and A_inf). A poor fit is a ConfigError that names
+    ``simulation.radiation`` and carries the fit's own account (every order's R^2)."""
+    from . import radiation  # scipy: imported when a state-space model is asked for
+
+    a_inf = radiation_a_inf(table)
+    cols = [np.asarray(getattr(table, c), dtype=np.float64)
+            for c in ("omega", "added_mass", "radiation_damping")]
+    h = hashlib.sha256(np.float64(a_inf).tobytes())
+    for c in cols:
+        h.update(np.ascontiguousarray(c).tobytes())
+    key = h.hexdigest()
+    if key not in _FITS:
+        try:
+            _FITS[key] = radiation.fit_radiation(*cols, a_inf)
+        except radiation.RadiationFitError as exc:
+            raise ConfigError(f"simulation.radiation = 'state-space': the hydrodynamic table "
+                              f"({table.source}) admits no acceptable radiation fit; "
+                              f"accepted: simulation.radiation = 'constant', or a table "
+                              f"whose A55 and B55 the fit follows. {exc}") from None
+    return _FITS[key]
+
+
+def with_radiation_memory(table: HydroTable) -> HydroTable:
+    """``table`` carrying its :class:`RadiationMemory` (from :func:`radiation_fit`;
+    unchanged if it carries one)."""
+    if table.memory is not None:
+        return table
+    fit = radiation_fit(table)
+    memory = RadiationMemory(a=np.asarray(fit.A, dtype=np.float64),
+                             b=np.asarray(fit.B, dtype=np.float64)[:, 0],
+                             c=np.asarray(fit.C, dtype=np.float64)[0],
+                             a_inf=np.asarray(fit.a_inf, dtype=np.float64))
+    return dataclasses.replace(table, memory=memory)
+
+
+def for_radiation(table: HydroTable, cfg) -> HydroTable:
+    """``table`` as ``cfg``'s ``simulation.radiation`` needs it (read by attribute; absent:
+    'constant'): with its state-space model (:func:`with_radiation_memory`) for
+    'state-space', without one for 'constant' (so the constant model's compiled programs
+    are the same whatever table object they get)."""
+    mode = getattr(getattr(cfg, "simulation", None), "radiation", "constant")
+    if mode == "state-space":
+        return with_radiation_memory(table)
+    return table if table.memory is None else dataclasses.replace(table, memory=None)

@@ -1,17 +1,20 @@
 """The coupled pitch-precession model: parameters, vector field, energy.
 
-State ``y = (phi, phi_dot, beta, beta_dot, W, D, E_pto, Q, G[, theta, theta_dot])``:
+State ``y = (phi, phi_dot, beta, beta_dot, W, D, E_pto, Q, G[, theta, theta_dot][, x])``:
 
     phi [rad], phi_dot [rad/s]     hull pitch and pitch rate
     beta [rad], beta_dot [rad/s]   gimbal precession angle (pi/2 at rest) and rate
     W [J]      wave work on the hull,            integral of M(t) phi_dot
-    D [J]      radiated energy,                  integral of B55 phi_dot^2 (+ B44 theta_dot^2;
-               with a roll damping ratio zeta > 0 B44 includes the viscous roll damping)
+    D [J]      radiated energy,                  integral of F_rad phi_dot (+ B44 theta_dot^2;
+               with a roll damping ratio zeta > 0 B44 includes the viscous roll damping),
+               F_rad = B55 phi_dot (constant radiation) or c . x (radiation with memory)
     E_pto [J]  energy absorbed by the PTO,       integral of P = B_g beta_dot^2
     Q [W^2 s]  integral of P^2 (for the rms power)
     G [J]      net work of the coupling terms,   integral of (1 + s) h sin(beta) phi_dot beta_dot
                (zero for the conservative and literal couplings; what the published one creates)
     theta [rad], theta_dot [rad/s] hull roll and roll rate (only with ``roll``)
+    x          the n memory states of radiation with memory (``radiation_order`` n > 0,
+               ``simulation.radiation = 'state-space'``), the last n slots
 
 The energy identity dE = W - D - E_pto + G holds exactly for every reading, so its
 residual measures the integration error (docs/theory.md section 4).
@@ -21,11 +24,16 @@ statistics are as accurate as the trajectory (no sampling error).
 
 Equations (docs/theory.md), with M = I55 + A55, h = I_yy psi_dot:
 
-    M phi_ddot + B55 phi_dot + C55 phi = r(t) F5 cos(omega t + Phi5) + h beta_dot sin(beta)
+    M phi_ddot + F_rad + C55 phi = r(t) F5 cos(omega t + Phi5) + h beta_dot sin(beta)
     J beta_ddot + B_g beta_dot + C_g(beta) = s h phi_dot sin(beta) [+ h theta_dot cos(beta)]
     R theta_ddot + B44 theta_dot + C44 theta = - h beta_dot cos(beta)       (roll only)
 
-with r(t) = min(t / ramp, 1) the linear ramp, R = I44 + A44, and the readings of eq. 9
+    x' = A x + b phi_dot                                                    (memory only)
+
+with r(t) = min(t / ramp, 1) the linear ramp, R = I44 + A44, F_rad = B55 phi_dot and
+M = I55 + A55(omega) for constant radiation, F_rad = c . x and M = I55 + A_inf with memory
+(the Cummins equation, its convolution replaced by the state-space fit (A, b, c) of the
+table; roll keeps its constant A44, B44 either way), and the readings of eq. 9
 (docs/theory.md section 3):
 
     conservative  s = -1, J = I_zz + I_g   (derived; the default)
@@ -93,6 +101,9 @@ class SystemParams(eqx.Module):
     restoring_law : 'sine' | 'linear' | 'none' (static: it is structure, not a value)
     first_order : the literal reading with J = 0 (static): first-order precession
     roll : free roll (static): the state has 11 components instead of 9
+    radiation : 'constant' (A55, B55 at omega) | 'state-space' (the Cummins equation: I55 +
+    A_inf and the memory states of the table's :class:`~gyrowave.hydro.table.RadiationMemory`,
+    appended to the state); static
     """
 
     pitch_inertia: jax.Array = _leaf()
@@ -114,6 +125,8 @@ class SystemParams(eqx.Module):
     restoring_law: str = eqx.field(static=True, default="sine")
     first_order: bool = eqx.field(static=True, default=False)
     roll: bool = eqx.field(static=True, default=False)
+    # 'constant' | 'state-space' (static): the pitch radiation model (simulation.radiation)
+    radiation: str = eqx.field(static=True, default="constant")
 
 
 class ModelParams(eqx.Module):
@@ -141,10 +154,24 @@ class ModelParams(eqx.Module):
     restoring_law: str = eqx.field(static=True, default="sine")
     first_order: bool = eqx.field(static=True, default=False)  # literal, J = 0
     roll: bool = eqx.field(static=True, default=False)  # free roll: 11 state components
+    # Radiation with memory (simulation.radiation = 'state-space'; docs/theory.md section
+    # 12): the memory states x (radiation_order of them, after roll's) obey
+    # x' = radiation_a x + radiation_b phi_dot, and the pitch radiation moment is
+    # radiation_c . x [N m]; inertia is then I55 + A_inf and damping (B55(omega), the
+    # table's) serves the absorption limit only. radiation_order 0: the constant model.
+    radiation_a: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n, n) [1/s]
+    radiation_b: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n,)
+    radiation_c: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n,)
+    radiation_order: int = eqx.field(static=True, default=0)  # n
 
 
 def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
     """Interpolate the hydrodynamic table at ``p.omega`` and form the model coefficients.
+
+    With ``p.radiation = 'state-space'`` the inertia is I55 + A_inf and the memory states'
+    realisation comes from ``table.memory`` (:class:`~gyrowave.hydro.table.RadiationMemory`;
+    a ConfigError if it carries none); damping stays the table's B55(omega), for the
+    absorption limit.
 
     ``xp``: jax.numpy (traceable: vmap/jit; an omega outside the table yields NaN
     coefficients) or numpy (the configuration edge's checks: the same numbers, nothing
@@ -156,6 +183,14 @@ def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
         a55 = b55 = amp = phase = xp.zeros_like(p.omega)
     else:
         a55, b55, amp, phase = table.at(p.omega, xp)
+    memory = {}
+    if p.radiation == "state-space" and table is not None:
+        mem = table.radiation_memory()  # raises ConfigError if the table carries none
+        a55 = mem.a_inf  # the inertia's added mass: A_inf; the rest is the memory's
+        memory = dict(radiation_a=mem.a, radiation_b=mem.b, radiation_c=mem.c,
+                      radiation_order=mem.order)
+    elif p.radiation not in ("constant", "state-space"):
+        raise ValueError(f"radiation {p.radiation!r}; accepted: 'constant', 'state-space'")
     roll = {}
     if p.roll:  # static: the 1-DOF path never interpolates the roll columns
         if table is None:
@@ -182,6 +217,7 @@ def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
         restoring_coefficient=p.restoring_coefficient,
         coupling_sign=p.coupling_sign,
         **roll,
+        **memory,
         restoring_law=p.restoring_law,
         first_order=p.first_order,
         roll=p.roll,
@@ -271,10 +307,18 @@ def vector_field(t, y, p: ModelParams):
         beta_ddot = (_precession_drive(y, p, sb) - p.pto_damping * beta_dot
                      - restoring_torque(beta, p.restoring_coefficient, p.restoring_law)
                      ) / p.gimbal_inertia
-    phi_ddot = (m - p.damping * phi_dot - p.restoring * phi + gyro * beta_dot) / p.inertia
+    memory = []
+    if p.radiation_order:  # static: the constant model's arithmetic is untouched below
+        x = y[memory_slots(p)]
+        force = p.radiation_c @ x  # the radiation moment [N m]
+        phi_ddot = (m - force - p.restoring * phi + gyro * beta_dot) / p.inertia
+        radiated = force * phi_dot
+        memory = [p.radiation_a @ x + p.radiation_b * phi_dot]
+    else:
+        phi_ddot = (m - p.damping * phi_dot - p.restoring * phi + gyro * beta_dot) / p.inertia
+        radiated = p.damping * phi_dot**2
     power = pto_power(p.pto_damping, beta_dot)
     coupling_work = (1.0 + p.coupling_sign) * gyro * phi_dot * beta_dot
-    radiated = p.damping * phi_dot**2
     roll = []
     if p.roll:
         theta, theta_dot = y[ROLL], y[ROLL_RATE]
@@ -283,8 +327,9 @@ def vector_field(t, y, p: ModelParams):
                       ) / p.roll_inertia
         radiated = radiated + p.roll_damping * theta_dot**2
         roll = [theta_dot, theta_ddot]
-    return jnp.stack([phi_dot, phi_ddot, beta_dot, beta_ddot, m * phi_dot, radiated, power,
-                      power**2, coupling_work, *roll])
+    f = jnp.stack([phi_dot, phi_ddot, beta_dot, beta_ddot, m * phi_dot, radiated, power,
+                   power**2, coupling_work, *roll])
+    return jnp.concatenate([f, *memory]) if memory else f
 
 
 def roll_moment(y, p: ModelParams):
@@ -321,8 +366,42 @@ def damping_rate(p: ModelParams):
 
 def n_states(p: SystemParams | ModelParams | None = None) -> int:
     """The number of state components of ``p``'s model: :data:`N_STATE` (9), or 11 with
-    free roll (``p.roll``, static); 9 for None."""
-    return N_STATE + (2 if p is not None and p.roll else 0)
+    free roll (``p.roll``, static), plus the memory states of a :class:`ModelParams` with
+    radiation with memory (``p.radiation_order``, static; a :class:`SystemParams` does
+    not know their number, the table's fit does: not counted); 9 for None."""
+    n = N_STATE + (2 if p is not None and p.roll else 0)
+    return n + (p.radiation_order if isinstance(p, ModelParams) else 0)
+
+
+def memory_slots(p: ModelParams) -> slice:
+    """Where the memory states sit in the state: the last ``p.radiation_order`` slots,
+    after roll's (an empty slice for the constant model)."""
+    start = N_STATE + (2 if p.roll else 0)
+    return slice(start, start + p.radiation_order)
+
+
+def radiation_transfer(p: ModelParams, omega, xp=jnp):
+    """The memory's transfer function K(j omega) = c (j omega I - A)^-1 b [N m s] (complex)
+    at ``omega`` [rad/s] (any shape; xp numpy or jax.numpy): B_fit(omega) + j omega
+    (A_fit(omega) - A_inf). Needs ``p.radiation_order`` > 0."""
+    n = p.radiation_order
+    w = xp.asarray(omega, dtype=complex)[..., None, None]
+    mat = 1j * w * xp.eye(n, dtype=complex) - xp.asarray(p.radiation_a, dtype=complex)
+    rhs = xp.broadcast_to(xp.asarray(p.radiation_b, dtype=complex)[:, None],
+                          mat.shape[:-1] + (1,))
+    x = xp.linalg.solve(mat, rhs)[..., 0]
+    return xp.sum(xp.asarray(p.radiation_c, dtype=complex) * x, axis=-1)
+
+
+def steady_radiation(p: ModelParams, xp=jnp):
+    """(M [kg m^2], B [N m s]): the pitch inertia and radiation damping the linear steady
+    state at ``p.omega`` sees: (I55 + A55, B55) of the table for the constant model, and
+    (I55 + A_fit(omega), B_fit(omega)) of the fit for the state-space one (the memory's
+    K(j omega) = B_fit + j omega (A_fit - A_inf), :func:`radiation_transfer`)."""
+    if not p.radiation_order:
+        return p.inertia, p.damping
+    k = radiation_transfer(p, p.omega, xp)
+    return p.inertia + xp.imag(k) / p.omega, xp.real(k)
 
 
 def initial_state(p: ModelParams | None = None, dtype=None):
@@ -344,14 +423,19 @@ def linear_steady_amplitudes(p: ModelParams):
         - s i omega h Phi + (c - omega^2 J + i omega B_g) X = 0
 
     solved by Cramer's rule (a 2x2 complex system; J = 0 for the literal first-order
-    form). Traceable; NaN where the system is singular."""
+    form). Traceable; NaN where the system is singular. With radiation with memory, M and
+    B55 are those of :func:`steady_radiation` (the fit's, at omega)."""
 
     def cx(x):  # strict promotion: the float -> complex cast standard promotion inserts
         return jnp.asarray(x, complex)
 
     w = p.omega
     c = pto_spring(p, jnp)
-    a11 = cx(p.restoring - w**2 * p.inertia) + 1j * cx(w) * cx(p.damping)
+    if p.radiation_order:  # the memory's K(j omega): - omega^2 (A_fit - A_inf) + i omega B_fit
+        a11 = (cx(p.restoring - w**2 * p.inertia)
+               + 1j * cx(w) * radiation_transfer(p, w, jnp))
+    else:
+        a11 = cx(p.restoring - w**2 * p.inertia) + 1j * cx(w) * cx(p.damping)
     a12 = -1j * cx(w) * cx(p.momentum)
     a21 = -1j * cx(w) * cx(p.coupling_sign) * cx(p.momentum)
     a22 = cx(c - w**2 * p.gimbal_inertia) + 1j * cx(w) * cx(p.pto_damping)
@@ -366,13 +450,21 @@ def steady_start_state(p: ModelParams, dtype=None):
     quadratures zero (the steady start): phi = Re Phi, phi_dot =
     -omega Im Phi, beta = pi/2 + Re X, beta_dot = -omega Im X (held 0 in the first-order
     form, whose slot 3 is not integrated), theta = theta_dot = 0 with free roll (its
-    forcing, h beta_dot cos beta, is second order in the angles)."""
+    forcing, h beta_dot cos beta, is second order in the angles), and the memory states
+    at their steady amplitudes X = (i omega I - A)^-1 b i omega Phi (x = Re X) with
+    radiation with memory."""
     phi, x = linear_steady_amplitudes(p)
     y = initial_state(p, dtype)
     y = y.at[0].set(jnp.real(phi)).at[1].set(-p.omega * jnp.imag(phi))
     y = y.at[2].add(jnp.real(x))
     if not p.first_order:
         y = y.at[BETA_DOT].set(-p.omega * jnp.imag(x))
+    if p.radiation_order:
+        n = p.radiation_order
+        w = jnp.asarray(p.omega, complex)
+        mat = 1j * w * jnp.eye(n, dtype=complex) - jnp.asarray(p.radiation_a, complex)
+        mem = jnp.linalg.solve(mat, jnp.asarray(p.radiation_b, complex) * (1j * w * phi))
+        y = y.at[memory_slots(p)].set(jnp.real(mem).astype(y.dtype))
     return y
 
 

@@ -86,8 +86,11 @@ def check_resolution(frequencies: dict, dt: float, substeps: int, coupling: str,
     """Refuse an exprk4 step outside the validated range (raises ConfigError).
 
     ``frequencies``: the ``wave`` and ``coupled`` arrays [rad/s] (the wave frequency and
-    :func:`gyrowave.physics.derived.coupled_frequency`). The fixed step h = dt / substeps
-    [s] must keep omega h <= MAX_PHASE_PER_STEP for both, and for ``coupling =
+    :func:`gyrowave.physics.derived.coupled_frequency`), and with radiation with memory
+    ``radiation``, the largest pole modulus of the memory states (:func:`gyrowave.edge.
+    memory_frequency`). The fixed step h = dt / substeps [s] must keep omega h <=
+    MAX_PHASE_PER_STEP for each (for the memory's poles well inside RK4's stability
+    region, |h p| <= 2.8), and for ``coupling =
     'published'`` h <= MAX_STEP_PUBLISHED. ``coupling`` has no default: a caller that
     forgot it would silently skip the published cap. ``describe``, when given, names the
     cell at a flat index (of the frequencies' shape) in the message: the worst one.
@@ -103,7 +106,8 @@ def check_resolution(frequencies: dict, dt: float, substeps: int, coupling: str,
             f"{MAX_STEP_PUBLISHED:.3g} s; set simulation.substeps >= "
             f"{math.ceil(dt / MAX_STEP_PUBLISHED - 1e-9)} (0 chooses it), or "
             f"simulation.solver = 'tsit5' (adaptive)")
-    worst = {k: np.asarray(frequencies[k], dtype=float) for k in ("wave", "coupled")}
+    worst = {k: np.asarray(frequencies[k], dtype=float)
+             for k in ("wave", "coupled", "radiation") if k in frequencies}
     name, freq = max(((k, float(np.max(v))) for k, v in worst.items()), key=lambda kv: kv[1])
     if freq * h > MAX_PHASE_PER_STEP:
         where = ""
@@ -111,7 +115,8 @@ def check_resolution(frequencies: dict, dt: float, substeps: int, coupling: str,
             shape = np.broadcast_shapes(*(v.shape for v in worst.values()))
             text = describe(int(np.argmax(np.broadcast_to(worst[name], shape))))
             where = f" at cell ({text})" if text else ""
-        label = {"coupled": "coupled precession-pitch"}.get(name, name)
+        label = {"coupled": "coupled precession-pitch",
+                 "radiation": "radiation memory's fastest pole"}.get(name, name)
         need = math.ceil(freq * dt / MAX_PHASE_PER_STEP)
         raise ConfigError(
             f"simulation.substeps = {substeps}: the {label} frequency reaches {freq:.3g} "
@@ -172,10 +177,10 @@ def needed_substeps(frequencies: dict, dt: float, coupling: str) -> tuple[int, s
     """The fewest exprk4 substeps per output step ``dt`` [s] that pass every step check of
     :func:`check_step` for the ``frequencies`` (as there; arrays of one shape): (substeps,
     what sets them, the flat index of the cell that does). The checks: omega h <=
-    MAX_PHASE_PER_STEP for the wave and the coupled oscillation (the first-order literal
-    form: its rate, h lambda <= MAX_FIRST_ORDER_RATE_STEP), omega h <=
-    MAX_PHASE_PER_STEP_ROLL for the free-roll model, and h <= MAX_STEP_PUBLISHED for the
-    published coupling."""
+    MAX_PHASE_PER_STEP for the wave, the coupled oscillation and the radiation memory's
+    fastest pole (the first-order literal form: its rate, h lambda <=
+    MAX_FIRST_ORDER_RATE_STEP), omega h <= MAX_PHASE_PER_STEP_ROLL for the free-roll
+    model, and h <= MAX_STEP_PUBLISHED for the published coupling."""
     shape = np.shape(frequencies["wave"])
     need = [(1, "", 0)]
 
@@ -199,6 +204,8 @@ def needed_substeps(frequencies: dict, dt: float, coupling: str) -> tuple[int, s
     else:
         add(frequencies["coupled"], MAX_PHASE_PER_STEP,
             "the coupled precession-pitch oscillation")
+    if "radiation" in frequencies:
+        add(frequencies["radiation"], MAX_PHASE_PER_STEP, "the radiation memory's fastest pole")
     if "roll" in frequencies:
         add(np.maximum(*np.broadcast_arrays(*(np.asarray(frequencies[k], dtype=float)
                                              for k in ("roll", "roll_coupled")))),
