@@ -23,7 +23,7 @@ from .. import __version__
 from ..config import Config, ConfigError
 from ..cpus import available_cpus
 from ..edge import check_cells, check_wave, choose_step, solver_settings, system_params
-from ..hydro.table import COLUMNS, HydroTable, load_table
+from ..hydro.table import COLUMNS, HydroTable, for_radiation, load_table
 from ..physics.derived import pto_power
 from ..physics.model import SystemParams, n_states
 from ..solvers.batch import broadcast_params, padded_lanes, precompile, solve_batch
@@ -159,8 +159,9 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
     """Check the grid against the table and fix the chunking and order (raises ConfigError).
 
     Works block by block (:data:`ORDER_BLOCK_CELLS`): memory does not grow with the grid.
+    A given ``table`` gets the radiation model ``cfg`` asks for (``for_radiation``).
     """
-    table = load_table(cfg) if table is None else table
+    table = load_table(cfg) if table is None else for_radiation(table, cfg)
     check_wave(cfg, table, {k: spec.values(k) for k in spec.keys})
     settings = solver_settings(cfg)
     base = system_params(cfg)

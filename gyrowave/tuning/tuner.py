@@ -74,7 +74,7 @@ def tune(config: Config | str | Path | None = None,
     Float64 throughout (enabled for the call). Raises :class:`ConfigError` on bad input.
     """
     from ..compile_cache import enable_compile_cache
-    from ..hydro.table import load_table
+    from ..hydro.table import for_radiation, load_table
 
     enable_compile_cache()  # as the CLI (gyrowave.compile_cache)
     t_start = time.perf_counter()
@@ -95,7 +95,7 @@ def tune(config: Config | str | Path | None = None,
     else:
         plan = None
         tuned, starts = _point_starts(tune, cfg, per)
-    table = load_table(cfg) if table is None else table
+    table = load_table(cfg) if table is None else for_radiation(table, cfg)
     sps, solver_settings, step_note = _lanes(cfg, table, tuned, starts, plan)
     scale = power_scale(sps, table)
     y0 = np.stack([t.to_internal(starts[:, :, j].reshape(-1)) for j, t in enumerate(tuned)],
