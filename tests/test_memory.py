@@ -237,13 +237,14 @@ def test_free_decay_matches_the_convolution_with_the_tables_kernel(decays, table
     6.4 %), the bound asserted with 25 % to spare."""
     fit = radiation_fit(with_radiation_memory(table))
     w, b = np.asarray(table.omega), np.asarray(table.radiation_damping)
-    w_tail = np.geomspace(w[-1], 400.0, 4000)[1:]
+    w_tail = np.geomspace(w[-1], 400.0, 400)[1:]  # 1 % apart: B_fit is smooth there
     w_ext, b_ext = np.concatenate([w, w_tail]), np.concatenate([b, fit.damping(w_tail)])
+    n = int(round(DECAY_T / 0.005))
+    kernel = rad.impulse_response_from_damping(w_ext, b_ext, np.arange(n + 1) * 0.005)
     diff = {}
     for c55 in (900.0, 9.4137):
         mp, phi_ss = decays[c55]
-        ref = _cummins(lambda t: rad.impulse_response_from_damping(w_ext, b_ext, t),
-                       float(mp.inertia), c55, PHI0, 0.005, int(round(DECAY_T / 0.005)))[::10]
+        ref = _cummins(lambda t: kernel, float(mp.inertia), c55, PHI0, 0.005, n)[::10]
         diff[c55] = np.abs(ref - phi_ss).max() / PHI0
     assert diff[900.0] < 0.05
     assert np.abs(decays[900.0][1][-100:]).max() < 0.02 * PHI0  # it does decay
