@@ -150,17 +150,22 @@ def _window_start(omega, duration=200.0, average_from=100.0):
     return duration - 2 * m * period
 
 
-def test_energy_identity_holds_pointwise_with_memory(ss_table):
+@pytest.mark.parametrize("roll", [False, True])
+def test_energy_identity_holds_pointwise_with_memory(ss_table, roll):
     """dE/dt along the vector field (E with I55 + A_inf, the memory states holding no
-    mechanical energy) equals W' - D' - P exactly, D' = (c.x) phi_dot, at random states."""
-    mp = resolve(system_params(_cfg(**{"flywheel.spin_rpm": 40000.0})), ss_table)
+    mechanical energy) equals W' - D' - P exactly, D' = (c.x) phi_dot (+ B44 theta_dot^2
+    with free roll, whose coefficients stay constant), at random states."""
+    mp = resolve(system_params(_cfg(**{"flywheel.spin_rpm": 40000.0, "auv.roll": roll})),
+                 ss_table)
     rng = np.random.default_rng(3)
     for _ in range(5):
         y = jnp.asarray(np.asarray(initial_state(mp)) + rng.normal(size=n_states(mp)))
         f = vector_field(3.1, y, mp)
         de = jnp.dot(jax.grad(lambda z: mechanical_energy(z, mp))(y), f)
         x = np.asarray(y[memory_slots(mp)])
-        assert float(f[5]) == pytest.approx(float(np.dot(mp.radiation_c, x) * y[1]), rel=1e-13)
+        d_roll = float(mp.roll_damping * y[10] ** 2) if roll else 0.0
+        assert float(f[5]) == pytest.approx(float(np.dot(mp.radiation_c, x) * y[1]) + d_roll,
+                                            rel=1e-13)
         assert float(de) == pytest.approx(float(f[4] - f[5] - f[6] + f[8]), rel=1e-12, abs=1e-12)
         np.testing.assert_allclose(f[memory_slots(mp)], mp.radiation_a @ x + mp.radiation_b * y[1],
                                    rtol=1e-13, atol=1e-13)
