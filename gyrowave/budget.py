@@ -180,7 +180,7 @@ def _cell_power(path: Path) -> tuple[float, Config, dict[str, Any]]:
     import numpy as np
 
     from .config import config_from_toml
-    from .solvers.solve import STATUS_OK
+    from .solvers.status import STATUS_OK
     from .study import cube
 
     c = cube.read(path)
@@ -219,7 +219,7 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
 
     kind = file_kind(path)
     if kind == "run":
-        from .solvers.solve import STATUS_OK
+        from .solvers.status import STATUS_OK
         from .study.cube import open_h5
 
         with open_h5(path) as f:

@@ -26,7 +26,7 @@ def as_dataset(cube):
 def _results(ds, metric: str):
     """``ds[metric]`` where the cell is a result (status ok), NaN elsewhere: a failed cell,
     and one outside the model, whose metrics the cube keeps (gyrowave.solvers.solve)."""
-    from ..solvers.solve import STATUS_OK
+    from ..solvers.status import STATUS_OK
 
     return ds[metric].where(ds["status"] == STATUS_OK) if "status" in ds else ds[metric]
 
@@ -102,7 +102,7 @@ def _cell_flags(sel, order, values, panels) -> dict:
         flags["not_settled"] = (mask, f"not settled (|transient share| > {TRANSIENT_FLAG:.0%} "
                                       f"or |power drift| > {DRIFT_FLAG:.0%})")
     if "status" in sel:  # theory.md section 3.6: metrics kept, not a result (drawn grey)
-        from ..solvers.solve import STATUS_OUTSIDE_MODEL
+        from ..solvers.status import STATUS_OUTSIDE_MODEL
 
         st = sel["status"].transpose(*order).values
         mask = (st if panels else st[None]) == STATUS_OUTSIDE_MODEL

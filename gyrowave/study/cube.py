@@ -76,7 +76,8 @@ import tomli_w
 
 from .. import __version__
 from ..config import STATED, Config, ConfigError, config_from_toml, key_info
-from ..solvers.solve import METRIC_UNITS, METRICS, STATUS_TEXT, SolverSettings
+from ..solvers.solve import METRIC_UNITS, METRICS, SolverSettings
+from ..solvers.status import STATUS_TEXT
 from .files import (  # noqa: F401  (the cube's readers and its lock, as before)
     IN_USE,
     CubeInUse,

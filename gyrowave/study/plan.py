@@ -27,7 +27,8 @@ from ..hydro.table import COLUMNS, HydroTable, load_table
 from ..physics.derived import pto_power
 from ..physics.model import SystemParams, n_states
 from ..solvers.batch import broadcast_params, padded_lanes, precompile, solve_batch
-from ..solvers.solve import METRICS, STORED_STATUSES, SolverSettings
+from ..solvers.solve import METRICS, SolverSettings
+from ..solvers.status import STORED_STATUSES
 from . import cube
 from .grid import SweepSpec
 

@@ -28,9 +28,8 @@ from ..config import Config, ConfigError, assemble, config_from_toml
 from ..hydro.table import HydroTable
 from ..physics.derived import pto_power
 from ..solvers.batch import broadcast_params, solve_batch
-from ..solvers.solve import (
-    METRIC_UNITS,
-    METRICS,
+from ..solvers.solve import METRIC_UNITS, METRICS, SolverSettings, not_settled, outside_reason
+from ..solvers.status import (
     STATUS_INACCURATE,
     STATUS_MAX_STEPS,
     STATUS_NON_FINITE,
@@ -38,9 +37,6 @@ from ..solvers.solve import (
     STATUS_OUTSIDE_MODEL,
     STATUS_SOLVER_FAILED,
     STATUS_TEXT,
-    SolverSettings,
-    not_settled,
-    outside_reason,
 )
 
 SERIES = {"t": "s", "pitch": "rad", "pitch_rate": "rad/s", "precession": "rad",

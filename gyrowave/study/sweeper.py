@@ -49,14 +49,8 @@ import numpy as np
 from ..config import Config, ConfigError
 from ..hydro.table import HydroTable
 from ..progress import Progress
-from ..solvers.solve import (
-    METRICS,
-    STATUS_OK,
-    STATUS_OUTSIDE_MODEL,
-    STATUS_TEXT,
-    SolverSettings,
-    not_settled,
-)
+from ..solvers.solve import METRICS, SolverSettings, not_settled
+from ..solvers.status import STATUS_OK, STATUS_OUTSIDE_MODEL, STATUS_TEXT
 from . import cube
 from .executors import interrupt_guard, run_dask, run_local
 from .grid import SweepSpec

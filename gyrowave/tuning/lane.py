@@ -26,7 +26,8 @@ import numpy as np
 from ..cpus import available_cpus
 from ..physics.derived import power_bound
 from ..physics.model import WINDOW_EXTREMA, SystemParams, resolve
-from ..solvers.solve import STATUS_OK, outside_model, trajectory
+from ..solvers.solve import outside_model, trajectory
+from ..solvers.status import STATUS_OK
 from .spec import Limit, Tuned
 
 # Loss of a lane whose trajectory failed (status not STATUS_OK): far above any normalised

@@ -26,7 +26,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..solvers.solve import STATUS_OK
+from ..solvers.status import STATUS_OK
 from .lane import FAILED_LOSS, Problem, evaluate
 from .spec import BOUND_MARGIN, ON_BOUND_U, TuneSettings
 from .stops import BEST_SEEN

@@ -174,7 +174,7 @@ class _Cells:
     tuned axes' values), ``inside`` (the cells inside the tuned bounds)."""
 
     def __init__(self, c, axes, slices, tuned, per, objective, limits):
-        from ..solvers.solve import STATUS_OK
+        from ..solvers.status import STATUS_OK
 
         ok = c["data"]["status"] == STATUS_OK
         keys = list(axes)
