@@ -309,11 +309,9 @@ def vector_field(t, y, p: ModelParams):
                      ) / p.gimbal_inertia
     memory = []
     if p.radiation_order:  # static: the constant model's arithmetic is untouched below
-        x = y[memory_slots(p)]
-        force = p.radiation_c @ x  # the radiation moment [N m]
+        force, memory = _memory_terms(y, p, phi_dot)
         phi_ddot = (m - force - p.restoring * phi + gyro * beta_dot) / p.inertia
         radiated = force * phi_dot
-        memory = [p.radiation_a @ x + p.radiation_b * phi_dot]
     else:
         phi_ddot = (m - p.damping * phi_dot - p.restoring * phi + gyro * beta_dot) / p.inertia
         radiated = p.damping * phi_dot**2
@@ -327,9 +325,24 @@ def vector_field(t, y, p: ModelParams):
                       ) / p.roll_inertia
         radiated = radiated + p.roll_damping * theta_dot**2
         roll = [theta_dot, theta_ddot]
-    f = jnp.stack([phi_dot, phi_ddot, beta_dot, beta_ddot, m * phi_dot, radiated, power,
-                   power**2, coupling_work, *roll])
-    return jnp.concatenate([f, *memory]) if memory else f
+    return jnp.stack([phi_dot, phi_ddot, beta_dot, beta_ddot, m * phi_dot, radiated, power,
+                      power**2, coupling_work, *roll, *memory])
+
+
+def _memory_terms(y, p: ModelParams, phi_dot):
+    # The radiation moment c . x [N m] and the memory states' rates A x + b phi_dot, the
+    # products written out over the (static, small) order: elementwise arithmetic that XLA
+    # fuses with the rest of the step (a batched dot does not fuse: 5x the cost of a cell).
+    start, n = memory_slots(p).start, p.radiation_order
+    x = [y[start + j] for j in range(n)]
+    a, b, c = p.radiation_a, p.radiation_b, p.radiation_c
+    force = c[0] * x[0]
+    rates = [b[i] * phi_dot for i in range(n)]
+    for j in range(n):
+        if j:
+            force = force + c[j] * x[j]
+        rates = [r + a[i, j] * x[j] for i, r in enumerate(rates)]
+    return force, rates
 
 
 def roll_moment(y, p: ModelParams):
