@@ -85,9 +85,10 @@ def _solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings,
 def jit_key(*args) -> tuple:
     """What :func:`eqx.filter_jit` keys a compiled program of ``args`` on: the pytree
     structure of the arguments (every static field of a module included: the restoring
-    law, the first-order and roll flags, the table's source and its roll columns' presence),
-    the shape and dtype of every array leaf (traced) and the value of every other leaf
-    (static: the settings, ``with_series``). Equal keys find the same program."""
+    law, the first-order and roll flags, the table's source, its roll columns' presence and
+    its radiation memory's order), the shape and dtype of every array leaf (traced) and
+    the value of every other leaf (static: the settings, ``with_series``). Equal keys find
+    the same program."""
     leaves, treedef = jax.tree_util.tree_flatten(args)
     return treedef, tuple(("array", tuple(np.shape(x)), np.dtype(x.dtype).str)
                           if eqx.is_array(x) else x for x in leaves)
