@@ -63,6 +63,7 @@ from .derived import (
     pto_power,
     pto_spring,
 )
+from .memory import memory_steady_amplitudes, memory_terms, radiation_transfer
 
 COUPLING_SIGN = {"conservative": -1.0, "published": 1.0, "literal": -1.0}
 # J = I_g + k I_zz: the sign k of the flywheel's transverse inertia in the precession inertia
@@ -309,7 +310,7 @@ def vector_field(t, y, p: ModelParams):
                      ) / p.gimbal_inertia
     memory = []
     if p.radiation_order:  # static: the constant model's arithmetic is untouched below
-        force, memory = _memory_terms(y, p, phi_dot)
+        force, memory = memory_terms(y, p, phi_dot, memory_slots(p).start)
         phi_ddot = (m - force - p.restoring * phi + gyro * beta_dot) / p.inertia
         radiated = force * phi_dot
     else:
@@ -327,22 +328,6 @@ def vector_field(t, y, p: ModelParams):
         roll = [theta_dot, theta_ddot]
     return jnp.stack([phi_dot, phi_ddot, beta_dot, beta_ddot, m * phi_dot, radiated, power,
                       power**2, coupling_work, *roll, *memory])
-
-
-def _memory_terms(y, p: ModelParams, phi_dot):
-    # The radiation moment c . x [N m] and the memory states' rates A x + b phi_dot, the
-    # products written out over the (static, small) order: elementwise arithmetic that XLA
-    # fuses with the rest of the step (a batched dot does not fuse: 5x the cost of a cell).
-    start, n = memory_slots(p).start, p.radiation_order
-    x = [y[start + j] for j in range(n)]
-    a, b, c = p.radiation_a, p.radiation_b, p.radiation_c
-    force = c[0] * x[0]
-    rates = [b[i] * phi_dot for i in range(n)]
-    for j in range(n):
-        if j:
-            force = force + c[j] * x[j]
-        rates = [r + a[i, j] * x[j] for i, r in enumerate(rates)]
-    return force, rates
 
 
 def roll_moment(y, p: ModelParams):
@@ -391,19 +376,6 @@ def memory_slots(p: ModelParams) -> slice:
     after roll's (an empty slice for the constant model)."""
     start = N_STATE + (2 if p.roll else 0)
     return slice(start, start + p.radiation_order)
-
-
-def radiation_transfer(p: ModelParams, omega, xp=jnp):
-    """The memory's transfer function K(j omega) = c (j omega I - A)^-1 b [N m s] (complex)
-    at ``omega`` [rad/s] (any shape; xp numpy or jax.numpy): B_fit(omega) + j omega
-    (A_fit(omega) - A_inf). Needs ``p.radiation_order`` > 0."""
-    n = p.radiation_order
-    w = xp.asarray(omega, dtype=complex)[..., None, None]
-    mat = 1j * w * xp.eye(n, dtype=complex) - xp.asarray(p.radiation_a, dtype=complex)
-    rhs = xp.broadcast_to(xp.asarray(p.radiation_b, dtype=complex)[:, None],
-                          mat.shape[:-1] + (1,))
-    x = xp.linalg.solve(mat, rhs)[..., 0]
-    return xp.sum(xp.asarray(p.radiation_c, dtype=complex) * x, axis=-1)
 
 
 def steady_radiation(p: ModelParams, xp=jnp):
@@ -473,10 +445,7 @@ def steady_start_state(p: ModelParams, dtype=None):
     if not p.first_order:
         y = y.at[BETA_DOT].set(-p.omega * jnp.imag(x))
     if p.radiation_order:
-        n = p.radiation_order
-        w = jnp.asarray(p.omega, complex)
-        mat = 1j * w * jnp.eye(n, dtype=complex) - jnp.asarray(p.radiation_a, complex)
-        mem = jnp.linalg.solve(mat, jnp.asarray(p.radiation_b, complex) * (1j * w * phi))
+        mem = memory_steady_amplitudes(p, phi)
         y = y.at[memory_slots(p)].set(jnp.real(mem).astype(y.dtype))
     return y
 
