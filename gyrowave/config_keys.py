@@ -68,6 +68,19 @@ class FlywheelConfig:
     spin_inertia: float = key(0.004, "kg m^2", "spin-axis inertia I_yy", lo=0.0)
     transverse_inertia: float = key(0.0034, "kg m^2", "transverse inertia I_xx = I_zz",
                                      lo=0.0)
+    # Spin motor losses (docs/theory.md, "Losses and net power"); all off by default. No
+    # measured values for ISWEC's or this harvester's flywheel were found: none is offered.
+    bearing_torque: float = key(0.0, "N m", "spin motor losses: constant bearing friction "
+                                 "torque tau_c of the flywheel (0: none; no typical value "
+                                 "found for ISWEC)", lo=0.0)
+    bearing_viscous: float = key(0.0, "N m s", "spin motor losses: viscous bearing "
+                                  "coefficient c_v, torque c_v omega (0: none)", lo=0.0)
+    windage: float = key(0.0, "N m s^2", "spin motor losses: windage coefficient k_w, "
+                          "torque k_w omega^2 (0: none)", lo=0.0)
+    motor_efficiency: float = key(1.0, "", "spin motor efficiency eta_m: holding power "
+                                   "(tau_c + c_v omega + k_w omega^2) omega / eta_m, plus "
+                                   "(1 - eta_m) mean |drive power| on the reactive exchange "
+                                   "(1: ideal)", lo=0.0, hi=1.0, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -82,6 +95,25 @@ class PTOConfig:
     restoring_coefficient: float = key(5.0, "N m", "restoring coefficient c: "
                                         "sine c sin(beta - pi/2), linear c (beta - pi/2)",
                                         lo=0.0)
+    # Losses (docs/theory.md, "Losses and net power"); all off by default.
+    friction_viscous: float = key(0.0, "N m s", "gimbal friction: viscous coefficient b_f "
+                                   "on the precession axis, torque b_f beta_dot (0: none)",
+                                   lo=0.0)
+    friction_coulomb: float = key(0.0, "N m", "gimbal friction: Coulomb torque tau_f, "
+                                   "smoothed as tau_f tanh(beta_dot / pto.friction_width) "
+                                   "(0: none)", lo=0.0)
+    friction_width: float = key(0.01, "rad/s", "width w of the Coulomb friction's tanh "
+                                 "smoothing (small against the precession rates, ~1 rad/s)",
+                                 lo=0.0, lo_open=True)
+    efficiency: float = key(1.0, "", "plain generator efficiency eta: electrical = eta x "
+                             "mechanical PTO power (1: ideal); not with "
+                             "pto.winding_resistance > 0", lo=0.0, hi=1.0, lo_open=True)
+    gear_ratio: float = key(1.0, "", "generator two-port: gear ratio N (generator shaft "
+                             "turns per gimbal turn)", lo=0.0, lo_open=True)
+    torque_constant: float = key(1.0, "N m/A", "generator two-port: torque constant k_t; "
+                                  "current I = tau_pto / (N k_t)", lo=0.0, lo_open=True)
+    winding_resistance: float = key(0.0, "ohm", "generator two-port: winding resistance R; "
+                                     "copper loss I^2 R (0: none)", lo=0.0)
 
 
 @dataclass(frozen=True)

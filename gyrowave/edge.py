@@ -68,6 +68,18 @@ CONFIG_FIELDS = {
     "auv.roll_inertia": "roll_inertia",
     "auv.roll_restoring": "roll_restoring",
     "auv.roll_damping_ratio": "roll_damping_ratio",
+    # losses (docs/theory.md, "Losses and net power")
+    "pto.friction_viscous": "friction_viscous",
+    "pto.friction_coulomb": "friction_coulomb",
+    "pto.friction_width": "friction_width",
+    "pto.efficiency": "pto_efficiency",
+    "pto.gear_ratio": "gear_ratio",
+    "pto.torque_constant": "torque_constant",
+    "pto.winding_resistance": "winding_resistance",
+    "flywheel.bearing_torque": "bearing_torque",
+    "flywheel.bearing_viscous": "bearing_viscous",
+    "flywheel.windage": "windage",
+    "flywheel.motor_efficiency": "motor_efficiency",
 }
 
 
@@ -88,9 +100,29 @@ def system_params(cfg) -> SystemParams:
                       restoring_law=cfg.pto.restoring_law,
                       first_order=bool(coupling == "literal" and
                                        values["pto_inertia"] == values["transverse_inertia"]),
-                      roll=bool(cfg.auv.roll), radiation=cfg.simulation.radiation)
+                      roll=bool(cfg.auv.roll), radiation=cfg.simulation.radiation,
+                      friction=has_friction(cfg))
     check_structure(sp)
     return sp
+
+
+FRICTION_KEYS = ("pto.friction_viscous", "pto.friction_coulomb")
+
+
+def has_friction(cfg) -> bool:
+    """True when the config has gimbal friction (``pto.friction_viscous`` or
+    ``pto.friction_coulomb`` > 0): the model then carries the friction work slot (static
+    structure). A sweep's axes: :func:`with_friction`."""
+    return any(float(getattr(cfg.pto, k.split(".")[1])) > 0 for k in FRICTION_KEYS)
+
+
+def with_friction(base: SystemParams, axes: dict) -> SystemParams:
+    """``base`` with the static friction structure on where a sweep axis (config key ->
+    values) gives a friction key a value > 0 (a cell at 0 then integrates zero friction)."""
+    if base.friction or not any(k in axes and np.any(np.asarray(axes[k], float) > 0)
+                                for k in FRICTION_KEYS):
+        return base
+    return dataclasses.replace(base, friction=True)
 
 
 def check_structure(cells: SystemParams) -> None:

@@ -15,6 +15,11 @@ State ``y = (phi, phi_dot, beta, beta_dot, W, D, E_pto, Q, G[, theta, theta_dot]
     theta [rad], theta_dot [rad/s] hull roll and roll rate (only with ``roll``)
     x          the n memory states of radiation with memory (``radiation_order`` n > 0,
                ``simulation.radiation = 'state-space'``), the last n slots
+    E_f [J]    friction work (only with gimbal friction, ``friction``), the very last slot:
+               integral of (b_f beta_dot + tau_f tanh(beta_dot / w)) beta_dot
+
+With gimbal friction the precession equation's left side adds b_f beta_dot + tau_f
+tanh(beta_dot / w) and the identity reads dE = W - D - E_pto - E_f + G.
 
 The energy identity dE = W - D - E_pto + G holds exactly for every reading, so its
 residual measures the integration error (docs/theory.md section 4).
@@ -128,6 +133,20 @@ class SystemParams(eqx.Module):
     roll: bool = eqx.field(static=True, default=False)
     # 'constant' | 'state-space' (static): the pitch radiation model (simulation.radiation)
     radiation: str = eqx.field(static=True, default="constant")
+    # -- losses (docs/theory.md, "Losses and net power"); the defaults are the ideal device
+    friction_viscous: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # b_f [N m s]
+    friction_coulomb: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # tau_f [N m]
+    friction_width: jax.Array = eqx.field(converter=_as_leaf, default=0.01)  # w [rad/s]
+    pto_efficiency: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # eta [-]
+    gear_ratio: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # N [-]
+    torque_constant: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # k_t [N m/A]
+    winding_resistance: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # R [ohm]
+    bearing_torque: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # tau_c [N m]
+    bearing_viscous: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # c_v [N m s]
+    windage: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # k_w [N m s^2]
+    motor_efficiency: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # eta_m [-]
+    # gimbal friction in the equations (static): one more state slot, the friction work
+    friction: bool = eqx.field(static=True, default=False)
 
 
 class ModelParams(eqx.Module):
@@ -164,6 +183,22 @@ class ModelParams(eqx.Module):
     radiation_b: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n,)
     radiation_c: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n,)
     radiation_order: int = eqx.field(static=True, default=0)  # n
+    # -- losses (docs/theory.md, "Losses and net power"); the defaults are the ideal device.
+    # Gimbal friction (only with ``friction``, static): the torque b_f beta_dot +
+    # tau_f tanh(beta_dot / w) on the precession axis and its work, the last state slot.
+    friction_viscous: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # b_f [N m s]
+    friction_coulomb: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # tau_f [N m]
+    friction_width: jax.Array = eqx.field(converter=_as_leaf, default=0.01)  # w [rad/s]
+    friction: bool = eqx.field(static=True, default=False)
+    # the generator and the spin motor: statistics only (they do not enter the motion)
+    pto_efficiency: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # eta [-]
+    # R / (N k_t)^2 [W/(N m)^2]: copper loss = this x tau_pto^2
+    copper_coefficient: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
+    spin_rate: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # psi_dot [rad/s]
+    bearing_torque: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # tau_c [N m]
+    bearing_viscous: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # c_v [N m s]
+    windage: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # k_w [N m s^2]
+    motor_efficiency: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # eta_m [-]
 
 
 def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
@@ -219,6 +254,17 @@ def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
         coupling_sign=p.coupling_sign,
         **roll,
         **memory,
+        friction_viscous=p.friction_viscous,
+        friction_coulomb=p.friction_coulomb,
+        friction_width=p.friction_width,
+        friction=p.friction,
+        pto_efficiency=p.pto_efficiency,
+        copper_coefficient=p.winding_resistance / (p.gear_ratio * p.torque_constant) ** 2,
+        spin_rate=p.spin_rpm * (2.0 * np.pi / 60.0),
+        bearing_torque=p.bearing_torque,
+        bearing_viscous=p.bearing_viscous,
+        windage=p.windage,
+        motor_efficiency=p.motor_efficiency,
         restoring_law=p.restoring_law,
         first_order=p.first_order,
         roll=p.roll,
@@ -308,6 +354,13 @@ def vector_field(t, y, p: ModelParams):
         beta_ddot = (_precession_drive(y, p, sb) - p.pto_damping * beta_dot
                      - restoring_torque(beta, p.restoring_coefficient, p.restoring_law)
                      ) / p.gimbal_inertia
+    friction = []
+    if p.friction:  # static: the lossless arithmetic above is untouched
+        if p.first_order:
+            raise ValueError("gimbal friction needs the second-order precession (J > 0)")
+        torque = friction_torque(beta_dot, p)
+        beta_ddot = beta_ddot - torque / p.gimbal_inertia
+        friction = [torque * beta_dot]
     memory = []
     if p.radiation_order:  # static: the constant model's arithmetic is untouched below
         force, memory = memory_terms(y, p, phi_dot, memory_slots(p).start)
@@ -327,7 +380,16 @@ def vector_field(t, y, p: ModelParams):
         radiated = radiated + p.roll_damping * theta_dot**2
         roll = [theta_dot, theta_ddot]
     return jnp.stack([phi_dot, phi_ddot, beta_dot, beta_ddot, m * phi_dot, radiated, power,
-                      power**2, coupling_work, *roll, *memory])
+                      power**2, coupling_work, *roll, *memory, *friction])
+
+
+def friction_torque(beta_dot, p: ModelParams):
+    """Gimbal friction torque on the precession axis [N m]: b_f beta_dot + tau_f
+    tanh(beta_dot / w), viscous plus Coulomb smoothed over the width w [rad/s] (smooth, so
+    the solvers and the tuner's derivatives stay well-behaved); it opposes beta_dot, and
+    its power torque x beta_dot >= 0 is dissipated (the friction quadrature)."""
+    return (p.friction_viscous * beta_dot
+            + p.friction_coulomb * jnp.tanh(beta_dot / p.friction_width))
 
 
 def roll_moment(y, p: ModelParams):
@@ -359,6 +421,8 @@ def damping_rate(p: ModelParams):
     Zero for the first-order form (no beta_dot is integrated)."""
     if p.first_order:
         return jnp.zeros_like(p.pto_damping)
+    if p.friction:  # the viscous friction is linear in beta_dot too: exact with B_g
+        return (p.pto_damping + p.friction_viscous) / p.gimbal_inertia
     return p.pto_damping / p.gimbal_inertia
 
 
@@ -366,9 +430,19 @@ def n_states(p: SystemParams | ModelParams | None = None) -> int:
     """The number of state components of ``p``'s model: :data:`N_STATE` (9), or 11 with
     free roll (``p.roll``, static), plus the memory states of a :class:`ModelParams` with
     radiation with memory (``p.radiation_order``, static; a :class:`SystemParams` does
-    not know their number, the table's fit does: not counted); 9 for None."""
+    not know their number, the table's fit does: not counted), plus one, the last, for the
+    friction work with gimbal friction (``p.friction``, static); 9 for None."""
     n = N_STATE + (2 if p is not None and p.roll else 0)
+    n = n + (1 if p is not None and p.friction else 0)
     return n + (p.radiation_order if isinstance(p, ModelParams) else 0)
+
+
+def friction_slot(p: ModelParams) -> int:
+    """The state slot of the friction work E_f [J] (integral of the friction torque x
+    beta_dot): the last one, after the memory states; only with ``p.friction``."""
+    if not p.friction:
+        raise ValueError("no friction slot: the model has no gimbal friction")
+    return n_states(p) - 1
 
 
 def memory_slots(p: ModelParams) -> slice:
@@ -424,6 +498,8 @@ def linear_steady_amplitudes(p: ModelParams):
     a12 = -1j * cx(w) * cx(p.momentum)
     a21 = -1j * cx(w) * cx(p.coupling_sign) * cx(p.momentum)
     a22 = cx(c - w**2 * p.gimbal_inertia) + 1j * cx(w) * cx(p.pto_damping)
+    if p.friction:  # the viscous part only: the Coulomb friction is not linear
+        a22 = a22 + 1j * cx(w) * cx(p.friction_viscous)
     det = a11 * a22 - a12 * a21
     f = cx(p.excitation) * jnp.exp(1j * cx(p.phase))
     det = jnp.where(det == 0, jnp.nan, det)
@@ -487,4 +563,6 @@ WINDOW_EXTREMA = {
 WINDOW_SUMS = {
     "roll_moment_sq": lambda t, y, mp: roll_moment(y, mp) ** 2,  # [N^2 m^2]
     "drive_power_sq": lambda t, y, mp: drive_power(t, y, mp) ** 2,  # [W^2]
+    # |P_drive|: the spin motor's loss on the reactive exchange (docs/theory.md, "Losses")
+    "drive_power_abs": lambda t, y, mp: jnp.abs(drive_power(t, y, mp)),  # [W]
 }

@@ -37,6 +37,7 @@ from ..physics.model import (
     ModelParams,
     initial_state,
     mechanical_energy,
+    friction_slot,
     observed,
     steady_start_state,
     vector_field,
@@ -230,7 +231,7 @@ def summarize_window(ys, ts, mp: ModelParams, first=0) -> dict:
     return dict(y_start=ys[first], y_end=ys[-1], **extrema, **sums)
 
 
-def _sampled_rms(window: dict, key: str, mp: ModelParams, s: SolverSettings):
+def _sampled_mean(window: dict, key: str, mp: ModelParams, s: SolverSettings):
     # Trapezoidal rule over the output samples of the window: the sum of every sample
     # less half of each end sample, times dt, plus the piece from the window's start t_w
     # (exact state y_start) to its first output sample, over the span T - t_w.
@@ -239,7 +240,32 @@ def _sampled_rms(window: dict, key: str, mp: ModelParams, s: SolverSettings):
     q0 = quantity(t0, window["y_first"], mp)
     total = (window[key] - 0.5 * (q0 + quantity(t1, window["y_end"], mp))) * s.dt
     total = total + 0.5 * (quantity(t_w, window["y_start"], mp) + q0) * (t0 - t_w)
-    return jnp.sqrt(jnp.maximum(total, 0.0) / (t1 - t_w))
+    return total / (t1 - t_w)
+
+
+def _sampled_rms(window: dict, key: str, mp: ModelParams, s: SolverSettings):
+    return jnp.sqrt(jnp.maximum(_sampled_mean(window, key, mp, s), 0.0))
+
+
+def loss_metrics(mean_power, drive_power_abs, friction_power, mp: ModelParams) -> dict:
+    """The losses and net power of one result (docs/theory.md, "Losses and net power") [W]:
+    ``mean_power`` the gross (mechanical) PTO power, ``drive_power_abs`` the window mean of
+    |P_drive|, ``friction_power`` the mean gimbal friction dissipation.
+
+    Generator: the copper loss R I^2, I = tau_pto / (N k_t), tau_pto = B_g beta_dot, has
+    the mean R / (N k_t)^2 B_g^2 mean(beta_dot^2) = ``copper_coefficient`` B_g mean_power
+    (exact, from the PTO power's own quadrature); electrical = eta mean_power - copper
+    loss. Spin motor: (tau_c + c_v omega + k_w omega^2) omega / eta_m to hold the spin
+    omega, plus (1 - eta_m) mean |P_drive| on the reactive exchange with the gimbal.
+    net = electrical - spin motor. All losses off: electrical = mean_power and net =
+    mean_power - 0 exactly."""
+    copper = mp.copper_coefficient * mp.pto_damping * mean_power
+    electrical = mp.pto_efficiency * mean_power - copper
+    w = mp.spin_rate
+    holding = (mp.bearing_torque + mp.bearing_viscous * w + mp.windage * w**2) * w
+    spin = holding / mp.motor_efficiency + (1.0 - mp.motor_efficiency) * drive_power_abs
+    return dict(electrical_power=electrical, copper_loss=copper, spin_motor_power=spin,
+                net_power=electrical - spin, friction_power=friction_power)
 
 
 def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
@@ -264,20 +290,26 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
     d = y1 - y0
     wave_work, radiated, absorbed, power_sq, coupling_work = d[4], d[5], d[6], d[7], d[8]
     e_start, e_end = mechanical_energy(y0, mp), mechanical_energy(y1, mp)
+    if mp.friction:  # static: the friction work E_f is dissipated like the PTO's
+        friction_work = d[friction_slot(mp)]
+        absorbed_all = absorbed + friction_work
+    else:
+        friction_work, absorbed_all = jnp.zeros_like(absorbed), absorbed
     # Energy balance: dE = W - D - E_pto for the conservative coupling; anything else is
     # energy created (or lost) by the coupling terms. Normalised by the energy dissipated.
-    imbalance = (e_end - e_start) - wave_work + radiated + absorbed
+    imbalance = (e_end - e_start) - wave_work + radiated + absorbed_all
     # With the coupling's own work G the identity is exact for every reading: what is left
     # is integration error (the accuracy audit of every trajectory), relative to the energy
     # in play (dissipated, or held: without damping nothing is dissipated).
-    dissipated = radiated + absorbed
+    dissipated = radiated + absorbed_all
     in_play = dissipated + jnp.maximum(e_start, e_end)
     # the two halves' mean powers, m whole periods each
     e_mid = window["y_mid"][6]
     drift = ((y1[6] - e_mid) / (s.ts[-1] - window["t_m"])
              - (e_mid - y0[6]) / (window["t_m"] - window["t_w"]))
+    mean_power = absorbed / span
     return dict(
-        mean_power=absorbed / span,
+        mean_power=mean_power,
         rms_power=jnp.sqrt(jnp.maximum(power_sq, 0.0) / span),
         peak_power=window["peak_power"],
         power_bound=power_bound(mp),
@@ -299,13 +331,18 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
         power_drift_share=jnp.where(absorbed > 1e-9 * in_play, drift * span / absorbed,
                                     jnp.nan),
         window_periods=window["periods"] * jnp.ones_like(absorbed),
+        **loss_metrics(mean_power, _sampled_mean(window, "drive_power_abs", mp, s),
+                       friction_work / span, mp),
     )
 
 
 METRICS = ("mean_power", "rms_power", "peak_power", "power_bound", "energy_residual",
            "energy_created", "integration_error", "wave_work", "precession_min", "precession_max",
            "pitch_amplitude", "roll_amplitude", "roll_moment_rms", "drive_power_rms",
-           "transient_share", "power_drift", "power_drift_share", "window_periods")
+           "transient_share", "power_drift", "power_drift_share", "window_periods",
+           # losses and net power (docs/theory.md, "Losses and net power")
+           "electrical_power", "copper_loss", "spin_motor_power", "net_power",
+           "friction_power")
 METRIC_UNITS = {"mean_power": "W", "rms_power": "W", "peak_power": "W", "power_bound": "W",
                 "energy_residual": "1", "energy_created": "J", "integration_error": "1",
                 "wave_work": "J",
@@ -313,6 +350,8 @@ METRIC_UNITS = {"mean_power": "W", "rms_power": "W", "peak_power": "W", "power_b
                 "roll_amplitude": "rad",
                 "roll_moment_rms": "N m", "drive_power_rms": "W", "transient_share": "1",
                 "power_drift": "W", "power_drift_share": "1", "window_periods": "1",
+                "electrical_power": "W", "copper_loss": "W", "spin_motor_power": "W",
+                "net_power": "W", "friction_power": "W",
                 "status": "1"}
 # Metrics that may be non-finite in a good trajectory: the limit is infinite where B55 = 0,
 # the transient share undefined where nothing is harvested (h = 0 or B_g = 0).

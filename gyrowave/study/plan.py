@@ -22,7 +22,14 @@ import numpy as np
 from .. import __version__
 from ..config import Config, ConfigError
 from ..cpus import available_cpus
-from ..edge import check_cells, check_wave, choose_step, solver_settings, system_params
+from ..edge import (
+    check_cells,
+    check_wave,
+    choose_step,
+    solver_settings,
+    system_params,
+    with_friction,
+)
 from ..hydro.table import COLUMNS, HydroTable, for_radiation, load_table
 from ..physics.derived import pto_power
 from ..physics.model import SystemParams, n_states
@@ -165,7 +172,7 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
     table = load_table(cfg) if table is None else for_radiation(table, cfg)
     check_wave(cfg, table, {k: spec.values(k) for k in spec.keys})
     settings = solver_settings(cfg)
-    base = system_params(cfg)
+    base = with_friction(system_params(cfg), {k: spec.values(k) for k in spec.keys})
     samples = samples_per_lane(spec, settings)
     per_lane = samples * bytes_per_sample(base)
     cap = int(spec.memory_mb * 2**20 // per_lane)
