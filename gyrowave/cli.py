@@ -5,7 +5,8 @@
     gyrowave sweep CONFIG [--set ...] --out CUBE.h5 [--resume] [--executor local|dask]
                    [--scheduler ADDRESS | --workers N] [--quiet] [--dry-run]
     gyrowave tune [CONFIG] [--set ...] --tune KEY=LOW:HIGH [--tune ...] [--from CUBE.h5]
-                  [--per AXIS] [--limit METRIC<=VALUE ...] [--objective mean_power|rms_power]
+                  [--per AXIS] [--limit METRIC<=VALUE ...]
+                  [--objective mean_power|rms_power|electrical_power|net_power]
                   --out TUNE.h5 [--overwrite]
     gyrowave hydro compute [CONFIG] [--set ...] --out HYDRO.nc [--omegas LO:HI:N] [--overwrite]
     gyrowave hydro export [CONFIG] [--set ...] --out TABLE.csv [--overwrite]
@@ -372,8 +373,13 @@ def _add_tune(sub) -> None:
     p.add_argument("--limit", action="append", default=[], metavar="METRIC<=VALUE",
                    help="a limit on peak_power [W], pitch_amplitude, precession_max or "
                         "precession_min [rad] (repeatable; also >=)")
-    p.add_argument("--objective", choices=("mean_power", "rms_power"), default="mean_power",
-                   help="what to maximise (default: %(default)s)")
+    # = gyrowave.tuning.spec.OBJECTIVES (not imported here: it loads JAX; test_losses checks)
+    p.add_argument("--objective", choices=("mean_power", "rms_power", "electrical_power",
+                                           "net_power"), default="mean_power",
+                   help="what to maximise: the gross PTO power, its rms, the generator's "
+                        "electrical power or the net power (electrical less the spin "
+                        "motor's; the losses' keys: docs/theory.md, 'Losses and net "
+                        "power') (default: %(default)s)")
     p.add_argument("--out", required=True, help="tune record to write (HDF5)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.set_defaults(func=_cmd_tune)

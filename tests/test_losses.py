@@ -186,3 +186,41 @@ def test_friction_structure_from_keys_and_axes():
     assert not base.friction
     assert with_friction(base, {"pto.friction_viscous": [0.0, 0.1]}).friction
     assert not with_friction(base, {"pto.friction_viscous": [0.0]}).friction
+
+
+def test_net_power_objective_moves_the_spin_off_its_bound():
+    """``tune --objective net_power`` over the spin alone (the headline case, B_g 0.3 N m s,
+    5 000 to 20 000 rpm, where the gross power still rises with the spin): without losses
+    the optimum is the upper bound; with windage (k_w omega^3 to hold the spin) it moves
+    inside, where the net power's derivative vanishes, and the net power there is the
+    gross less the closed-form holding power."""
+    from gyrowave.tuning import tune
+
+    short = ["simulation.duration=20.0", "simulation.average_from=10.0",
+             "simulation.ramp=5.0", "flywheel.spin_rpm=10000"]
+    kw = 5e-11  # [N m s^2]
+    found = {}
+    for name, extra in (("ideal", []), ("windage", [f"flywheel.windage={kw!r}"])):
+        r = tune(load_config(None, short + extra), tune=["flywheel.spin_rpm=5000:20000"],
+                 objective="net_power", settings={"iterations": 40}, progress=False)
+        assert r.converged and r.trustworthy, (name, r.reason)
+        found[name] = r
+    ideal, charged = found["ideal"], found["windage"]
+    assert ideal.stop_reason == "bound" and ideal.values["flywheel.spin_rpm"] == 20000.0
+    assert ideal.objective == ideal.mean_power  # no losses: net is the gross power
+    rpm = charged.values["flywheel.spin_rpm"]
+    assert charged.stop_reason == "converged" and 5000 * 1.05 < rpm < 20000 * 0.97
+    w = rpm * 2 * math.pi / 60
+    assert charged.objective == pytest.approx(charged.mean_power - kw * w**3, rel=1e-9)
+
+
+def test_cli_objectives_are_the_tuners():
+    import argparse
+
+    from gyrowave.cli import build_parser
+    from gyrowave.tuning.spec import OBJECTIVES
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    opt = next(a for a in sub.choices["tune"]._actions if a.dest == "objective")
+    assert tuple(opt.choices) == OBJECTIVES

@@ -35,9 +35,9 @@ from ..physics.model import (
     WINDOW_EXTREMA,
     WINDOW_SUMS,
     ModelParams,
+    friction_slot,
     initial_state,
     mechanical_energy,
-    friction_slot,
     observed,
     steady_start_state,
     vector_field,
@@ -360,7 +360,13 @@ MAY_BE_NONFINITE = ("power_bound", "transient_share", "power_drift_share")
 
 # The quadrature slot (gyrowave.physics.model; the quadratures are slots 4 to N_STATE - 1) each
 # differentiable window mean is made of.
-QUADRATURE_SLOT = {"mean_power": 6, "rms_power": 7}
+QUADRATURE_SLOT = {"mean_power": 6, "rms_power": 7,
+                   # the losses are functions of mean_power (generator) and of the spin and
+                   # the window's mean |P_drive| (spin motor): NEEDS_SUMS
+                   "electrical_power": 6, "net_power": 6}
+# Differentiated metrics that read the window's running sums (mean |P_drive|): with one of
+# them every output stays differentiable (no passive slot, no stopped sums).
+NEEDS_SUMS = ("net_power",)
 
 
 def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
@@ -396,6 +402,8 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
     t_w, t_m, periods = window_times(mp.omega, s.duration, s.average_from)
     i_w = first_window_sample(t_w, s)
     i0 = s.window_start  # static: no cell's window starts earlier
+    if differentiated is not None and set(differentiated) & set(NEEDS_SUMS):
+        differentiated = None
     if s.fixed_step:
         passive = None if differentiated is None else tuple(
             sorted(set(range(4, N_STATE)) - {QUADRATURE_SLOT[k] for k in differentiated}))

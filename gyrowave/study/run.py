@@ -78,6 +78,18 @@ def precession_note(summary: dict) -> str:
     return ""
 
 
+def loss_text(s) -> str:
+    """', net power 1.1 W (electrical 1.2 W, spin motor 0.1 W, friction 0.05 W)' for a
+    result (a mapping of metrics) with losses; '' where net power is the gross mean power
+    (every loss off, or a result from before the losses)."""
+    if "net_power" not in s or not (s["net_power"] != s["mean_power"]
+                                    or s.get("friction_power", 0.0) != 0.0):
+        return ""
+    return (f", net power {s['net_power']:.4g} W (electrical {s['electrical_power']:.4g} W, "
+            f"spin motor {s['spin_motor_power']:.4g} W, friction "
+            f"{s.get('friction_power', 0.0):.4g} W)")
+
+
 @dataclasses.dataclass
 class RunResult:
     """One simulated trajectory: the series (SI units), its summary and how it was made."""
@@ -114,6 +126,8 @@ class RunResult:
         return int(self.summary["status"]) == STATUS_OK
 
     def summary_line(self) -> str:
+        """One line: the wave and settings, the powers (gross; with losses also net,
+        electrical, spin motor and friction), the limit, the audit and any flag."""
         from ..config import wave_text  # the wave as stated: T and H beside omega
 
         s, c = self.summary, self.config
@@ -138,9 +152,9 @@ class RunResult:
                           "lengthen simulation.duration)")
         note = precession_note(s)
         return (f"{head}: {outside}mean power {s['mean_power']:.4g} W (rms {s['rms_power']:.4g} W, "
-                f"peak {s['peak_power']:.4g} W), absorption limit {s['power_bound']:.4g} W, "
-                f"energy residual {s['energy_residual']:.2e}{transient}"
-                + (f"; note: {note}" if note else ""))
+                f"peak {s['peak_power']:.4g} W){loss_text(s)}, absorption limit "
+                f"{s['power_bound']:.4g} W, energy residual {s['energy_residual']:.2e}"
+                f"{transient}" + (f"; note: {note}" if note else ""))
 
     def attributes(self) -> dict[str, Any]:
         """The run file's attributes (see module docstring), but ``created``."""

@@ -233,6 +233,8 @@ def summarize(path: str | Path, wall: float | None = None, computed: int | None 
             summary["best"] = dict(mean_power=best[0],
                                    power_bound=float(f["power_bound"][best[1]]),
                                    at={k: float(f[k][i]) for k, i in zip(keys, best[1])})
+            if "net_power" in f:  # the best cell's net power (losses; docs/theory.md)
+                summary["best"]["net_power"] = float(f["net_power"][best[1]])
             # the best cell's wave as stated (H = 0.3 m), the axes' keys left out
             from ..config import config_from_toml, wave_text
 
@@ -268,8 +270,10 @@ def summary_line(summary: dict, out: str | Path) -> str:
         b = summary["best"]
         where = ", ".join(f"{k}={v:g}" for k, v in b["at"].items())
         wave = f"{b['wave']}; " if b.get("wave") else ""
+        net = (f", net power there {b['net_power']:.4g} W" if "net_power" in b
+               and b["net_power"] != b["mean_power"] else "")
         parts.append(f"best mean power {b['mean_power']:.4g} W at {where} "
-                     f"({wave}absorption limit there {b['power_bound']:.4g} W)")
+                     f"({wave}absorption limit there {b['power_bound']:.4g} W{net})")
     if summary.get("step_note"):
         parts.append(summary["step_note"])
     return "; ".join(parts) + f" -> {out}"

@@ -24,7 +24,9 @@ from ..physics.model import WINDOW_EXTREMA
 
 # a stated key (wave.period) -> the key the model reads (wave.omega)
 RESOLVED_KEY = {stated: resolved for stated, (resolved, _, _) in STATED.items()}
-OBJECTIVES = ("mean_power", "rms_power")
+# the gross PTO power, its rms, and with losses (docs/theory.md, "Losses and net power")
+# the generator's electrical power and the net power (electrical less the spin motor's)
+OBJECTIVES = ("mean_power", "rms_power", "electrical_power", "net_power")
 LIMIT_METRICS = tuple(WINDOW_EXTREMA)  # peak_power, precession_min/max, pitch_amplitude
 # A start value on a bound is moved this far inside it (in the [0, 1] coordinate of the
 # bounds): the sigmoid map never reaches a bound. 1e-4 cost up to 2e-4 of a bound cell's

@@ -65,7 +65,9 @@ def tune(config: Config | str | Path | None = None,
     objective : ``"mean_power"`` (the window mean of P = B_g beta_dot^2, what a battery
         receives) or ``"rms_power"`` (sqrt of the window mean of P^2, the paper's "rms
         power"; sqrt(3/2) times the mean where beta_dot is a sinusoid, so the two share
-        their optimum in linear theory and part where the precession is nonlinear) [W].
+        their optimum in linear theory and part where the precession is nonlinear), or
+        with losses ``"electrical_power"`` (the generator's output) or ``"net_power"``
+        (electrical less the spin motor's power; docs/theory.md, "Losses and net power") [W].
     settings : :class:`TuneSettings` or a mapping of its fields (over the ``[tune]`` section).
     progress : None (a bar of iterations in a notebook or on a terminal, none in a pipe:
         :mod:`gyrowave.progress`), True / False (always / never), or a callable called every
