@@ -27,7 +27,12 @@ time [h], h the hotel load [W], d the duty cycle [-]:
     continuous_extension   P_op / (P_op - P): harvesting during the work itself (none:
                            unlimited)                                 [-]
 
-The power used is the gross mean PTO power (``power_kind``): gyrowave models no losses yet.
+The power used (``power_kind``) is the net power (``net_power``: the generator's electrical
+power less the spin motor's; docs/theory.md, "Losses and net power") where the source has
+it: a run file or a cube from a gyrowave with losses, a simulated case, a tune record whose
+objective was ``net_power``. Otherwise (an older file, a record tuned for the gross power)
+it is the gross mean PTO power, and ``power_kind`` says so. With every loss off (the
+defaults) the two are equal.
 """
 
 from __future__ import annotations
@@ -40,7 +45,9 @@ from typing import Any
 
 from .config import Config, ConfigError, MissionConfig, load_mission
 
-POWER_KIND = "gross PTO mean power (no losses modelled)"
+NET_KIND = "net power (electrical less the spin motor's; losses as configured)"
+GROSS_KIND = "gross PTO mean power (the source holds no net power)"
+POWER_KIND = "harvested power as given (mission.harvested_power)"  # a given power
 RPM = 2 * math.pi / 60  # rad/s per rpm
 
 # every reported value and its unit ("1": a ratio)
@@ -175,8 +182,15 @@ class Mission:
         return "\n".join(lines)
 
 
+def _kind_of(names) -> tuple[str, str]:
+    """(metric, power kind) a source with the metrics ``names`` is budgeted on: net_power
+    where it has it, else mean_power."""
+    return ("net_power", NET_KIND) if "net_power" in names else ("mean_power", GROSS_KIND)
+
+
 def _cell_power(path: Path) -> tuple[float, Config, dict[str, Any]]:
-    """The best cell of status OK of a cube: (mean power [W], its config, where)."""
+    """The best cell of status OK of a cube: (its net power, or mean power where the cube
+    has none [W], its config, where)."""
     import numpy as np
 
     from .config import config_from_toml
@@ -184,14 +198,16 @@ def _cell_power(path: Path) -> tuple[float, Config, dict[str, Any]]:
     from .study import cube
 
     c = cube.read(path)
-    power = np.where(c["data"]["status"] == STATUS_OK, c["data"]["mean_power"], np.nan)
+    metric, _ = _kind_of(c["data"])
+    power = np.where(c["data"]["status"] == STATUS_OK, c["data"][metric], np.nan)
     if not np.any(np.isfinite(power)):
         raise ConfigError(f"--from {path}: the cube has no cell of status OK; no power to "
                           "budget")
     idx = np.unravel_index(int(np.nanargmax(power)), power.shape)
     at = {k: float(v[i]) for (k, v), i in zip(c["axes"].items(), idx)}
     cfg = config_from_toml(c["attrs"]["config"]).replace(**at)
-    return float(power[idx]), cfg, {"cell": at, "cell_index": [int(i) for i in idx],
+    return float(power[idx]), cfg, {"cell": at, "power_metric": metric,
+                                    "cell_index": [int(i) for i in idx],
                                     "cells_ok": int(np.sum(np.isfinite(power))),
                                     "cells": int(power.size)}
 
@@ -228,17 +244,22 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
             raise ConfigError(f"--from {path}: the run's status is {a.get('status')} (not "
                               "OK): its mean power is not a result")
         cfg = config_from_toml(a["config"])
-        p = float(a["mean_power"])
-        src = dict(kind="run", file=str(path), description=f"run file {path}: mean power "
-                   f"{p:.4g} W")
-        return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m)
+        metric, pk = _kind_of(a)
+        p = float(a[metric])
+        src = dict(kind="run", file=str(path), description=f"run file {path}: "
+                   f"{metric.replace('_', ' ')} {p:.4g} W")
+        return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m,
+                       power_kind=pk)
     if kind == "cube":
         p, cfg, where = _cell_power(path)
+        metric = where["power_metric"]
+        pk = NET_KIND if metric == "net_power" else GROSS_KIND
         cell = ", ".join(f"{k} = {v:g}" for k, v in where["cell"].items())
         src = dict(kind="cube", file=str(path), **where, units=_key_units(where["cell"]),
-                   description=f"cube {path}: best cell of status OK ({cell}): mean power "
-                   f"{p:.4g} W")
-        return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m)
+                   description=f"cube {path}: best cell of status OK ({cell}): "
+                   f"{metric.replace('_', ' ')} {p:.4g} W")
+        return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m,
+                       power_kind=pk)
     if kind == "tune":
         try:
             rec = tuner_record.read(path)
@@ -247,16 +268,19 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
         attrs, data, cfg = rec["attrs"], rec["data"], rec["attrs"]["config"]
         tuned = [t[0] for t in json.loads(attrs["tuned"])]
         per = attrs.get("per") or None
+        net = attrs.get("objective") == "net_power"  # the tuned value is the net power
+        pk = NET_KIND if net else GROSS_KIND
         if per is None:
-            p = float(attrs["mean_power"])
+            p = float(attrs["objective_value"] if net else attrs["mean_power"])
             vals = {k: float(attrs[k]) for k in tuned}
             src = dict(kind="tune", file=str(path), tuned=vals, units=_key_units(vals),
                        trustworthy=bool(attrs["trustworthy"]),
                        description=f"tune record {path}: tuned mean power {p:.4g} W ("
                        + ", ".join(f"{k} = {v:.6g}" for k, v in vals.items()) + ")")
-            return Mission(budget(m, p, *_spin(cfg, vals)), {**src, "config": cfg.to_toml()}, m)
+            return Mission(budget(m, p, *_spin(cfg, vals)), {**src, "config": cfg.to_toml()}, m,
+                           power_kind=pk)
         axis = np.asarray(data[per], dtype=float)
-        powers = np.asarray(data["mean_power"], dtype=float)
+        powers = np.asarray(data["objective" if net else "mean_power"], dtype=float)
         rows = []
         for i, x in enumerate(axis):
             vals = {k: float(data[k][i]) for k in tuned}
@@ -274,7 +298,7 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
                    f"tuned mean power {powers[best]:.4g} W ("
                    + ", ".join(f"{k} = {v:.6g}" for k, v in vals.items()) + ")")
         return Mission(budget(m, float(powers[best]), *_spin(cfg, vals)),
-                       {**src, "config": cfg.to_toml()}, m, schedule=rows)
+                       {**src, "config": cfg.to_toml()}, m, schedule=rows, power_kind=pk)
     raise InputFileError(f"--from {path}: is an HDF5 file of another kind; expected a run "
                          "file, a sweep cube or a tune record written by gyrowave")
 
@@ -330,7 +354,8 @@ def mission(config: Config | str | Path | None = None, overrides=None,
     cfg = inputs.config
     where = "the defaults (Table I)" if config is None else (
         str(config) if not isinstance(config, Config) else "the Config given")
-    if m.harvested_power is not None:
+    given = m.harvested_power is not None
+    if given:
         p = m.harvested_power
         src = dict(kind="given", description=f"mission.harvested_power = {p:g} W (given); "
                    f"flywheel from {where}")
@@ -343,7 +368,9 @@ def mission(config: Config | str | Path | None = None, overrides=None,
         if not r.ok:
             raise ConfigError(f"the simulated case failed ({r.summary_line()}): no power to "
                               "budget")
-        p = float(r.summary["mean_power"])
+        p, given = float(r.summary["net_power"]), False
         src = dict(kind="simulated", summary_line=r.summary_line(),
-                   description=f"simulated, {where}: mean power {p:.4g} W")
-    return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m)
+                   description=f"simulated, {where}: net power {p:.4g} W (gross "
+                   f"{float(r.summary['mean_power']):.4g} W)")
+    return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m,
+                   power_kind=POWER_KIND if given else NET_KIND)

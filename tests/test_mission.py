@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from conftest import SHORT_RUN
 
-from gyrowave.budget import POWER_KIND, UNITS, budget
+from gyrowave.budget import GROSS_KIND, NET_KIND, POWER_KIND, UNITS, budget
 from gyrowave.config import ConfigError, MissionConfig, load_mission, mission_keys
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -230,7 +230,7 @@ def test_cli_given_power_writes_mission_json(tmp_path, capsys):
     assert "81 W" in printed and "8.1 x" in printed and "3.333 W/kg" in printed
     assert "19739 J" in printed and POWER_KIND in printed
     d = json.loads(out.read_text())
-    assert d["power_kind"] == "gross PTO mean power (no losses modelled)"
+    assert d["power_kind"] == POWER_KIND == "harvested power as given (mission.harvested_power)"
     for key in ("operating_power", "recharge_time", "recharge_ratio", "specific_power",
                 "vehicle_specific_power", "flywheel_energy", "mission_extension"):
         assert key in d and key in d["units"], key
@@ -282,6 +282,8 @@ def test_from_a_run_file_and_simulated(short_run, tmp_path, capsys):
                  "--out", str(out)]) == 0
     d = json.loads(out.read_text())
     assert d["harvested_power"] == p and d["source"]["kind"] == "run"
+    # a run file holds the net power (= the gross mean power: no loss configured)
+    assert d["power_kind"] == NET_KIND and p == float(r.summary["net_power"])
     assert d["source"]["file"] == str(path)
     assert d["recharge_time"] * (p - 0.1) == pytest.approx(648.0, rel=1e-12)
     cfg = tmp_path / "c.toml"
@@ -328,6 +330,7 @@ def test_from_tune_and_schedule_records(tune_records):
     point = gyrowave.mission(source=tune_records["point"])
     rec = tuner_record.read(tune_records["point"])["attrs"]
     assert point.source["kind"] == "tune"
+    assert point.power_kind == GROSS_KIND  # tuned for the gross power: no net power held
     assert point.values["harvested_power"] == float(rec["mean_power"])
     assert point.values["spin_rpm"] == float(rec["flywheel.spin_rpm"])
     sched = gyrowave.mission(source=tune_records["schedule"])
