@@ -438,9 +438,11 @@ def _add_plot(sub) -> None:
     p.add_argument("--config", default=None, help="TOML configuration file (computed figures)")
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE", help="override one key (repeatable)")
-    p.add_argument("--metric", default=None, choices=("mean_power", "rms_power"),
+    p.add_argument("--metric", default=None,
+                   choices=("mean_power", "rms_power", "electrical_power", "net_power"),
                    help="power shown on maps (default: mean_power, for tune the record's "
-                        "objective; the paper's Fig. 11 is rms)")
+                        "objective; the paper's Fig. 11 is rms; net_power: with losses, "
+                        "docs/theory.md section 13)")
     p.add_argument("--out", required=True, help="figure to write: .png, .svg or .pdf")
     p.set_defaults(func=_cmd_plot)
 
