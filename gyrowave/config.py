@@ -29,6 +29,7 @@ from typing import Any
 
 import tomli_w
 
+from . import sea
 from .config_keys import (  # the schema: one dataclass per section
     AUVConfig,
     FlywheelConfig,
@@ -82,6 +83,8 @@ def wave_text(wave, leave_out: str | tuple[str, ...] | None = None, fmt: str = "
     (``wave.period`` -> 'omega 3.142 rad/s'), a resolved one's pair is left out; '' where
     nothing is left to say."""
     out = {leave_out} if isinstance(leave_out, str) else set(leave_out or ())
+    if sea.is_irregular(wave):
+        return sea.sea_text(wave, out)
     parts = []
     if not out & {"wave.omega", "wave.period"}:
         parts.append(f"omega {wave.omega:{fmt}} rad/s" + (f" (T = {wave.period:g} s)"
@@ -109,9 +112,14 @@ class Config:
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Every key as a TOML file holds it: ``{section: {key: value}}``, the stated keys
-        not given (``wave.height``, ``wave.period`` when None) left out."""
-        return {s: {k: v for k, v in body.items() if v is not None}
-                for s, body in dataclasses.asdict(self).items()}
+        not given (``wave.height``, ``wave.period`` when None) left out, and for a regular
+        wave the sea keys (:data:`gyrowave.sea.SEA_KEYS`: read by nothing then, and at
+        their defaults)."""
+        out = {s: {k: v for k, v in body.items() if v is not None}
+               for s, body in dataclasses.asdict(self).items()}
+        if not sea.is_irregular(self.wave):
+            out["wave"] = {k: v for k, v in out["wave"].items() if k not in sea.SEA_KEYS}
+        return out
 
     def to_toml(self) -> str:
         """The fully resolved configuration as TOML text (every key, defaults included)."""
@@ -149,7 +157,8 @@ def key_info(dotted: str) -> dict[str, Any]:
 def _type_of(f: dataclasses.Field) -> type:
     t = f.type
     if isinstance(t, str):
-        t = {"float": float, "int": int, "str": str, "bool": bool, "float | None": float}[t]
+        t = {"float": float, "int": int, "str": str, "bool": bool, "float | None": float,
+             "str | None": str}[t]
     return t
 
 
@@ -235,6 +244,7 @@ def _build(base: dict[str, dict[str, Any]], updates: dict[str, Any], origin: str
                 raise ConfigError(_unknown_message(dotted))
             data[section][name] = _coerce(dotted, fields[name], value)
         _resolve_stated(data, {k: v for k, v in layer.items() if k in STATED or k in RESOLVED})
+        _resolve_alternative(data, layer)
     cfg = Config(**{s: SECTIONS[s](**data[s]) for s in SECTIONS})
     _check_consistency(cfg)
     return cfg
@@ -274,6 +284,20 @@ def _resolve_stated(data: dict[str, dict[str, Any]], given: dict[str, Any]) -> N
                 f"{formula.split(' = ')[1]} = "
                 f"{derived!r} {_unit(resolved)}; accepted {resolved}: "
                 f"{_range_text(_field(resolved).metadata)}") from None
+
+
+# One key of each pair per layer: a later layer's key replaces an earlier one's partner.
+ALTERNATIVES = {"wave.energy_period": "wave.peak_period"}
+
+
+def _resolve_alternative(data: dict[str, dict[str, Any]], layer: dict[str, Any]) -> None:
+    for one, other in ALTERNATIVES.items():
+        if one in layer and other in layer and None not in (layer[one], layer[other]):
+            raise ConfigError(f"{one} and {other} are both given; give one of them ({one} "
+                              f"replaces {other})")
+        for given, dropped in ((one, other), (other, one)):
+            if given in layer and layer[given] is not None:
+                data["wave"][dropped.split(".")[1]] = None
 
 
 def _field(dotted: str) -> dataclasses.Field:
@@ -319,6 +343,9 @@ def _check_consistency(cfg: Config) -> None:
         raise ConfigError(f"wave.amplitude = {cfg.wave.amplitude:g} m: the wave trough would "
                           f"uncover the hull (its top is hydro.submergence - auv.diameter/2 = "
                           f"{clearance:g} m deep); accepted: < {clearance:g} m")
+    message = sea.check_sea_keys(cfg.wave, s, WaveConfig())
+    if message:
+        raise ConfigError(message)
     # J = I_zz + I_g > 0 and M = I55 + A55 > 0 are checked per cell by gyrowave.edge.
 
 

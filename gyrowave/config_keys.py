@@ -106,6 +106,45 @@ class WaveConfig:
                                 "2 pi / T; inside the hydrodynamic table: 0.785 to 31.4 s "
                                 "for the shipped one)", lo=0.0, lo_open=True,
                                 replaces="wave.omega")
+    # ---- an irregular sea (issue 18; docs/theory.md section 11): read only when
+    # wave.spectrum is not "regular", and then the regular keys above are not read ----
+    spectrum: str = key("regular", "", "'regular' (one wave: wave.omega, wave.amplitude) or "
+                         "an irregular sea: 'jonswap', 'bretschneider' (Pierson-Moskowitz "
+                         "with Hs and Tp) or 'file' (a CSV of S(omega): wave.spectrum_file); "
+                         "an irregular sea reads none of wave.omega, wave.amplitude, "
+                         "wave.height, wave.period (giving one is refused) and needs "
+                         "simulation.radiation = 'state-space'",
+                         choices=("regular", "jonswap", "bretschneider", "file"))
+    significant_height: float | None = key(None, "m", "significant wave height Hs of the "
+                                            "spectrum (jonswap, bretschneider)", lo=0.0,
+                                            lo_open=True)
+    peak_period: float | None = key(None, "s", "spectral peak period Tp (jonswap, "
+                                     "bretschneider); or state wave.energy_period",
+                                     lo=0.0, lo_open=True)
+    energy_period: float | None = key(None, "s", "energy period Te, in place of "
+                                       "wave.peak_period: Tp = Te / F(gamma), F = 0.8255 + "
+                                       "0.03852 g - 0.005537 g^2 + 0.0003154 g^3 (ITTC 2002; "
+                                       "g = wave.gamma, 1 for bretschneider: F = 0.8588)",
+                                       lo=0.0, lo_open=True, replaces="wave.peak_period")
+    gamma: float | None = key(None, "", "JONSWAP peak enhancement (required for jonswap: no "
+                               "default rule; bretschneider takes none)", lo=1.0, hi=7.0)
+    seed: int = key(0, "", "random phases of the sea's components: phi_k from the "
+                     "counter-based key (wave.seed, k) (the same at any chunk size, executor "
+                     "or cell position: common random phases across the other axes)",
+                     lo=0, hi=2**32 - 1)
+    components: int = key(120, "", "number of spectral components (a target: the record's "
+                           "repeat period T_r = 2 pi components / (omega_max - omega_min) is "
+                           "rounded to a whole even number of simulation.dt, so the count "
+                           "may differ by one; 120 fits the default 200 s run: T_r = 96.7 s)",
+                           lo=1, hi=100_000)
+    omega_min: float = key(0.2, "rad/s", "lowest component frequency (inside the "
+                            "hydrodynamic table)", lo=0.0, lo_open=True)
+    omega_max: float = key(8.0, "rad/s", "highest component frequency (inside the "
+                            "hydrodynamic table: 0.2 to 8 rad/s for the shipped one)",
+                            lo=0.0, lo_open=True)
+    spectrum_file: str | None = key(None, "", "CSV of S(omega) for wave.spectrum = 'file': "
+                                     "header 'omega [rad/s],S [m^2 s/rad]' or 'f [Hz],S "
+                                     "[m^2/Hz]' (linear between rows; no extrapolation)")
 
 
 @dataclass(frozen=True)

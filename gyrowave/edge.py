@@ -38,6 +38,7 @@ import dataclasses
 
 import numpy as np
 
+from . import sea
 from .config import Config, ConfigError, stated_value
 from .hydro.table import HydroTable, load_table
 from .physics import derived as quantities
@@ -61,7 +62,16 @@ CONFIG_FIELDS = {
     "auv.roll_inertia": "roll_inertia",
     "auv.roll_restoring": "roll_restoring",
     "auv.roll_damping_ratio": "roll_damping_ratio",
+    # an irregular sea (wave.spectrum not 'regular'; docs/theory.md section 11)
+    "wave.significant_height": "significant_height",
+    "wave.peak_period": "peak_period",
+    "wave.energy_period": "energy_period",
+    "wave.gamma": "gamma",
+    "wave.seed": "seed",
 }
+# the sea's keys of CONFIG_FIELDS: read only for an irregular sea
+SEA_FIELDS = ("wave.significant_height", "wave.peak_period", "wave.energy_period",
+              "wave.gamma", "wave.seed")
 
 
 def system_params(cfg) -> SystemParams:
@@ -70,7 +80,9 @@ def system_params(cfg) -> SystemParams:
     values = {}
     for dotted, name in CONFIG_FIELDS.items():
         section, key = dotted.split(".")
-        values[name] = float(getattr(getattr(cfg, section), key))
+        v = getattr(getattr(cfg, section), key)
+        if v is not None:  # a sea key not given keeps its field's default
+            values[name] = float(v)
     coupling = cfg.simulation.coupling
     if cfg.auv.roll and coupling != "conservative":
         raise ConfigError(f"auv.roll = true needs simulation.coupling = 'conservative' (got "
@@ -81,9 +93,37 @@ def system_params(cfg) -> SystemParams:
                       restoring_law=cfg.pto.restoring_law,
                       first_order=bool(coupling == "literal" and
                                        values["pto_inertia"] == values["transverse_inertia"]),
-                      roll=bool(cfg.auv.roll))
+                      roll=bool(cfg.auv.roll), **sea_structure(cfg))
     check_structure(sp)
     return sp
+
+
+def sea_structure(cfg: Config, axes: tuple[str, ...] = ()) -> dict:
+    """The :class:`SystemParams` static fields (and the clearance) of ``cfg``'s sea: {} for
+    a regular wave; else ``sea`` (the spectrum), ``sea_grid`` (T_r [s], k_first, k_last:
+    :func:`gyrowave.sea.repeat_period`), ``sea_period`` ('peak' or 'energy': which of Tp,
+    Te is stated, or swept in ``axes``), ``sea_density`` (S at the components [m^2 s/rad],
+    for the file spectrum) and ``sea_clearance`` = hydro.submergence - auv.diameter / 2
+    [m]. The file spectrum's Hm0 target (4 sqrt(m0) of its rows, trapezoidal) goes to
+    ``significant_height``. Raises ConfigError (the file's, the grid's)."""
+    w = cfg.wave
+    if not sea.is_irregular(w):
+        return {}
+    from .waves import records  # JAX; only for an irregular sea
+
+    t_r = sea.repeat_period(w.components, w.omega_min, w.omega_max, cfg.simulation.dt)
+    grid = records.frequency_grid(w.omega_min, w.omega_max, repeat_period=t_r)
+    energy = "wave.energy_period" in axes or (w.energy_period is not None
+                                              and "wave.peak_period" not in axes)
+    out = dict(sea=w.spectrum, sea_grid=(grid.repeat_period, grid.k_first, grid.k_last),
+               sea_period="energy" if energy else "peak",
+               sea_clearance=cfg.hydro.submergence - cfg.auv.diameter / 2)
+    if w.spectrum == "file":
+        w_file, s_file = records.read_spectrum_csv(w.spectrum_file)
+        s = records.file_spectrum(w_file, s_file, grid.omega, source=str(w.spectrum_file))
+        out["sea_density"] = tuple(float(x) for x in np.asarray(s))
+        out["significant_height"] = 4 * float(np.sqrt(np.trapezoid(s_file, w_file)))
+    return out
 
 
 def check_structure(cells: SystemParams) -> None:
@@ -156,10 +196,14 @@ def derived(cells: SystemParams, table: HydroTable, mp: ModelParams | None = Non
     """
     mp = resolved(cells, table) if mp is None else mp
     shape = _shape(cells)
+    wave = np.abs(mp.omega)
+    if cells.sea != "regular":  # the sea's fastest component
+        t_r, _, k_last = cells.sea_grid
+        wave = np.full(shape, k_last * 2 * np.pi / t_r)
     with np.errstate(divide="ignore", invalid="ignore"):
         out = {"inertia": mp.inertia, "gimbal_inertia": mp.gimbal_inertia,
                "momentum": mp.momentum, "damping_rate": mp.pto_damping / mp.gimbal_inertia,
-               "wave": np.abs(mp.omega), "coupled": quantities.coupled_frequency(mp, np)}
+               "wave": wave, "coupled": quantities.coupled_frequency(mp, np)}
     return {k: np.broadcast_to(v, shape) for k, v in out.items()}
 
 
@@ -234,6 +278,10 @@ def check_cells(cells: SystemParams, table: HydroTable, settings: SolverSettings
     _refuse(cells, ~(m > 0), ("auv.pitch_inertia", "wave.omega"), lambda i: (
         f"auv.pitch_inertia = {i55.flat[i]:g} kg m^2 plus the added mass A55 = "
         f"{m.flat[i] - i55.flat[i]:g} kg m^2 must be > 0"))
+    if cells.sea != "regular":  # the record's components inside the table
+        from .waves import records  # JAX; only for an irregular sea
+
+        records.excitation_coefficients(table, records.FrequencyGrid(*cells.sea_grid))
     check_structure(cells)  # the literal reading's J = I_g - I_zz rules (and B_g > 0)
     izz = np.broadcast_to(np.asarray(cells.transverse_inertia, dtype=float), shape)
     ig = np.broadcast_to(np.asarray(cells.pto_inertia, dtype=float), shape)
@@ -340,5 +388,34 @@ def prepare(cfg: Config, table: HydroTable | None = None) -> Prepared:
     check_wave(cfg, table)
     params = system_params(cfg)
     settings, note = choose_step(params, table, solver_settings(cfg), cfg)
-    return Prepared(cfg, table, settings, params,
-                    check_cells(params, table, settings, cfg.simulation.coupling), note)
+    checked = check_cells(params, table, settings, cfg.simulation.coupling)
+    if params.sea != "regular":
+        check_trough(cfg, params, table)
+    return Prepared(cfg, table, settings, params, checked, note)
+
+
+def check_trough(cfg: Config, params: SystemParams, table: HydroTable) -> float:
+    """Refuse one run's irregular sea whose record's deepest trough uncovers the hull
+    (:func:`gyrowave.waves.records.deepest_trough` against hydro.submergence -
+    auv.diameter / 2; the regular wave's amplitude rule, per record). Returns the trough's
+    depth [m]. A sweep marks such cells 'outside the model' instead."""
+    import jax
+
+    from .physics.model import sea_fields
+    from .waves import records
+
+    with jax.enable_x64(True):
+        f = sea_fields(params, table)
+        rec = records.Record(f["sea_wave_amplitude"], f["sea_wave_phase"],
+                             f["sea_repeat_period"], f["sea_k_first"])
+        depth = -float(records.deepest_trough(rec))
+    clearance = float(params.sea_clearance)
+    if depth >= clearance:
+        w = cfg.wave
+        raise ConfigError(
+            f"wave.spectrum = {w.spectrum!r} (wave.significant_height = "
+            f"{w.significant_height}, wave.seed = {w.seed}): the record's deepest trough, "
+            f"{depth:.4g} m below the mean surface, would uncover the hull (its top is "
+            f"hydro.submergence - auv.diameter/2 = {clearance:g} m deep); accepted: a "
+            "smaller wave.significant_height, or another wave.seed")
+    return depth

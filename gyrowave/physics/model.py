@@ -41,6 +41,8 @@ energy-consistent ones of the same Lagrangian).
 
 from __future__ import annotations
 
+import dataclasses
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -111,9 +113,28 @@ class SystemParams(eqx.Module):
     roll_inertia: jax.Array = eqx.field(converter=_as_leaf, default=0.62)
     roll_restoring: jax.Array = eqx.field(converter=_as_leaf, default=9.4137)
     roll_damping_ratio: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
+    # an irregular sea (docs/theory.md section 11; read only when ``sea`` is not 'regular')
+    significant_height: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
+    peak_period: jax.Array = eqx.field(converter=_as_leaf, default=1.0)
+    energy_period: jax.Array = eqx.field(converter=_as_leaf, default=1.0)
+    gamma: jax.Array = eqx.field(converter=_as_leaf, default=1.0)
+    seed: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
+    sea_clearance: jax.Array = eqx.field(converter=_as_leaf, default=np.inf)
     restoring_law: str = eqx.field(static=True, default="sine")
     first_order: bool = eqx.field(static=True, default=False)
     roll: bool = eqx.field(static=True, default=False)
+    sea: str = eqx.field(static=True, default="regular")
+    sea_grid: tuple = eqx.field(static=True, default=())
+    sea_period: str = eqx.field(static=True, default="peak")
+    sea_density: tuple = eqx.field(static=True, default=())
+
+
+def _optional_leaf(x):
+    return None if x is None else _as_leaf(x)
+
+
+def _sea_leaf():
+    return eqx.field(converter=_optional_leaf, default=None)
 
 
 class ModelParams(eqx.Module):
@@ -134,6 +155,20 @@ class ModelParams(eqx.Module):
     pto_damping: jax.Array = _leaf()  # B_g [N m s]
     restoring_coefficient: jax.Array = _leaf()  # c [N m]
     coupling_sign: jax.Array = _leaf()  # s [-]
+    # an irregular sea (static ``sea``; :func:`sea_fields`): the record's components k, the
+    # excitation samples on the stage grid filled in by the solve (:func:`with_samples`)
+    sea_amplitude: jax.Array | None = _sea_leaf()  # a_k |X5(omega_k)| [N m] (K,)
+    sea_phase: jax.Array | None = _sea_leaf()  # phi_k + arg X5(omega_k) [rad] (K,)
+    sea_wave_amplitude: jax.Array | None = _sea_leaf()  # a_k [m] (K,)
+    sea_wave_phase: jax.Array | None = _sea_leaf()  # phi_k [rad] (K,)
+    sea_power_bound: jax.Array | None = _sea_leaf()  # sum_k |a_k X5_k|^2 / (8 B55_k) [W]
+    sea_target_height: jax.Array | None = _sea_leaf()  # the stated Hs [m]
+    sea_clearance: jax.Array | None = _sea_leaf()  # hull top below the surface [m]
+    sea_samples: jax.Array | None = _sea_leaf()  # M(j sea_spacing) [N m], j < N (N,)
+    sea: bool = eqx.field(static=True, default=False)
+    sea_repeat_period: float = eqx.field(static=True, default=0.0)  # T_r [s]
+    sea_k_first: int = eqx.field(static=True, default=0)
+    sea_spacing: float = eqx.field(static=True, default=0.0)  # [s]; 0: no samples
     roll_inertia: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # R = I44 + A44
     # B44 [N m s]: radiation, plus the viscous estimate of roll_damping_ratio
     roll_damping: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
@@ -168,7 +203,10 @@ def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
         roll = dict(roll_inertia=r, roll_restoring=p.roll_restoring,
                     roll_damping=b44 + 2.0 * p.roll_damping_ratio
                     * xp.sqrt(p.roll_restoring * r))
+    sea = sea_fields(p, table) if (p.sea != "regular" and xp is jnp and table is not None) \
+        else {}
     return ModelParams(
+        **sea,
         inertia=pitch_inertia(p, a55),
         damping=b55,
         restoring=p.pitch_restoring,
@@ -217,9 +255,69 @@ def ramp_factor(t, ramp):
     return jnp.where(ramp > 0, jnp.clip(t / jnp.where(ramp > 0, ramp, 1.0), 0.0, 1.0), 1.0)
 
 
+def sea_fields(p: SystemParams, table: HydroTable) -> dict:
+    """The :class:`ModelParams` fields of ``p``'s irregular sea (traceable; one cell): its
+    spectrum on the record's grid ``p.sea_grid`` = (T_r [s], k_first, k_last), amplitudes
+    a_k = sqrt(2 S_k d_omega), phases of (``p.seed``, k) (:func:`gyrowave.waves.records.
+    phases`, cell 0: common random phases across every other axis), the table's X5 and
+    B55 at omega_k, the absorption limit summed over the components."""
+    from ..waves import records, spectra  # JAX; only for an irregular sea
+
+    grid = records.FrequencyGrid(*p.sea_grid)
+    omega = jnp.asarray(grid.omega)
+    if p.sea == "file":
+        s, hs = jnp.asarray(p.sea_density), p.significant_height
+    else:
+        tp = (p.peak_period if p.sea_period == "peak" else
+              spectra.peak_period_from_energy_period(p.energy_period, p.gamma))
+        s = (spectra.jonswap(omega, p.significant_height, tp, p.gamma) if p.sea == "jonswap"
+             else spectra.bretschneider(omega, p.significant_height, tp))
+        hs = p.significant_height
+    rec = records.record(grid, s, jnp.asarray(p.seed, jnp.int64), 0)
+    _, b55, amp, ph = table.at(omega)
+    force = rec.amplitude * amp
+    return dict(sea_amplitude=force, sea_phase=rec.phase + ph,
+                sea_wave_amplitude=rec.amplitude, sea_wave_phase=rec.phase,
+                sea_power_bound=jnp.sum(jnp.where(force > 0, force**2, 0.0)
+                                        / jnp.where(force > 0, 8.0 * b55, 1.0)),
+                sea_target_height=hs,
+                sea_clearance=p.sea_clearance, sea=True,
+                sea_repeat_period=grid.repeat_period, sea_k_first=grid.k_first)
+
+
+def sea_omega(p: ModelParams) -> np.ndarray:
+    """The component frequencies omega_k = k 2 pi / T_r [rad/s] of ``p``'s sea (static)."""
+    k = np.arange(p.sea_k_first, p.sea_k_first + p.sea_amplitude.shape[-1])
+    return k * (2 * np.pi / p.sea_repeat_period)
+
+
+def with_samples(p: ModelParams, spacing: float) -> ModelParams:
+    """``p`` with its sea's excitation sampled at t_j = j ``spacing`` [s] over one repeat
+    period by one inverse FFT (``spacing`` dividing T_r: N = T_r / spacing samples), so that
+    :func:`wave_moment` looks it up at those times instead of summing the components."""
+    from ..waves import records  # JAX; only for an irregular sea
+
+    n = int(round(p.sea_repeat_period / spacing))
+    rec = records.Record(p.sea_amplitude, p.sea_phase, p.sea_repeat_period, p.sea_k_first)
+    return dataclasses.replace(p, sea_samples=records.elevation_on_period(rec, n),
+                               sea_spacing=p.sea_repeat_period / n)
+
+
 def wave_moment(t, p: ModelParams):
-    """Ramped pitch excitation moment M(t) [N m]."""
-    return ramp_factor(t, p.ramp) * p.excitation * fastmath.cos(p.omega * t + p.phase)
+    """Ramped pitch excitation moment M(t) [N m]: the regular wave's, or an irregular sea's
+    sum over its components, looked up in its samples where the solve made them
+    (:func:`with_samples`: exact at t = j spacing, the exprk4 stage times; t is rounded to
+    the nearest sample, modulo the repeat period) or summed directly (adaptive solvers)."""
+    if not p.sea:
+        return ramp_factor(t, p.ramp) * p.excitation * fastmath.cos(p.omega * t + p.phase)
+    if p.sea_samples is not None:
+        n = p.sea_samples.shape[-1]
+        j = jnp.asarray(jnp.round(t / p.sea_spacing), jnp.int64) % n
+        m = p.sea_samples[j]
+    else:
+        w = jnp.asarray(sea_omega(p))
+        m = jnp.sum(p.sea_amplitude * jnp.cos(w * t + p.sea_phase), axis=-1)
+    return ramp_factor(t, p.ramp) * m
 
 
 def _precession_drive(y, p: ModelParams, sb):

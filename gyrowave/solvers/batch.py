@@ -68,10 +68,14 @@ def broadcast_params(base: SystemParams, values: Mapping[str, np.ndarray],
     return SystemParams(**fields, **static)
 
 
-def _compiled(settings: SolverSettings) -> tuple[SolverSettings, np.ndarray]:
+def _compiled(settings: SolverSettings, sps: SystemParams | None = None
+              ) -> tuple[SolverSettings, np.ndarray | None]:
     # The static part of the settings and the exprk4 substeps, passed traced: every step
     # size shares one compiled program (the default conservative and published steps, a
-    # convergence study's steps).
+    # convergence study's steps). An irregular sea keeps them static: its excitation
+    # samples sit on the stage grid h / 2 (their count depends on the step).
+    if sps is not None and sps.sea != "regular":
+        return settings, None
     return dataclasses.replace(settings, substeps=0), np.asarray(settings.substeps, np.int32)
 
 
@@ -106,7 +110,7 @@ def precompile(sps: SystemParams, table: HydroTable, settings: SolverSettings, *
     compilation a sweep waits for.
     """
     sps, _ = _pad(sps)
-    static, substeps = _compiled(settings)
+    static, substeps = _compiled(settings, sps)
     args = (sps, table, static, substeps, bool(with_series))
     key = jit_key(*args)
     if key in _PRECOMPILED:
@@ -138,5 +142,5 @@ def solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings, 
         return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     sps, n = _pad(sps)
     with jax.enable_x64(True):
-        out = _solve_batch(sps, table, *_compiled(settings), bool(with_series))
+        out = _solve_batch(sps, table, *_compiled(settings, sps), bool(with_series))
         return {k: np.asarray(v)[:n] for k, v in out.items()}

@@ -38,9 +38,12 @@ from ..physics.model import (
     initial_state,
     mechanical_energy,
     observed,
+    sea_omega,
     steady_start_state,
     vector_field,
+    with_samples,
 )
+from ..sea import window_periods
 from . import expint, resolution
 
 # Status codes stored with every result (their one home, JAX-free: gyrowave.solvers.status)
@@ -276,11 +279,13 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
     e_mid = window["y_mid"][6]
     drift = ((y1[6] - e_mid) / (s.ts[-1] - window["t_m"])
              - (e_mid - y0[6]) / (window["t_m"] - window["t_w"]))
+    if mp.sea:  # halves of whole repeat periods only (m >= 2)
+        drift = jnp.where(window["periods"] >= 2, drift, jnp.nan)
     return dict(
         mean_power=absorbed / span,
         rms_power=jnp.sqrt(jnp.maximum(power_sq, 0.0) / span),
         peak_power=window["peak_power"],
-        power_bound=power_bound(mp),
+        power_bound=mp.sea_power_bound if mp.sea else power_bound(mp),
         energy_residual=imbalance / dissipated,
         energy_created=imbalance,
         integration_error=(imbalance - coupling_work) / in_play,
@@ -299,13 +304,53 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
         power_drift_share=jnp.where(absorbed > 1e-9 * in_play, drift * span / absorbed,
                                     jnp.nan),
         window_periods=window["periods"] * jnp.ones_like(absorbed),
+        **sea_statistics(absorbed / span, mp),
     )
 
 
+def sea_statistics(mean_power, mp: ModelParams) -> dict:
+    """The irregular sea's metrics of one cell (NaN for a regular wave: :data:`SEA_METRICS`;
+    docs/theory.md section 11): ``hm0_record`` [m], 4 sqrt(sum a_k^2 / 2), the record's
+    Hm0 (its mean eta^2 over T_r, exactly; the same for every seed: the amplitudes are
+    deterministic), beside ``hm0_target`` [m], the stated Hs; ``energy_flux`` J [W/m]
+    (:func:`gyrowave.waves.spectra.energy_flux` of the record's m_-1 = sum a_k^2 / (2
+    omega_k)); ``capture_width`` P / J [m]; ``bound_share`` P / limit [-], the limit summed
+    over the components (``power_bound``); ``deepest_trough`` [m], the depth below the
+    mean surface of the record's deepest trough (:func:`gyrowave.waves.records.
+    deepest_trough`)."""
+    nan = jnp.full_like(mean_power, jnp.nan)
+    if not mp.sea:
+        return dict.fromkeys(SEA_METRICS, nan)
+    from ..waves import records, spectra  # JAX; only for an irregular sea
+
+    a = mp.sea_wave_amplitude
+    flux = spectra.energy_flux(jnp.sum(a**2 / (2 * jnp.asarray(sea_omega(mp)))))
+    rec = records.Record(a, mp.sea_wave_phase, mp.sea_repeat_period, mp.sea_k_first)
+    return dict(hm0_record=spectra.significant_height(records.discretised_m0(rec)),
+                hm0_target=mp.sea_target_height + 0.0 * mean_power, energy_flux=flux,
+                capture_width=mean_power / flux, bound_share=mean_power / mp.sea_power_bound,
+                deepest_trough=-records.deepest_trough(rec))
+
+
+def sea_window(mp: ModelParams, s: SolverSettings):
+    """The statistics window of an irregular sea (static numbers): ``(t_w, t_m, m)``, m =
+    :func:`gyrowave.sea.window_periods` whole repeat periods T_r ending at the duration
+    after ``s.average_from``; t_m the middle (m / 2 periods each side; for m = 1 the
+    halves are not whole periods and ``power_drift`` is NaN)."""
+    t_r = mp.sea_repeat_period
+    m = window_periods(t_r, s.duration, s.average_from)
+    t_w = s.duration - m * t_r
+    return t_w, s.duration - (m // 2 if m >= 2 else 0.5) * t_r, m
+
+
+# An irregular sea's metrics (:func:`sea_statistics`): NaN for a regular wave.
+SEA_METRICS = ("hm0_record", "hm0_target", "energy_flux", "capture_width", "bound_share",
+               "deepest_trough")
 METRICS = ("mean_power", "rms_power", "peak_power", "power_bound", "energy_residual",
            "energy_created", "integration_error", "wave_work", "precession_min", "precession_max",
            "pitch_amplitude", "roll_amplitude", "roll_moment_rms", "drive_power_rms",
-           "transient_share", "power_drift", "power_drift_share", "window_periods")
+           "transient_share", "power_drift", "power_drift_share", "window_periods",
+           *SEA_METRICS)
 METRIC_UNITS = {"mean_power": "W", "rms_power": "W", "peak_power": "W", "power_bound": "W",
                 "energy_residual": "1", "energy_created": "J", "integration_error": "1",
                 "wave_work": "J",
@@ -313,10 +358,13 @@ METRIC_UNITS = {"mean_power": "W", "rms_power": "W", "peak_power": "W", "power_b
                 "roll_amplitude": "rad",
                 "roll_moment_rms": "N m", "drive_power_rms": "W", "transient_share": "1",
                 "power_drift": "W", "power_drift_share": "1", "window_periods": "1",
+                "hm0_record": "m", "hm0_target": "m", "energy_flux": "W/m",
+                "capture_width": "m", "bound_share": "1", "deepest_trough": "m",
                 "status": "1"}
 # Metrics that may be non-finite in a good trajectory: the limit is infinite where B55 = 0,
 # the transient share undefined where nothing is harvested (h = 0 or B_g = 0).
-MAY_BE_NONFINITE = ("power_bound", "transient_share", "power_drift_share")
+MAY_BE_NONFINITE = ("power_bound", "transient_share", "power_drift_share", "power_drift",
+                    *SEA_METRICS)
 
 
 # The quadrature slot (gyrowave.physics.model; the quadratures are slots 4 to N_STATE - 1) each
@@ -354,7 +402,14 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
         y_init = steady_start_state(mp)
     else:
         y_init = None
-    t_w, t_m, periods = window_times(mp.omega, s.duration, s.average_from)
+    if mp.sea:  # the window: whole repeat periods; exprk4 looks M up on its stage grid
+        t_w, t_m, periods = (jnp.asarray(v, float) for v in sea_window(mp, s))
+        if s.fixed_step:
+            if not isinstance(substeps if substeps is not None else s.substeps, int):
+                raise ValueError("an irregular sea needs static exprk4 substeps")
+            mp = with_samples(mp, s.dt / (substeps or s.substeps) / 2)
+    else:
+        t_w, t_m, periods = window_times(mp.omega, s.duration, s.average_from)
     i_w = first_window_sample(t_w, s)
     i0 = s.window_start  # static: no cell's window starts earlier
     if s.fixed_step:
@@ -388,6 +443,10 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
     stats = {k: jnp.where(status == STATUS_OK, v, jnp.nan) for k, v in stats.items()}
     if s.check_model:  # outside the model: its metrics kept, its status marks them
         status = jnp.where((status == STATUS_OK) & outside_model(stats, s.max_hull_angle),
+                           STATUS_OUTSIDE_MODEL, status)
+    if mp.sea:  # a record whose deepest trough uncovers the hull: outside the model
+        status = jnp.where((status == STATUS_OK)
+                           & (stats["deepest_trough"] >= mp.sea_clearance),
                            STATUS_OUTSIDE_MODEL, status)
     out = dict(status=status, num_steps=num_steps, **stats)
     if full_series:

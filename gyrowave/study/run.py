@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
+import math
 from pathlib import Path
 from typing import Any
 
@@ -141,6 +142,11 @@ class RunResult:
             transient += (", NOT WHOLE PERIODS (the window holds fewer than two wave periods: "
                           "lengthen simulation.duration)")
         note = precession_note(s)
+        if math.isfinite(s.get("energy_flux", math.nan)):  # an irregular sea's statistics
+            transient += (f", Hm0 {s['hm0_record']:.4g} m (target {s['hm0_target']:.4g} m), "
+                          f"J {s['energy_flux']:.4g} W/m, capture width "
+                          f"{s['capture_width']:.3g} m, {s['bound_share']:.3%} of the limit "
+                          "over the spectrum")
         return (f"{head}: {outside}mean power {s['mean_power']:.4g} W (rms {s['rms_power']:.4g} W, "
                 f"peak {s['peak_power']:.4g} W), absorption limit {s['power_bound']:.4g} W, "
                 f"energy residual {s['energy_residual']:.2e}{transient}"
