@@ -74,9 +74,10 @@ SEA_FIELDS = ("wave.significant_height", "wave.peak_period", "wave.energy_period
               "wave.gamma", "wave.seed")
 
 
-def system_params(cfg) -> SystemParams:
+def system_params(cfg, axes: tuple[str, ...] = ()) -> SystemParams:
     """The :class:`SystemParams` of a :class:`gyrowave.config.Config`, its structure
-    checked by :func:`check_structure` (raises :class:`ConfigError`)."""
+    checked by :func:`check_structure` (raises :class:`ConfigError`); ``axes``: the keys a
+    sweep varies (a ``wave.energy_period`` axis makes the sea read Te, :func:`sea_structure`)."""
     values = {}
     for dotted, name in CONFIG_FIELDS.items():
         section, key = dotted.split(".")
@@ -93,7 +94,7 @@ def system_params(cfg) -> SystemParams:
                       restoring_law=cfg.pto.restoring_law,
                       first_order=bool(coupling == "literal" and
                                        values["pto_inertia"] == values["transverse_inertia"]),
-                      roll=bool(cfg.auv.roll), **sea_structure(cfg))
+                      roll=bool(cfg.auv.roll), **sea_structure(cfg, tuple(axes)))
     check_structure(sp)
     return sp
 

@@ -76,6 +76,7 @@ import tomli_w
 
 from .. import __version__
 from ..config import STATED, Config, ConfigError, config_from_toml, key_info
+from ..edge import SEA_FIELDS
 from ..solvers.solve import METRIC_UNITS, METRICS, STATUS_TEXT, SolverSettings
 from .files import (  # noqa: F401  (the cube's readers and its lock, as before)
     IN_USE,
@@ -183,7 +184,10 @@ def _config_text(cfg: Config, swept: tuple[str, ...]) -> str:
     for key in swept:
         for name_key in filter(None, (key, partner(key))):
             section, name = name_key.split(".", 1)
-            if d[section].pop(name, None) is None and name_key != key:
+            if name_key in SEA_FIELDS:  # kept: an irregular sea's config needs its value
+                if name not in d[section]:
+                    continue
+            elif d[section].pop(name, None) is None and name_key != key:
                 continue  # the other key of the pair was not stated: nothing to note
             how = "swept, see" if name_key == key else "replaced by"
             notes.setdefault(section, []).append(

@@ -226,6 +226,11 @@ def sweep_spec(section: dict[str, Any], cfg: Config) -> SweepSpec:
             raise ConfigError(f"sweep.axes.\"{key}\": values must be distinct")
         for v in (values.min(), values.max()):
             cfg.replace(**{key: float(v)})  # the key's own range and the consistency rules
+        pair = {"wave.peak_period", "wave.energy_period"}
+        if key in pair and pair - {key} <= {k for k, _ in axes}:
+            raise ConfigError("sweep axes \"wave.energy_period\" and \"wave.peak_period\" are "
+                              "both given; sweep one of them (wave.energy_period replaces "
+                              "wave.peak_period)")
         if partner(key) in {k for k, _ in axes}:
             stated, resolved = (key, partner(key)) if key in STATED else (partner(key), key)
             raise ConfigError(f"sweep axes \"{stated}\" and \"{resolved}\" are both given; "

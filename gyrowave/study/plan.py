@@ -163,7 +163,7 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
     table = load_table(cfg) if table is None else table
     check_wave(cfg, table, {k: spec.values(k) for k in spec.keys})
     settings = solver_settings(cfg)
-    base = system_params(cfg)
+    base = system_params(cfg, spec.keys)  # a Te or Tp axis: which the sea reads
     samples = samples_per_lane(spec, settings)
     per_lane = samples * bytes_per_sample(base)
     cap = int(spec.memory_mb * 2**20 // per_lane)
