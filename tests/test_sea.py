@@ -1,0 +1,166 @@
+"""Irregular seas in the solve (issue 18, docs/theory.md section 11): the [wave] spectrum keys,
+the excitation looked up on exprk4's stage grid, the window of whole repeat periods, seeds and
+chunks, the trough check, and the linear-regime superposition."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from gyrowave import edge, sea
+from gyrowave.config import ConfigError, load_config
+from gyrowave.hydro.table import load_table
+from gyrowave.physics.model import (
+    linear_steady_amplitudes,
+    resolve,
+    sea_omega,
+    wave_moment,
+    with_samples,
+)
+from gyrowave.solvers.batch import broadcast_params, solve_batch
+from gyrowave.solvers.solve import SEA_METRICS, sea_window
+from gyrowave.waves import records
+
+jax.config.update("jax_enable_x64", True)
+
+# a short sea: 40 components on 0.2..8 rad/s (T_r = 2 pi 40 / 7.8 = 32.2 s -> 32.2 s), a
+# window of two repeat periods after 20 s
+SEA = ["wave.spectrum=jonswap", "wave.significant_height=0.05", "wave.peak_period=2.5",
+       "wave.gamma=3.3", "wave.components=40", "simulation.duration=90",
+       "simulation.average_from=20", "simulation.ramp=10"]
+
+
+@pytest.fixture(scope="module")
+def table():
+    return load_table(load_config())
+
+
+def _cfg(*more):
+    return load_config(None, [*SEA, *more])
+
+
+def test_repeat_period_is_whole_even_output_steps_and_the_window_whole_periods():
+    cfg = _cfg()
+    sp = edge.system_params(cfg)
+    t_r, k_first, k_last = sp.sea_grid
+    steps = t_r / cfg.simulation.dt
+    assert steps == pytest.approx(round(steps), abs=1e-9) and round(steps) % 2 == 0
+    assert t_r == pytest.approx(2 * np.pi * 40 / 7.8, abs=cfg.simulation.dt)
+    assert k_first * 2 * np.pi / t_r >= 0.2 and k_last * 2 * np.pi / t_r <= 8.0
+    settings = edge.solver_settings(cfg)
+    mp = resolve(sp, load_table(cfg))
+    t_w, t_m, m = sea_window(mp, settings)
+    assert m == 2 and t_w >= cfg.simulation.average_from
+    assert cfg.simulation.duration - t_w == pytest.approx(m * t_r)
+    assert t_m - t_w == pytest.approx(t_r)
+    assert (t_w / cfg.simulation.dt) == pytest.approx(round(t_w / cfg.simulation.dt), abs=1e-9)
+
+
+def test_lookup_equals_the_direct_sum_at_the_stage_times(table):
+    cfg = _cfg()
+    mp = resolve(edge.system_params(cfg), table)
+    h = cfg.simulation.dt / 3
+    looked = with_samples(mp, h / 2)
+    # stage times t + c h, c in {0, 1/2, 1}, across the first and a later repeat period
+    j = np.concatenate([np.arange(0, 50), np.arange(4000, 4100), [5399, 5400, 5401]])
+    t = jnp.asarray(j * h / 2)
+    direct = jax.vmap(lambda x: wave_moment(x, mp))(t)
+    lookup = jax.vmap(lambda x: wave_moment(x, looked))(t)
+    scale = float(jnp.max(jnp.abs(direct)))
+    assert scale > 0
+    assert float(jnp.max(jnp.abs(lookup - direct))) < 1e-12 * scale
+
+
+def test_seeds_reproduce_exactly_and_differ(table):
+    a = resolve(edge.system_params(_cfg("wave.seed=7")), table)
+    b = resolve(edge.system_params(_cfg("wave.seed=7")), table)
+    c = resolve(edge.system_params(_cfg("wave.seed=8")), table)
+    assert np.array_equal(a.sea_wave_phase, b.sea_wave_phase)
+    assert not np.any(np.asarray(a.sea_wave_phase) == np.asarray(c.sea_wave_phase))
+    assert np.array_equal(a.sea_wave_amplitude, c.sea_wave_amplitude)
+    # the phases are the records module's of (seed, cell 0, k)
+    grid = records.FrequencyGrid(*edge.system_params(_cfg()).sea_grid)
+    assert np.array_equal(a.sea_wave_phase, records.phases(7, 0, grid.k))
+
+
+@pytest.fixture(scope="module")
+def batch(table):
+    cfg = _cfg()
+    prepared = edge.prepare(cfg, table)
+    cells = broadcast_params(prepared.params, {
+        "significant_height": np.array([0.02, 0.04] * 4 + [0.03] * 8),
+        "seed": np.repeat(np.arange(4.0), 4)}, n=16)
+    return cells, prepared.settings
+
+
+def test_chunking_does_not_change_a_cell(table, batch):
+    cells, settings = batch
+    whole = solve_batch(cells, table, settings)
+    parts = solve_batch(cells, table, settings, lanes_per_call=8)
+    for k in ("mean_power", "hm0_record", "deepest_trough", "status"):
+        assert np.array_equal(whole[k], parts[k]), k
+    assert np.all(whole["status"] == 0)
+    assert np.all(np.isfinite(np.stack([whole[k] for k in SEA_METRICS])))
+    # the record's Hm0 beside the target, and the flux's Hs^2 law
+    assert np.all(np.abs(whole["hm0_record"] / whole["hm0_target"] - 1) < 0.02)
+    ratio = whole["energy_flux"][1] / whole["energy_flux"][0]
+    assert ratio == pytest.approx(4.0, rel=1e-12)
+
+
+def test_regular_wave_has_nan_sea_metrics(table):
+    cfg = load_config(None, ["simulation.duration=20", "simulation.average_from=10",
+                              "simulation.ramp=5"])
+    prepared = edge.prepare(cfg, table)
+    out = solve_batch(broadcast_params(prepared.params, {}, n=1), table, prepared.settings)
+    assert out["status"][0] == 0
+    assert all(np.isnan(out[k][0]) for k in SEA_METRICS)
+
+
+def test_linear_superposition_over_the_repeat_period(table):
+    """Small waves, linear restoring: the mean power over whole repeat periods equals the sum
+    over components of the linear steady power at each component's amplitude (cross terms
+    vanish over T_r); the constant-coefficient model here (A55, B55 at wave.omega)."""
+    cfg = _cfg("pto.restoring_law=linear", "wave.significant_height=0.01",
+               "simulation.duration=200", "simulation.average_from=100",
+               "simulation.ramp=20", "pto.damping=1.0")
+    prepared = edge.prepare(cfg, table)
+    out = solve_batch(broadcast_params(prepared.params, {}, n=1), table, prepared.settings)
+    mp = resolve(prepared.params, table)
+    w = jnp.asarray(sea_omega(mp))
+    one = dataclasses.replace(mp, omega=w, excitation=mp.sea_amplitude, phase=0.0 * w,
+                              sea=False)
+    _, x = linear_steady_amplitudes(one)
+    expected = float(jnp.sum(0.5 * mp.pto_damping * w**2 * jnp.abs(x) ** 2))
+    assert out["status"][0] == 0
+    assert out["mean_power"][0] == pytest.approx(expected, rel=2e-3)
+
+
+def test_trough_refuses_a_run_and_marks_sweep_cells(table):
+    with pytest.raises(ConfigError, match="deepest trough.*uncover the hull"):
+        edge.prepare(_cfg("wave.significant_height=0.3"), table)
+
+
+@pytest.mark.parametrize("more, match", [
+    (["wave.significant_height=0.1"], "read only for an irregular sea"),
+    ([*SEA, "wave.omega=3"], "regular-wave key"),
+    ([*SEA, "wave.energy_period=2"], "both given"),
+    ([*SEA[:1], "wave.significant_height=0.1", "wave.peak_period=2"], "needs wave.gamma"),
+    ([*SEA, "wave.components=200"], "cannot hold the statistics window"),
+    ([*SEA, "simulation.ramp=30"], "simulation.ramp"),
+    ([*SEA, "wave.seed=1.5"], "integer"),
+])
+def test_config_refuses_contradictions(more, match):
+    with pytest.raises(ConfigError, match=match):
+        load_config(None, more)
+
+
+def test_energy_period_replaces_peak_period_in_a_later_layer(table):
+    cfg = load_config(None, [*SEA[:4], *SEA[4:]]).replace(**{"wave.energy_period": 2.2})
+    assert cfg.wave.peak_period is None and cfg.wave.energy_period == 2.2
+    sp = edge.system_params(cfg)
+    assert sp.sea_period == "energy"
+    assert sea.is_irregular(cfg.wave)
