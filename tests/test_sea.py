@@ -164,3 +164,21 @@ def test_energy_period_replaces_peak_period_in_a_later_layer(table):
     sp = edge.system_params(cfg)
     assert sp.sea_period == "energy"
     assert sea.is_irregular(cfg.wave)
+
+
+def test_sweep_axes_of_the_sea():
+    from gyrowave.study.grid import sweep_spec
+
+    cfg = _cfg()
+    spec = sweep_spec({"axes": {"wave.significant_height": [0.02, 0.04],
+                                "wave.peak_period": [2.0, 3.0], "wave.seed": [0, 1, 2]}}, cfg)
+    assert spec.shape == (2, 2, 3)
+    assert set(spec.cell_fields(np.arange(12))) == {"significant_height", "peak_period", "seed"}
+    with pytest.raises(ConfigError, match="whole numbers"):
+        sweep_spec({"axes": {"wave.seed": [0, 1.5, 2]}}, cfg)
+    with pytest.raises(ConfigError, match="both given"):
+        sweep_spec({"axes": {"wave.peak_period": [2.0], "wave.energy_period": [2.0]}}, cfg)
+    with pytest.raises(ConfigError, match="read only for an irregular sea"):
+        sweep_spec({"axes": {"wave.significant_height": [0.1]}}, load_config())
+    # a Te axis makes the sea read Te (converted per cell inside the solve)
+    assert edge.system_params(cfg, ("wave.energy_period",)).sea_period == "energy"

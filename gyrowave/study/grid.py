@@ -224,6 +224,9 @@ def sweep_spec(section: dict[str, Any], cfg: Config) -> SweepSpec:
             raise ConfigError(f"sweep.axes.\"{key}\": the range overflows float64")
         if len(np.unique(values)) != len(values):
             raise ConfigError(f"sweep.axes.\"{key}\": values must be distinct")
+        if key == "wave.seed" and not np.all(values == np.round(values)):
+            raise ConfigError(f"sweep.axes.\"{key}\": seeds are whole numbers; got "
+                              f"{values[values != np.round(values)][0]:g}")
         for v in (values.min(), values.max()):
             cfg.replace(**{key: float(v)})  # the key's own range and the consistency rules
         pair = {"wave.peak_period", "wave.energy_period"}
