@@ -21,6 +21,10 @@ IRREGULAR = ("jonswap", "bretschneider", "file")
 #: The keys an irregular sea reads (none is read for a regular wave).
 SEA_KEYS = ("spectrum", "significant_height", "peak_period", "energy_period", "gamma",
             "seed", "components", "omega_min", "omega_max", "spectrum_file")
+#: An irregular sea's metrics of a cell (:func:`gyrowave.solvers.solve.sea_statistics`): NaN
+#: for a regular wave.
+SEA_METRICS = ("hm0_record", "hm0_target", "energy_flux", "capture_width", "bound_share",
+               "deepest_trough")
 #: The keys a regular wave reads (none is read for an irregular sea).
 REGULAR_KEYS = ("omega", "amplitude", "height", "period")
 

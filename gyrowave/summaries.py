@@ -193,9 +193,11 @@ def run_summary(attrs: Mapping, name: str) -> Summary:
     units = [_key_unit(k) for k in HEAD_KEYS] + [""]
     row: list[Any] = [float(getattr(getattr(cfg, k.split(".")[0]), k.split(".")[1]))
                       for k in HEAD_KEYS] + [cfg.simulation.coupling]
+    from .sea import SEA_METRICS
+
     for m in metrics:
-        if m in attrs:
-            cols.append(m)
+        if m in attrs and not (m in SEA_METRICS and np.isnan(float(attrs[m]))):
+            cols.append(m)  # (a regular wave's sea metrics, NaN, are left out)
             units.append(_text(attrs[f"units_{m}"]))
             row.append(float(attrs[m]))
     if "mean_power" in attrs and "power_bound" in attrs:

@@ -43,7 +43,7 @@ from ..physics.model import (
     vector_field,
     with_samples,
 )
-from ..sea import window_periods
+from ..sea import SEA_METRICS, window_periods
 from . import expint, resolution
 
 # Status codes stored with every result (their one home, JAX-free: gyrowave.solvers.status)
@@ -343,9 +343,6 @@ def sea_window(mp: ModelParams, s: SolverSettings):
     return t_w, s.duration - (m // 2 if m >= 2 else 0.5) * t_r, m
 
 
-# An irregular sea's metrics (:func:`sea_statistics`): NaN for a regular wave.
-SEA_METRICS = ("hm0_record", "hm0_target", "energy_flux", "capture_width", "bound_share",
-               "deepest_trough")
 METRICS = ("mean_power", "rms_power", "peak_power", "power_bound", "energy_residual",
            "energy_created", "integration_error", "wave_work", "precession_min", "precession_max",
            "pitch_amplitude", "roll_amplitude", "roll_moment_rms", "drive_power_rms",
