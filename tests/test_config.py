@@ -9,6 +9,7 @@ import pytest
 
 from gyrowave.cli import main
 from gyrowave.config import Config, ConfigError, all_keys, key_info, load_config
+from gyrowave.sea import SEA_KEYS
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -28,7 +29,8 @@ def test_paper_toml_holds_table_i_with_units():
         elif "=" in text and not text.startswith("#"):
             lines[f"{section}.{text.split('=')[0].strip()}"] = text
     table_i = [k for k in all_keys() if k.split(".")[0] in ("auv", "flywheel", "pto", "wave")
-               and not key_info(k)["replaces"]]  # wave.height, wave.period: alternatives
+               and not key_info(k)["replaces"]  # wave.height, wave.period: alternatives
+               and k.removeprefix("wave.") not in SEA_KEYS]  # an irregular sea's: not Table I
     table_i += ["simulation.duration", "simulation.dt", "simulation.ramp"]
     missing = [k for k in table_i if k not in lines]
     assert not missing, missing
