@@ -62,7 +62,7 @@ def test_every_documented_attribute_reads_back(run_file):
         a = dict(f.attrs)
     assert DOCUMENTED_ATTRS <= set(a), DOCUMENTED_ATTRS - set(a)
     for k in METRICS:
-        assert a[k] == r.summary[k], k  # bit for bit
+        np.testing.assert_array_equal(a[k], r.summary[k], err_msg=k)  # bit for bit (NaN: NaN)
     assert a["status"] == 0 and a["status_text"] == "ok" and a["num_steps"] == 3 * 4000
     assert a["hydro_source"] == "default" and a["precession_note"] == ""
     assert {k: a[f"units_{k}"] for k in METRIC_UNITS} == METRIC_UNITS
@@ -74,7 +74,7 @@ def test_every_documented_attribute_reads_back(run_file):
         dataclasses.asdict(r.solver)
     assert config_from_toml(a["config"]) == r.config
     back = RunResult.from_hdf5(run_file)
-    assert back.summary == {k: r.summary[k] for k in back.summary}
+    np.testing.assert_equal(back.summary, {k: r.summary[k] for k in back.summary})  # NaN: NaN
     assert set(back.summary) == {*METRICS, "status", "num_steps"}
     assert back.config == r.config and back.solver == r.solver
     assert back.hydro_source == "default" and back.version == gyrowave.__version__

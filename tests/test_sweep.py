@@ -71,7 +71,8 @@ def test_a_cell_equals_simulate(reference_cube, cell):
     with h5py.File(out, "r") as f:
         for name in METRICS:
             # the same compiled lane code: equal to far better than the required 1e-9
-            assert f[name][cell] == pytest.approx(run.summary[name], rel=1e-9, abs=0), name
+            assert f[name][cell] == pytest.approx(run.summary[name], rel=1e-9, abs=0,
+                                                  nan_ok=True), name
 
 
 def test_resume_after_sigkill_equals_an_uninterrupted_run(reference_cube, config_file, tmp_path):

@@ -457,7 +457,8 @@ def test_a_cell_equals_simulate_at_chunk_size_5_and_under_the_memory_cap(config_
                      "flywheel.spin_rpm": f["flywheel.spin_rpm"][k]}
             run = gyrowave.simulate(cfg, point)
             for name in METRICS:
-                assert f[name][i, j, k] == run.summary[name], name
+                np.testing.assert_array_equal(f[name][i, j, k], run.summary[name],
+                                              err_msg=name)
 
 
 # --- 12. CPU affinity ---------------------------------------------------------------------
