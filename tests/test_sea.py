@@ -23,6 +23,7 @@ from gyrowave.physics.model import (
 )
 from gyrowave.solvers.batch import broadcast_params, solve_batch
 from gyrowave.solvers.solve import SEA_METRICS, sea_window
+from gyrowave.solvers.status import STATUS_OUTSIDE_MODEL
 from gyrowave.waves import records
 
 jax.config.update("jax_enable_x64", True)
@@ -139,9 +140,19 @@ def test_linear_superposition_over_the_repeat_period(table):
     assert out["mean_power"][0] == pytest.approx(expected, rel=2e-3)
 
 
-def test_trough_refuses_a_run_and_marks_sweep_cells(table):
+def test_trough_refuses_a_run_and_marks_sweep_cells(table, batch):
     with pytest.raises(ConfigError, match="deepest trough.*uncover the hull"):
         edge.prepare(_cfg("wave.significant_height=0.3"), table)
+    cells, settings = batch  # the same compiled 16 lanes, two of them too high a sea
+    hs = np.asarray(cells.significant_height).copy()
+    hs[[3, 9]] = 0.3
+    out = solve_batch(dataclasses.replace(cells, significant_height=hs), table, settings)
+    clearance = 0.3 - 0.243 / 2
+    marked = out["deepest_trough"] >= clearance
+    # lane 3 is the refused run's sea (seed 0); lane 9's record (seed 2) happens to clear
+    assert marked[3] and not np.any(marked[hs < 0.3])
+    assert np.all(out["status"][marked] == STATUS_OUTSIDE_MODEL)
+    assert np.all(out["status"][~marked] == 0)
 
 
 @pytest.mark.parametrize("more, match", [
