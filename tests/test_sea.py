@@ -193,3 +193,38 @@ def test_sweep_axes_of_the_sea():
         sweep_spec({"axes": {"wave.significant_height": [0.1]}}, load_config())
     # a Te axis makes the sea read Te (converted per cell inside the solve)
     assert edge.system_params(cfg, ("wave.energy_period",)).sea_period == "energy"
+
+
+def test_file_spectrum_gives_the_named_spectrum_on_its_rows(table, tmp_path):
+    sp = edge.system_params(_cfg())
+    grid = records.FrequencyGrid(*sp.sea_grid)
+    from gyrowave.waves import spectra
+
+    s = np.asarray(spectra.jonswap(jnp.asarray(grid.omega), 0.05, 2.5, 3.3))
+    path = tmp_path / "S.csv"
+    path.write_text("omega [rad/s],S [m^2 s/rad]\n" + "".join(
+        f"{float(w)!r},{float(v)!r}\n" for w, v in zip(grid.omega, s)))
+    more = [k for k in SEA if not k.startswith(("wave.spectrum", "wave.significant",
+                                                "wave.peak", "wave.gamma"))]
+    cfg = load_config(None, ["wave.spectrum=file", f"wave.spectrum_file={str(path)!r}", *more])
+    f = resolve(edge.system_params(cfg), table)
+    named = resolve(sp, table)
+    np.testing.assert_allclose(f.sea_wave_amplitude, named.sea_wave_amplitude, rtol=1e-12)
+    assert np.array_equal(f.sea_wave_phase, named.sea_wave_phase)
+    # its Hm0 target: 4 sqrt(m0) of the rows (trapezoidal)
+    assert float(f.sea_target_height) == pytest.approx(4 * np.sqrt(np.trapezoid(s, grid.omega)))
+
+
+@pytest.mark.slow
+def test_exprk4_lookup_against_tsit5_direct_sum(table):
+    """The same sea through exprk4 (M looked up on its stage grid) and Tsit5 at rtol 1e-8
+    (M summed directly at every stage): mean power within exprk4's step error."""
+    out = {}
+    for solver in ("exprk4", "tsit5"):
+        cfg = _cfg(f"simulation.solver={solver}")
+        p = edge.prepare(cfg, table)
+        out[solver] = solve_batch(broadcast_params(p.params, {}, n=1), table, p.settings)
+    assert out["tsit5"]["status"][0] == 0 and out["exprk4"]["status"][0] == 0
+    # measured 4.2e-5 (docs/theory.md section 11.1)
+    assert out["exprk4"]["mean_power"][0] == pytest.approx(out["tsit5"]["mean_power"][0],
+                                                          rel=2e-4)
