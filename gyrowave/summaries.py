@@ -272,8 +272,8 @@ def _cube_summary(data: dict, attrs: Mapping, name: str, per: str | None,
         row.append(texts.get(int(status[idx]), str(int(status[idx]))))
         row.append(counts)
         edge = [f"{k} {'lowest' if idx[j] == 0 else 'highest'} {_fmt(float(axes[k][idx[j]]))}"
-                for j, k in enumerate(keys) if k != per and len(axes[k]) > 1
-                and idx[j] in (0, len(axes[k]) - 1)]
+                for j, k in enumerate(keys) if k not in (per, "wave.seed")
+                and len(axes[k]) > 1 and idx[j] in (0, len(axes[k]) - 1)]  # seeds: no range
         row.append(", ".join(edge))
         rows.append(row)
     n_ok = int(np.sum(status == STATUS_OK))
