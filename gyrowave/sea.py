@@ -72,7 +72,8 @@ def check_sea_keys(wave, simulation, defaults) -> str | None:
 
     A regular wave takes no sea key; an irregular sea takes no regular key (values other
     than the defaults count as given), states Hs and exactly one of Tp, Te (named
-    spectra; the file spectrum none of Hs, Tp, Te, gamma), gamma for JONSWAP only,
+    spectra; the file spectrum none of Hs, Tp, Te, gamma), gamma for JONSWAP only, the
+    state-space radiation model (``simulation.radiation``),
     omega_min < omega_max, simulation.ramp <= simulation.average_from, the start at rest,
     and a duration that holds simulation.average_from plus one repeat period.
     """
@@ -88,6 +89,10 @@ def check_sea_keys(wave, simulation, defaults) -> str | None:
         return (f"{', '.join('wave.' + g for g in given)}: regular-wave key(s) are not read "
                 f"for wave.spectrum = {wave.spectrum!r} (the sea is given by its spectrum); "
                 "remove them")
+    if getattr(simulation, "radiation", "state-space") != "state-space":
+        return (f"wave.spectrum = {wave.spectrum!r} needs simulation.radiation = "
+                "'state-space' (the radiation with memory); the constant-coefficient model "
+                "(simulation.radiation = 'constant') is for one regular wave only")
     named = wave.spectrum != "file"
     stated = {n: getattr(wave, n) for n in ("significant_height", "peak_period",
                                             "energy_period", "gamma")}
