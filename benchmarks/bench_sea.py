@@ -3,8 +3,9 @@
     python benchmarks/bench_sea.py [--lanes 8] [--repeat 3] [--out benchmarks/sea_results.json]
 
 Cost: one batch of ``--lanes`` cells of a JONSWAP sea (Hs 0.1 m, Tp 2.5 s, gamma 3.3) with
-~250 components against the same batch of regular waves, same duration (450 s), dt (0.05 s)
-and exprk4 step (3 substeps), timed after compiling (best of ``--repeat``); the ratio and the
+~250 components (state-space radiation where the tree has it) against the same batch of
+regular waves (constant radiation, and state-space), same duration (450 s), dt (0.05 s) and
+exprk4 step (3 substeps), timed after compiling (best of ``--repeat``); the ratio and the
 ns per trajectory-step. Convergence (the same sea, 600 s): mean power against the number of
 components (50, 100, 150, 300; seed 0) and its spread over seeds 0..9 (150 components).
 """
@@ -20,12 +21,15 @@ import jax
 import numpy as np
 
 from gyrowave import edge
-from gyrowave.config import load_config
+from gyrowave.config import all_keys, load_config
 from gyrowave.hydro.table import load_table
 from gyrowave.solvers.batch import broadcast_params, solve_batch
 
+# the radiation with memory an irregular sea needs, where this tree has the key
+RADIATION = (["simulation.radiation=state-space"] if "simulation.radiation" in all_keys()
+             else [])
 SEA = ["wave.spectrum=jonswap", "wave.significant_height=0.1", "wave.peak_period=2.5",
-       "wave.gamma=3.3", "simulation.substeps=3"]
+       "wave.gamma=3.3", "simulation.substeps=3", *RADIATION]
 
 
 def _timed(cells, table, settings, repeat):
@@ -41,8 +45,11 @@ def _timed(cells, table, settings, repeat):
 def cost(lanes: int, repeat: int, table) -> dict:
     common = ["simulation.duration=450", "simulation.average_from=200", "simulation.ramp=40"]
     res = {}
-    for name, keys in (("regular", common), ("irregular", [*SEA, "wave.components=250",
-                                                           *common])):
+    cases = [("regular", [*common, "simulation.substeps=3"])]
+    if RADIATION:
+        cases.append(("regular_state_space", [*common, "simulation.substeps=3", *RADIATION]))
+    cases.append(("irregular", [*SEA, "wave.components=250", *common]))
+    for name, keys in cases:
         cfg = load_config(None, keys)
         p = edge.prepare(cfg, table)
         cells = broadcast_params(p.params, {"seed": np.arange(lanes, dtype=float)}
@@ -55,6 +62,9 @@ def cost(lanes: int, repeat: int, table) -> dict:
                                      if name == "irregular" else 0),
                          mean_power=float(np.mean(out["mean_power"])))
     res["ratio"] = res["irregular"]["wall_s"] / res["regular"]["wall_s"]
+    if RADIATION:
+        res["ratio_to_state_space"] = (res["irregular"]["wall_s"]
+                                       / res["regular_state_space"]["wall_s"])
     return res
 
 
@@ -87,7 +97,7 @@ def main() -> None:
     ap.add_argument("--out", default="benchmarks/sea_results.json")
     a = ap.parse_args()
     jax.config.update("jax_enable_x64", True)
-    table = load_table(load_config())
+    table = load_table(load_config(None, RADIATION))
     res = dict(machine=f"{platform.processor() or platform.machine()}, "
                        f"{jax.devices()[0].device_kind}", lanes=a.lanes,
                cost=cost(a.lanes, a.repeat, table))

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from gyrowave import edge, sea
-from gyrowave.config import ConfigError, load_config
+from gyrowave.config import ConfigError, all_keys, load_config
 from gyrowave.hydro.table import load_table
 from gyrowave.physics.model import (
     linear_steady_amplitudes,
@@ -30,18 +30,23 @@ jax.config.update("jax_enable_x64", True)
 
 # a short sea: 40 components on 0.2..8 rad/s (T_r = 2 pi 40 / 7.8 = 32.2 s -> 32.2 s), a
 # window of two repeat periods after 20 s
+# An irregular sea needs the radiation with memory (simulation.radiation = 'state-space',
+# helper w18m's key): stated wherever this tree has the key (until both halves of issue 18
+# are merged, the constant model carries the sea here)
+RADIATION = (["simulation.radiation=state-space"] if "simulation.radiation" in all_keys()
+             else [])
 SEA = ["wave.spectrum=jonswap", "wave.significant_height=0.05", "wave.peak_period=2.5",
        "wave.gamma=3.3", "wave.components=40", "simulation.duration=90",
-       "simulation.average_from=20", "simulation.ramp=10"]
-
-
-@pytest.fixture(scope="module")
-def table():
-    return load_table(load_config())
+       "simulation.average_from=20", "simulation.ramp=10", *RADIATION]
 
 
 def _cfg(*more):
     return load_config(None, [*SEA, *more])
+
+
+@pytest.fixture(scope="module")
+def table():
+    return load_table(_cfg())  # with the radiation state-space fit the sea's model needs
 
 
 def test_repeat_period_is_whole_even_output_steps_and_the_window_whole_periods():
@@ -159,7 +164,10 @@ def test_trough_refuses_a_run_and_marks_sweep_cells(table, batch):
     (["wave.significant_height=0.1"], "read only for an irregular sea"),
     ([*SEA, "wave.omega=3"], "regular-wave key"),
     ([*SEA, "wave.energy_period=2"], "both given"),
-    ([*SEA[:1], "wave.significant_height=0.1", "wave.peak_period=2"], "needs wave.gamma"),
+    ([*SEA[:1], *RADIATION, "wave.significant_height=0.1", "wave.peak_period=2"],
+     "needs wave.gamma"),
+    pytest.param(SEA[:-1], "needs simulation.radiation = 'state-space'", marks=pytest.mark.skipif(
+        not RADIATION, reason="simulation.radiation not in this tree")),
     ([*SEA, "wave.components=200"], "cannot hold the statistics window"),
     ([*SEA, "simulation.ramp=30"], "simulation.ramp"),
     ([*SEA, "wave.seed=1.5"], "integer"),
