@@ -65,7 +65,8 @@ def lossy(setup):
     fields = sorted({k for _, kv in CASES for k in kv})
     values = {k: np.array([kv.get(k, getattr(base, k)) for _, kv in CASES], float)
               for k in fields}
-    cells = broadcast_params(dataclasses.replace(base, friction=True), values)
+    cells = broadcast_params(dataclasses.replace(base, friction=True, reactive_loss=True),
+                             values)
     return solve_batch(cells, table, settings, with_series=True)
 
 
@@ -186,6 +187,9 @@ def test_friction_structure_from_keys_and_axes():
     assert not base.friction
     assert with_friction(base, {"pto.friction_viscous": [0.0, 0.1]}).friction
     assert not with_friction(base, {"pto.friction_viscous": [0.0]}).friction
+    assert with_friction(base, {"flywheel.motor_efficiency": [1.0, 0.9]}).reactive_loss
+    assert not base.reactive_loss
+    assert system_params(load_config(None, ["flywheel.motor_efficiency=0.9"])).reactive_loss
 
 
 def test_net_power_objective_moves_the_spin_off_its_bound():

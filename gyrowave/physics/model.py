@@ -1,3 +1,4 @@
+# long: the model is one unit (parameters, equations, energy, window quantities), read in one place
 """The coupled pitch-precession model: parameters, vector field, energy.
 
 State ``y = (phi, phi_dot, beta, beta_dot, W, D, E_pto, Q, G[, theta, theta_dot][, x])``:
@@ -54,6 +55,8 @@ energy-consistent ones of the same Lagrangian).
 
 from __future__ import annotations
 
+import dataclasses
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -68,6 +71,7 @@ from .derived import (
     pto_power,
     pto_spring,
 )
+from .losses import LossParams, friction_torque, loss_params
 from .memory import memory_steady_amplitudes, memory_terms, radiation_transfer
 
 COUPLING_SIGN = {"conservative": -1.0, "published": 1.0, "literal": -1.0}
@@ -128,12 +132,19 @@ class SystemParams(eqx.Module):
     roll_inertia: jax.Array = eqx.field(converter=_as_leaf, default=0.62)
     roll_restoring: jax.Array = eqx.field(converter=_as_leaf, default=9.4137)
     roll_damping_ratio: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
+    # an irregular sea (docs/theory.md section 11; read only when ``sea`` is not 'regular')
+    significant_height: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
+    peak_period: jax.Array = eqx.field(converter=_as_leaf, default=1.0)
+    energy_period: jax.Array = eqx.field(converter=_as_leaf, default=1.0)
+    gamma: jax.Array = eqx.field(converter=_as_leaf, default=1.0)
+    seed: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
+    sea_clearance: jax.Array = eqx.field(converter=_as_leaf, default=np.inf)
     restoring_law: str = eqx.field(static=True, default="sine")
     first_order: bool = eqx.field(static=True, default=False)
     roll: bool = eqx.field(static=True, default=False)
     # 'constant' | 'state-space' (static): the pitch radiation model (simulation.radiation)
     radiation: str = eqx.field(static=True, default="constant")
-    # -- losses (docs/theory.md, "Losses and net power"); the defaults are the ideal device
+    # -- losses (docs/theory.md section 13; physics/losses.py): the defaults are ideal
     friction_viscous: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # b_f [N m s]
     friction_coulomb: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # tau_f [N m]
     friction_width: jax.Array = eqx.field(converter=_as_leaf, default=0.01)  # w [rad/s]
@@ -145,8 +156,20 @@ class SystemParams(eqx.Module):
     bearing_viscous: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # c_v [N m s]
     windage: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # k_w [N m s^2]
     motor_efficiency: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # eta_m [-]
-    # gimbal friction in the equations (static): one more state slot, the friction work
-    friction: bool = eqx.field(static=True, default=False)
+    friction: bool = eqx.field(static=True, default=False)  # friction work slot (static)
+    reactive_loss: bool = eqx.field(static=True, default=False)  # |P_drive| sum (static)
+    sea: str = eqx.field(static=True, default="regular")
+    sea_grid: tuple = eqx.field(static=True, default=())
+    sea_period: str = eqx.field(static=True, default="peak")
+    sea_density: tuple = eqx.field(static=True, default=())
+
+
+def _optional_leaf(x):
+    return None if x is None else _as_leaf(x)
+
+
+def _sea_leaf():
+    return eqx.field(converter=_optional_leaf, default=None)
 
 
 class ModelParams(eqx.Module):
@@ -167,6 +190,20 @@ class ModelParams(eqx.Module):
     pto_damping: jax.Array = _leaf()  # B_g [N m s]
     restoring_coefficient: jax.Array = _leaf()  # c [N m]
     coupling_sign: jax.Array = _leaf()  # s [-]
+    # an irregular sea (static ``sea``; :func:`sea_fields`): the record's components k, the
+    # excitation samples on the stage grid filled in by the solve (:func:`with_samples`)
+    sea_amplitude: jax.Array | None = _sea_leaf()  # a_k |X5(omega_k)| [N m] (K,)
+    sea_phase: jax.Array | None = _sea_leaf()  # phi_k + arg X5(omega_k) [rad] (K,)
+    sea_wave_amplitude: jax.Array | None = _sea_leaf()  # a_k [m] (K,)
+    sea_wave_phase: jax.Array | None = _sea_leaf()  # phi_k [rad] (K,)
+    sea_power_bound: jax.Array | None = _sea_leaf()  # sum_k |a_k X5_k|^2 / (8 B55_k) [W]
+    sea_target_height: jax.Array | None = _sea_leaf()  # the stated Hs [m]
+    sea_clearance: jax.Array | None = _sea_leaf()  # hull top below the surface [m]
+    sea_samples: jax.Array | None = _sea_leaf()  # M(j sea_spacing) [N m], j < N (N,)
+    sea: bool = eqx.field(static=True, default=False)
+    sea_repeat_period: float = eqx.field(static=True, default=0.0)  # T_r [s]
+    sea_k_first: int = eqx.field(static=True, default=0)
+    sea_spacing: float = eqx.field(static=True, default=0.0)  # [s]; 0: no samples
     roll_inertia: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # R = I44 + A44
     # B44 [N m s]: radiation, plus the viscous estimate of roll_damping_ratio
     roll_damping: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
@@ -183,22 +220,8 @@ class ModelParams(eqx.Module):
     radiation_b: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n,)
     radiation_c: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n,)
     radiation_order: int = eqx.field(static=True, default=0)  # n
-    # -- losses (docs/theory.md, "Losses and net power"); the defaults are the ideal device.
-    # Gimbal friction (only with ``friction``, static): the torque b_f beta_dot +
-    # tau_f tanh(beta_dot / w) on the precession axis and its work, the last state slot.
-    friction_viscous: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # b_f [N m s]
-    friction_coulomb: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # tau_f [N m]
-    friction_width: jax.Array = eqx.field(converter=_as_leaf, default=0.01)  # w [rad/s]
-    friction: bool = eqx.field(static=True, default=False)
-    # the generator and the spin motor: statistics only (they do not enter the motion)
-    pto_efficiency: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # eta [-]
-    # R / (N k_t)^2 [W/(N m)^2]: copper loss = this x tau_pto^2
-    copper_coefficient: jax.Array = eqx.field(converter=_as_leaf, default=0.0)
-    spin_rate: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # psi_dot [rad/s]
-    bearing_torque: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # tau_c [N m]
-    bearing_viscous: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # c_v [N m s]
-    windage: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # k_w [N m s^2]
-    motor_efficiency: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # eta_m [-]
+    # the losses (docs/theory.md section 13; the defaults: none)
+    loss: LossParams = LossParams()
 
 
 def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
@@ -239,7 +262,10 @@ def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
         roll = dict(roll_inertia=r, roll_restoring=p.roll_restoring,
                     roll_damping=b44 + 2.0 * p.roll_damping_ratio
                     * xp.sqrt(p.roll_restoring * r))
+    sea = sea_fields(p, table) if (p.sea != "regular" and xp is jnp and table is not None) \
+        else {}
     return ModelParams(
+        **sea,
         inertia=pitch_inertia(p, a55),
         damping=b55,
         restoring=p.pitch_restoring,
@@ -254,17 +280,7 @@ def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
         coupling_sign=p.coupling_sign,
         **roll,
         **memory,
-        friction_viscous=p.friction_viscous,
-        friction_coulomb=p.friction_coulomb,
-        friction_width=p.friction_width,
-        friction=p.friction,
-        pto_efficiency=p.pto_efficiency,
-        copper_coefficient=p.winding_resistance / (p.gear_ratio * p.torque_constant) ** 2,
-        spin_rate=p.spin_rpm * (2.0 * np.pi / 60.0),
-        bearing_torque=p.bearing_torque,
-        bearing_viscous=p.bearing_viscous,
-        windage=p.windage,
-        motor_efficiency=p.motor_efficiency,
+        loss=loss_params(p),
         restoring_law=p.restoring_law,
         first_order=p.first_order,
         roll=p.roll,
@@ -300,9 +316,69 @@ def ramp_factor(t, ramp):
     return jnp.where(ramp > 0, jnp.clip(t / jnp.where(ramp > 0, ramp, 1.0), 0.0, 1.0), 1.0)
 
 
+def sea_fields(p: SystemParams, table: HydroTable) -> dict:
+    """The :class:`ModelParams` fields of ``p``'s irregular sea (traceable; one cell): its
+    spectrum on the record's grid ``p.sea_grid`` = (T_r [s], k_first, k_last), amplitudes
+    a_k = sqrt(2 S_k d_omega), phases of (``p.seed``, k) (:func:`gyrowave.waves.records.
+    phases`, cell 0: common random phases across every other axis), the table's X5 and
+    B55 at omega_k, the absorption limit summed over the components."""
+    from ..waves import records, spectra  # JAX; only for an irregular sea
+
+    grid = records.FrequencyGrid(*p.sea_grid)
+    omega = jnp.asarray(grid.omega)
+    if p.sea == "file":
+        s, hs = jnp.asarray(p.sea_density), p.significant_height
+    else:
+        tp = (p.peak_period if p.sea_period == "peak" else
+              spectra.peak_period_from_energy_period(p.energy_period, p.gamma))
+        s = (spectra.jonswap(omega, p.significant_height, tp, p.gamma) if p.sea == "jonswap"
+             else spectra.bretschneider(omega, p.significant_height, tp))
+        hs = p.significant_height
+    rec = records.record(grid, s, jnp.asarray(p.seed, jnp.int64), 0)
+    _, b55, amp, ph = table.at(omega)
+    force = rec.amplitude * amp
+    return dict(sea_amplitude=force, sea_phase=rec.phase + ph,
+                sea_wave_amplitude=rec.amplitude, sea_wave_phase=rec.phase,
+                sea_power_bound=jnp.sum(jnp.where(force > 0, force**2, 0.0)
+                                        / jnp.where(force > 0, 8.0 * b55, 1.0)),
+                sea_target_height=hs,
+                sea_clearance=p.sea_clearance, sea=True,
+                sea_repeat_period=grid.repeat_period, sea_k_first=grid.k_first)
+
+
+def sea_omega(p: ModelParams) -> np.ndarray:
+    """The component frequencies omega_k = k 2 pi / T_r [rad/s] of ``p``'s sea (static)."""
+    k = np.arange(p.sea_k_first, p.sea_k_first + p.sea_amplitude.shape[-1])
+    return k * (2 * np.pi / p.sea_repeat_period)
+
+
+def with_samples(p: ModelParams, spacing: float) -> ModelParams:
+    """``p`` with its sea's excitation sampled at t_j = j ``spacing`` [s] over one repeat
+    period by one inverse FFT (``spacing`` dividing T_r: N = T_r / spacing samples), so that
+    :func:`wave_moment` looks it up at those times instead of summing the components."""
+    from ..waves import records  # JAX; only for an irregular sea
+
+    n = int(round(p.sea_repeat_period / spacing))
+    rec = records.Record(p.sea_amplitude, p.sea_phase, p.sea_repeat_period, p.sea_k_first)
+    return dataclasses.replace(p, sea_samples=records.elevation_on_period(rec, n),
+                               sea_spacing=p.sea_repeat_period / n)
+
+
 def wave_moment(t, p: ModelParams):
-    """Ramped pitch excitation moment M(t) [N m]."""
-    return ramp_factor(t, p.ramp) * p.excitation * fastmath.cos(p.omega * t + p.phase)
+    """Ramped pitch excitation moment M(t) [N m]: the regular wave's, or an irregular sea's
+    sum over its components, looked up in its samples where the solve made them
+    (:func:`with_samples`: exact at t = j spacing, the exprk4 stage times; t is rounded to
+    the nearest sample, modulo the repeat period) or summed directly (adaptive solvers)."""
+    if not p.sea:
+        return ramp_factor(t, p.ramp) * p.excitation * fastmath.cos(p.omega * t + p.phase)
+    if p.sea_samples is not None:
+        n = p.sea_samples.shape[-1]
+        j = jnp.asarray(jnp.round(t / p.sea_spacing), jnp.int64) % n
+        m = p.sea_samples[j]
+    else:
+        w = jnp.asarray(sea_omega(p))
+        m = jnp.sum(p.sea_amplitude * jnp.cos(w * t + p.sea_phase), axis=-1)
+    return ramp_factor(t, p.ramp) * m
 
 
 def _precession_drive(y, p: ModelParams, sb):
@@ -355,10 +431,10 @@ def vector_field(t, y, p: ModelParams):
                      - restoring_torque(beta, p.restoring_coefficient, p.restoring_law)
                      ) / p.gimbal_inertia
     friction = []
-    if p.friction:  # static: the lossless arithmetic above is untouched
+    if p.loss.friction:  # static: the lossless arithmetic above is untouched
         if p.first_order:
             raise ValueError("gimbal friction needs the second-order precession (J > 0)")
-        torque = friction_torque(beta_dot, p)
+        torque = friction_torque(beta_dot, p.loss)
         beta_ddot = beta_ddot - torque / p.gimbal_inertia
         friction = [torque * beta_dot]
     memory = []
@@ -381,15 +457,6 @@ def vector_field(t, y, p: ModelParams):
         roll = [theta_dot, theta_ddot]
     return jnp.stack([phi_dot, phi_ddot, beta_dot, beta_ddot, m * phi_dot, radiated, power,
                       power**2, coupling_work, *roll, *memory, *friction])
-
-
-def friction_torque(beta_dot, p: ModelParams):
-    """Gimbal friction torque on the precession axis [N m]: b_f beta_dot + tau_f
-    tanh(beta_dot / w), viscous plus Coulomb smoothed over the width w [rad/s] (smooth, so
-    the solvers and the tuner's derivatives stay well-behaved); it opposes beta_dot, and
-    its power torque x beta_dot >= 0 is dissipated (the friction quadrature)."""
-    return (p.friction_viscous * beta_dot
-            + p.friction_coulomb * jnp.tanh(beta_dot / p.friction_width))
 
 
 def roll_moment(y, p: ModelParams):
@@ -421,8 +488,8 @@ def damping_rate(p: ModelParams):
     Zero for the first-order form (no beta_dot is integrated)."""
     if p.first_order:
         return jnp.zeros_like(p.pto_damping)
-    if p.friction:  # the viscous friction is linear in beta_dot too: exact with B_g
-        return (p.pto_damping + p.friction_viscous) / p.gimbal_inertia
+    if p.loss.friction:  # the viscous friction is linear in beta_dot too: exact with B_g
+        return (p.pto_damping + p.loss.friction_viscous) / p.gimbal_inertia
     return p.pto_damping / p.gimbal_inertia
 
 
@@ -433,14 +500,17 @@ def n_states(p: SystemParams | ModelParams | None = None) -> int:
     not know their number, the table's fit does: not counted), plus one, the last, for the
     friction work with gimbal friction (``p.friction``, static); 9 for None."""
     n = N_STATE + (2 if p is not None and p.roll else 0)
-    n = n + (1 if p is not None and p.friction else 0)
+    n = n + (1 if p is not None and _has_friction(p) else 0)
     return n + (p.radiation_order if isinstance(p, ModelParams) else 0)
 
 
+def _has_friction(p) -> bool:
+    return p.loss.friction if isinstance(p, ModelParams) else p.friction
+
+
 def friction_slot(p: ModelParams) -> int:
-    """The state slot of the friction work E_f [J] (integral of the friction torque x
-    beta_dot): the last one, after the memory states; only with ``p.friction``."""
-    if not p.friction:
+    """The slot of the friction work E_f [J], the last (only with ``p.loss.friction``)."""
+    if not p.loss.friction:
         raise ValueError("no friction slot: the model has no gimbal friction")
     return n_states(p) - 1
 
@@ -498,8 +568,8 @@ def linear_steady_amplitudes(p: ModelParams):
     a12 = -1j * cx(w) * cx(p.momentum)
     a21 = -1j * cx(w) * cx(p.coupling_sign) * cx(p.momentum)
     a22 = cx(c - w**2 * p.gimbal_inertia) + 1j * cx(w) * cx(p.pto_damping)
-    if p.friction:  # the viscous part only: the Coulomb friction is not linear
-        a22 = a22 + 1j * cx(w) * cx(p.friction_viscous)
+    if p.loss.friction:  # the viscous part only: the Coulomb friction is not linear
+        a22 = a22 + 1j * cx(w) * cx(p.loss.friction_viscous)
     det = a11 * a22 - a12 * a21
     f = cx(p.excitation) * jnp.exp(1j * cx(p.phase))
     det = jnp.where(det == 0, jnp.nan, det)
@@ -564,5 +634,7 @@ WINDOW_SUMS = {
     "roll_moment_sq": lambda t, y, mp: roll_moment(y, mp) ** 2,  # [N^2 m^2]
     "drive_power_sq": lambda t, y, mp: drive_power(t, y, mp) ** 2,  # [W^2]
     # |P_drive|: the spin motor's loss on the reactive exchange (docs/theory.md, "Losses")
-    "drive_power_abs": lambda t, y, mp: jnp.abs(drive_power(t, y, mp)),  # [W]
+    # [W]; taken only with ``reactive_loss`` (static), so the lossless program is unchanged
+    "drive_power_abs": lambda t, y, mp: (jnp.abs(drive_power(t, y, mp)) if mp.loss.reactive_loss
+                                         else jnp.zeros_like(y[..., 0])),
 }
