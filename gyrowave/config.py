@@ -308,19 +308,6 @@ def _field(dotted: str) -> dataclasses.Field:
 def _check_consistency(cfg: Config) -> None:
     """Rules that tie several keys together."""
     s, a = cfg.simulation, cfg.auv
-    if cfg.pto.efficiency != 1.0 and cfg.pto.winding_resistance > 0:
-        raise ConfigError(
-            f"pto.efficiency = {cfg.pto.efficiency:g} and pto.winding_resistance = "
-            f"{cfg.pto.winding_resistance:g} ohm are both given: the generator is either a "
-            "plain efficiency or a two-port (gear ratio, torque constant, resistance); "
-            "accepted: pto.efficiency = 1 or pto.winding_resistance = 0")
-    if (cfg.pto.friction_viscous > 0 or cfg.pto.friction_coulomb > 0) and (
-            s.coupling == "literal" and cfg.pto.inertia == cfg.flywheel.transverse_inertia):
-        raise ConfigError(
-            "pto.friction_viscous / pto.friction_coulomb > 0 with the first-order literal "
-            "precession (simulation.coupling = 'literal', J = 0): gimbal friction needs a "
-            "second-order precession; accepted: pto.friction_viscous = "
-            "pto.friction_coulomb = 0 there")
     if s.dt > s.duration:
         raise ConfigError(f"simulation.dt = {s.dt:g} s must be <= simulation.duration "
                           f"= {s.duration:g} s")

@@ -189,6 +189,16 @@ def check_structure(cells: SystemParams) -> None:
             f"simulation.coupling = 'literal': the precession inertia pto.inertia - "
             f"flywheel.transverse_inertia = {j.flat[i]:g} kg m^2 is negative; accepted: "
             "pto.inertia >= flywheel.transverse_inertia")
+    if np.any((np.asarray(cells.pto_efficiency) != 1.0)
+              & (np.asarray(cells.winding_resistance) > 0)):  # theory.md section 13
+        raise ConfigError("pto.efficiency != 1 and pto.winding_resistance > 0: the generator is "
+                          "a plain efficiency or a two-port (gear ratio, torque constant, "
+                          "resistance), not both; accepted: one of them at its default")
+    if cells.first_order and cells.friction:
+        raise ConfigError(
+            "pto.friction_viscous / pto.friction_coulomb > 0 with the first-order literal "
+            "precession (simulation.coupling = 'literal', J = 0): gimbal friction needs a "
+            "second-order precession; accepted: both 0 there")
     if cells.first_order:
         if np.any(j != 0):
             raise ConfigError(

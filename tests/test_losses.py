@@ -175,7 +175,7 @@ def test_spin_motor_holding_power_analytic(lossy):
 
 def test_generator_models_exclusive():
     with pytest.raises(ConfigError, match="pto.efficiency"):
-        load_config(None, ["pto.efficiency=0.9", "pto.winding_resistance=0.1"])
+        system_params(load_config(None, ["pto.efficiency=0.9", "pto.winding_resistance=0.1"]))
     with pytest.raises(ConfigError, match="pto.efficiency"):
         load_config(None, ["pto.efficiency=0"])
 
@@ -228,3 +228,10 @@ def test_cli_objectives_are_the_tuners():
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     opt = next(a for a in sub.choices["tune"]._actions if a.dest == "objective")
     assert tuple(opt.choices) == OBJECTIVES
+
+
+def test_friction_refused_with_the_first_order_form():
+    cfg = load_config(None, ["simulation.coupling=literal", "pto.inertia=0.0034",
+                             "pto.friction_viscous=0.1"])
+    with pytest.raises(ConfigError, match="second-order precession"):
+        system_params(cfg)
