@@ -208,11 +208,55 @@ def _parse_omegas(text: str | None):
     return w
 
 
+def _fit_lines(summary: dict) -> list[str]:
+    """The radiation fit's realisation in words (order, poles, R^2, passivity)."""
+    poles = ", ".join(f"{re:.4g}{im:+.4g}j" for re, im in summary["poles_rad_s"])
+    lo, hi = summary["omega_range_rad_s"]
+    return [f"radiation fit: order {summary['order']}, R^2(A) = {summary['r2_added_mass']:.5f}"
+            f", R^2(B) = {summary['r2_damping']:.5f} on {lo:g} to {hi:g} rad/s, A_inf = "
+            f"{summary['a_inf_kg_m2']:.4f} kg m^2",
+            f"radiation fit poles [rad/s]: {poles}",
+            f"radiation fit passivity: min Re K = {summary['min_re_K_N_m_s']:.3g} N m s at "
+            f"{summary['min_re_K_at_rad_s']:.4g} rad/s"]
+
+
+def _radiation_fit(cfg, table):
+    """(A_inf record, the fit's summary with its realisation, or None; the error text)."""
+    from .hydro import radiation
+    from .hydro.table import load_a_inf
+
+    try:
+        a_inf = load_a_inf(cfg)
+    except ConfigError as e:
+        return None, None, str(e)
+    c = table.to_columns()
+    try:
+        fit = radiation.fit_radiation(c["omega"], c["added_mass"], c["radiation_damping"],
+                                      a_inf["a_inf_kg_m2"])
+    except radiation.RadiationFitError as e:
+        return a_inf, None, f"the radiation fit failed: {e}"
+    out = {**fit.summary(), "a_inf_source": a_inf["source"],
+           "history": [list(h) for h in fit.history],
+           "realisation": {"A": fit.A.tolist(), "B": fit.B.ravel().tolist(),
+                           "C": fit.C.ravel().tolist(), "numerator": fit.numerator.tolist(),
+                           "denominator": fit.denominator.tolist(),
+                           "note": "x' = A x + B phi', radiation moment C x [N m]; K(s) = "
+                                   "numerator(s) / denominator(s) [N m s], s in rad/s, "
+                                   "highest power first"}}
+    return a_inf, out, None
+
+
 def _cmd_hydro_export(args) -> int:
-    from .hydro.table import UNITS, default_provenance, load_table, write_csv
+    import json
+
+    from .hydro.table import A_INF_COMMENT, UNITS, default_provenance, load_table, write_csv
 
     cfg = load_config(args.config, args.overrides)
     out = _hydro_out(args.out, (".csv",), "the exported table", args.overwrite)
+    side = out.with_suffix(".radiation.json")
+    if side.exists() and not args.overwrite:
+        raise ConfigError(f"{side} (the radiation fit beside --out) exists; pass --overwrite "
+                          "to replace it")
     table = load_table(cfg)
     comments = [f"gyrowave hydrodynamic table, source: {table.source}",
                 "units: " + ", ".join(f"{c} [{UNITS[c]}]" for c in table.columns),
@@ -225,33 +269,52 @@ def _cmd_hydro_export(args) -> int:
         comments.append(f"capytaine {prov.get('capytaine_version')}, inputs: "
                         + ", ".join(f"{k}={v}" for k, v in prov.get("inputs", {}).items()
                                     if not isinstance(v, list | dict)))
-        if conv:
-            comments.append("estimated remaining relative error: " + ", ".join(
-                f"{k} {v:.2%}" for k, v in conv.get("est_remaining_rel_error", {}).items()))
+        for band, rec in (("", conv), (" (8.25 to 16 rad/s)", conv.get("extension", {}))):
+            if rec:
+                comments.append(f"estimated remaining relative error{band}: " + ", ".join(
+                    f"{k} {v:.2%}" for k, v in rec.get("est_remaining_rel_error", {}).items()))
+    a_inf, fit, problem = _radiation_fit(cfg, table)
+    if a_inf is not None:
+        comments.append(f"{A_INF_COMMENT} = {a_inf['a_inf_kg_m2']!r}")
+        comments.append(f"A_inf [kg m^2] (pitch, omega = inf) from {a_inf['source']}")
+    if fit is not None:
+        comments += _fit_lines(fit) + [f"radiation fit realisation: {side.name}"]
     write_csv(table, out, comments=comments)
     lo, hi = table.omega_range
     print(f"hydrodynamic table ({table.source}): {len(table.to_columns()['omega'])} "
           f"frequencies, {lo:g} to {hi:g} rad/s -> {out}")
+    if fit is None:
+        print(f"no radiation fit: {problem}", file=sys.stderr)
+        return EXIT_OK if a_inf is None else EXIT_FAILED
+    side.write_text(json.dumps(fit, indent=2) + "\n")
+    for line in _fit_lines(fit):
+        print(line)
+    print(f"radiation fit realisation (A, B, C, K(s)) -> {side}")
     return EXIT_OK
 
 
 def _cmd_hydro_compute(args) -> int:
     from .hydro import bem
+    from .hydro.table import A_INF_ATTR
 
     cfg = load_config(args.config, args.overrides)
     out = _hydro_out(args.out, (".nc",), "the Capytaine dataset", args.overwrite)
     omegas = _parse_omegas(args.omegas)
     a, h = cfg.auv, cfg.hydro
+    hull = dict(length=a.length, diameter=a.diameter, submergence=h.submergence,
+                vcg_from_top=a.vcg_from_top, lcg_from_bow=a.lcg_from_bow,
+                panel_size=h.panel_size)
     try:
-        ds = bem.compute_dataset(omegas, length=a.length, diameter=a.diameter,
-                                 submergence=h.submergence, vcg_from_top=a.vcg_from_top,
-                                 lcg_from_bow=a.lcg_from_bow, panel_size=h.panel_size,
-                                 progress=sys.stderr.isatty(), roll=True)
+        ds = bem.compute_dataset(omegas, progress=sys.stderr.isatty(), roll=True, **hull)
+        inf = bem.compute_infinite_frequency(roll=True, **hull)  # A_inf, the same mesh
     except ValueError as e:  # bem's own checks of the hull and the frequencies
         raise ConfigError(f"hydro compute: {e}") from None
+    ds.attrs[A_INF_ATTR] = inf["A55_inf"]
+    ds.attrs["gyrowave_roll_a_inf_kg_m2"] = inf["A44_inf"]
     bem.write_netcdf(ds, out)
     print(f"Capytaine dataset for submergence {h.submergence:g} m, {len(omegas)} frequencies "
-          f"{omegas[0]:g} to {omegas[-1]:g} rad/s, {ds.attrs['gyrowave_nb_panels']} panels "
+          f"{omegas[0]:g} to {omegas[-1]:g} rad/s and omega = inf (A_inf = "
+          f"{inf['A55_inf']:.4f} kg m^2), {ds.attrs['gyrowave_nb_panels']} panels "
           f"-> {out} (use it with the same hull settings and --set hydro.source={out})")
     return EXIT_OK
 
@@ -403,7 +466,8 @@ def _add_hydro(sub) -> None:
     _config_args(p)
     p.add_argument("--out", required=True, help="Capytaine NetCDF dataset to write (.nc)")
     p.add_argument("--omegas", metavar="LO:HI:N|W1,W2,...",
-                   help="frequencies [rad/s] (default: the shipped table's 0.2:8:80)")
+                   help="frequencies [rad/s] (default: the shipped table's 122, 0.2 to "
+                        "16 rad/s); omega = inf (A_inf) is always solved too")
     p.add_argument("--overwrite", action="store_true", help="replace an existing file")
     p.set_defaults(func=_cmd_hydro_compute)
     p = hsub.add_parser("export", help="write the table in use as CSV (units and "

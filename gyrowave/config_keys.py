@@ -103,7 +103,7 @@ class WaveConfig:
                                 "wave.amplitude (a = H / 2; so H < 2 (hydro.submergence - "
                                 "auv.diameter/2))", lo=0.0, replaces="wave.amplitude")
     period: float | None = key(None, "s", "wave period T, in place of wave.omega (omega = "
-                                "2 pi / T; inside the hydrodynamic table: 0.785 to 31.4 s "
+                                "2 pi / T; inside the hydrodynamic table: 0.393 to 31.4 s "
                                 "for the shipped one)", lo=0.0, lo_open=True,
                                 replaces="wave.omega")
 

@@ -101,11 +101,11 @@ def test_unknown_section_and_bad_toml(tmp_path):
 
 
 def test_cli_error_is_one_line_exit_2(capsys, tmp_path):
-    rc = main(["simulate", "--set", "wave.omega=9.5", "--out", str(tmp_path / "r.h5")])
+    rc = main(["simulate", "--set", "wave.omega=17.5", "--out", str(tmp_path / "r.h5")])
     err = capsys.readouterr().err
     assert rc == 2
-    assert err.count("\n") == 1 and err.startswith("gyrowave: error: wave.omega = 9.5 rad/s")
-    assert "accepted: 0.2 to 8 rad/s" in err
+    assert err.count("\n") == 1 and err.startswith("gyrowave: error: wave.omega = 17.5 rad/s")
+    assert "accepted: 0.2 to 16 rad/s" in err
     assert not (tmp_path / "r.h5").exists()
 
 

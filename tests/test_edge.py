@@ -157,12 +157,12 @@ def test_a_sweep_cell_with_zero_precession_inertia_is_refused_naming_it(tmp_path
 
 def test_a_sweep_cell_outside_the_table_is_refused_naming_it(table):
     cfg = load_config()
-    cells = broadcast_params(system_params(cfg), {"omega": np.array([4.0, 9.0]),
+    cells = broadcast_params(system_params(cfg), {"omega": np.array([4.0, 17.0]),
                                                   "pto_damping": np.array([0.3, 1.0])})
-    with pytest.raises(ConfigError, match=r"^cell \(pto.damping = 1, wave.omega = 9 "
-                                          r"\(wave.period = 0.698132\)\): "
-                                          r"wave.omega = 9 rad/s is outside the hydrodynamic "
-                                          r"table \(default\); accepted: 0.2 to 8 rad/s"):
+    with pytest.raises(ConfigError, match=r"^cell \(pto.damping = 1, wave.omega = 17 "
+                                          r"\(wave.period = 0.369599\)\): "
+                                          r"wave.omega = 17 rad/s is outside the hydrodynamic "
+                                          r"table \(default\); accepted: 0.2 to 16 rad/s"):
         edge.check_cells(cells, table, SolverSettings(), "conservative")
 
 

@@ -124,6 +124,9 @@ def test_shipped_table_panel_count_matches_mesh():
     prov = default_provenance()
     inp = prov["inputs"]
     conv = prov["convergence"]
+    ext = conv["extension"]
+    assert [m["nb_panels"] for m in ext["meshes"] + [ext["check_mesh"]]] == [
+        m["nb_panels"] for m in conv["meshes"] + [conv["check_mesh"]]]
     for m in conv["meshes"] + [conv["check_mesh"]]:
         mesh = bem.capsule_mesh(inp["length_m"], inp["diameter_m"], inp["submergence_m"],
                                 panel_size=m["panel_size_m"])
@@ -139,12 +142,14 @@ def test_shipped_table_panel_count_matches_mesh():
 def test_shipped_b55_nonnegative_and_smooth():
     """B55 >= 0 (radiated power), -> 0 at low frequency, and free of spikes.
 
-    Smoothness: (i) the second differences on the 0.0987 rad/s grid stay below 3 % of
-    max B55 (measured 1.07 %, at the peak near 5.5 rad/s); (ii) no point departs from
-    the cubic through its four neighbours (i-2, i-1, i+1, i+2) by more than 0.2 % of
-    max B55 (measured 0.023 %): a one-point spike of that size, e.g. an irregular
-    frequency or a failed solve, would fail. A55 is held to the same rules (measured
-    0.29 % and 0.004 %).
+    Smoothness, on each evenly spaced run of the table (0.2-8 rad/s 0.0987 rad/s apart,
+    8.25-13.5 rad/s 0.25 apart, 13.625-16 rad/s 0.125 apart) and across the joins: (i) the
+    second differences stay
+    below 3 % of max B55 (measured 1.07 %, at the peak near 5.5 rad/s); (ii) no point
+    departs from the cubic through its four neighbours (i-2, i-1, i+1, i+2, on the
+    non-uniform grid across the join) by more than 0.2 % of max B55 (measured 0.023 %): a
+    one-point spike of that size, e.g. an irregular frequency or a failed solve, would
+    fail. A55 is held to the same rules (measured 0.29 % and 0.004 %).
     """
     from gyrowave.hydro.table import default_table
 
@@ -152,14 +157,19 @@ def test_shipped_b55_nonnegative_and_smooth():
     w = np.asarray(t.omega, dtype=float)
     B = np.asarray(t.radiation_damping, dtype=float)
     A = np.asarray(t.added_mass, dtype=float)
-    assert len(w) == 80 and w[0] == pytest.approx(0.2) and w[-1] == pytest.approx(8.0)
+    n_low = len(bem.LOW_OMEGAS)
+    assert len(w) == n_low + len(bem.HIGH_OMEGAS)
+    assert w[0] == pytest.approx(0.2) and w[-1] == pytest.approx(16.0)
     assert np.all(B >= 0.0)
     assert B[0] < 1e-6 * B.max()
     assert np.all(A > 0.0)
     for y, name in ((B, "B55"), (A, "A55")):
         scale = np.abs(y).max()
-        d2 = y[2:] - 2 * y[1:-1] + y[:-2]
-        assert np.abs(d2).max() <= 0.03 * scale, name
+        step = np.diff(w)
+        cuts = np.flatnonzero(np.abs(np.diff(step)) > 1e-9) + 1
+        for band in np.split(y, cuts + 1):
+            d2 = band[2:] - 2 * band[1:-1] + band[:-2]
+            assert np.abs(d2).max() <= 0.03 * scale, name
         resid = []
         for i in range(2, len(y) - 2):
             idx = [i - 2, i - 1, i + 1, i + 2]
@@ -711,21 +721,53 @@ def test_complex_interpolation_across_the_zero_of_x5_against_capytaine():
     assert abs(old) < 0.5
 
 
+@pytest.mark.slow
+def test_hydro_compute_a_inf_is_the_shipped_one_on_the_same_mesh(tmp_path, capsys):
+    """`gyrowave hydro compute` on the default hull and mesh (0.04 m, 1080 panels) at two
+    frequencies and omega = inf: its A_inf is the shipped record's 1080-panel value (the
+    same solve, to Capytaine's summation order on another machine, 1e-9), below the
+    extrapolated A_inf by the recorded change (a single mesh is low), and above its own A55
+    at 8 and 16 rad/s (A55 rises toward A_inf from below at the top). About 10 s."""
+    from gyrowave.cli import main
+    from gyrowave.config import load_config
+    from gyrowave.hydro import radiation
+    from gyrowave.hydro.table import load_a_inf, load_table
+
+    out = tmp_path / "d.nc"
+    assert main(["hydro", "compute", "--omegas", "8,16", "--out", str(out)]) == 0
+    cfg = load_config(None, [f"hydro.source={out}"])
+    got = load_a_inf(cfg)["a_inf_kg_m2"]
+    rec = radiation.default_a_inf()["record"]["A55"]
+    assert got == pytest.approx(rec["meshes_kg_m2"][0], rel=1e-9)
+    assert got < rec["value_kg_m2"]
+    assert 1 - got / rec["value_kg_m2"] == pytest.approx(
+        rec["max_rel_change_coarsest_mesh_to_extrapolated"], abs=1e-6)
+    t = load_table(cfg).to_columns()
+    assert t["added_mass"][0] < got and t["added_mass"][1] < got
+
+
 def test_hydro_compute_cli_and_the_readme_recipe(tmp_path, capsys):
     """`gyrowave hydro compute` for another submergence (coarse mesh, 3 frequencies, about
     2 s), then the README's recipe: the table is used with BOTH --set's; with the config
     still at 0.3 m it is refused with a message naming both ways out. The dataset has the
-    roll coefficients (A44, B44); the frequencies and the file suffix are checked."""
+    roll coefficients (A44, B44) and A_inf (omega = inf, the same mesh: attribute
+    gyrowave_a_inf_kg_m2, read back by load_a_inf; above A55 at 3 rad/s, where the hull at
+    0.5 m is deep enough for A55 to have hardly started its dip); the frequencies and the
+    file suffix are checked."""
     from gyrowave.cli import main
     from gyrowave.config import ConfigError, load_config
-    from gyrowave.hydro.table import load_table
+    from gyrowave.hydro.table import A_INF_ATTR, load_a_inf, load_table
 
     out = tmp_path / "h.nc"
     sets = ["--set", "hydro.submergence=0.5", "--set", "hydro.panel_size=0.12"]
     assert main(["hydro", "compute", *sets, "--omegas", "1:3:3", "--out", str(out)]) == 0
-    assert "3 frequencies 1 to 3 rad/s" in capsys.readouterr().out
-    t = load_table(load_config(None, ["hydro.submergence=0.5", f"hydro.source={out}"]))
+    assert "3 frequencies 1 to 3 rad/s and omega = inf" in capsys.readouterr().out
+    cfg = load_config(None, ["hydro.submergence=0.5", f"hydro.source={out}"])
+    t = load_table(cfg)
     assert t.omega_range == (1.0, 3.0) and t.has_roll
+    a_inf = load_a_inf(cfg)
+    assert a_inf["a_inf_kg_m2"] == bem.read_netcdf(out).attrs[A_INF_ATTR]
+    assert 0 < a_inf["a_inf_kg_m2"] and A_INF_ATTR in a_inf["source"]
     assert np.all(np.asarray(t.added_mass) > 0) and np.all(np.asarray(t.roll_added_mass) > 0)
     with pytest.raises(ConfigError, match=r"--set hydro.submergence=0.5\), or compute"):
         load_table(load_config(None, [f"hydro.source={out}"]))

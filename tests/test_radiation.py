@@ -143,9 +143,8 @@ def test_shipped_table_fit_meets_the_target_and_is_passive(shipped_fit):
 def test_impulse_response_of_the_table_matches_the_realisation(shipped_fit):
     fit = shipped_fit
     w, _, b = _shipped_table()
-    # The table stops at 8 rad/s where B is still 58 % of its peak, so K(t) depends on the
-    # tail: take the fit's own B beyond the table (to 400 rad/s, then its inverse-square
-    # asymptote). The two K(t) then differ only through the fit's error on the table's
+    # The table stops at 16 rad/s, where B is 1.5e-4 of its peak; beyond it take the fit's
+    # own B (to 400 rad/s, then its inverse-square asymptote). The two K(t) then differ only through the fit's error on the table's
     # range, bounded by (2/pi) int_0^w_N |B_table - B_fit| dw (|cos| <= 1).
     w_tail = np.geomspace(w[-1], 400.0, 4000)[1:]
     w_ext = np.concatenate([w, w_tail])
@@ -156,7 +155,9 @@ def test_impulse_response_of_the_table_matches_the_realisation(shipped_fit):
     wf = np.linspace(0.0, w[-1], 40001)
     b_lin = np.interp(wf, np.r_[0.0, w], np.r_[0.0, b])
     bound = 2 / np.pi * np.trapezoid(np.abs(b_lin - fit.damping(wf)), wf)
-    assert bound < 0.05 * np.abs(k_fit).max()  # the check has teeth
+    # the check has teeth: 6.2 % of max K (over 0-16 rad/s; 3.5 % when the table stopped at
+    # 8 rad/s and the fit's B stood for the rest)
+    assert bound < 0.07 * np.abs(k_fit).max()
     assert np.abs(k_num - k_fit).max() <= bound
 
 
@@ -202,8 +203,10 @@ def test_radiation_module_imports_no_jax():
 def test_a_inf_agrees_with_the_trend_of_the_table():
     # Independent of Capytaine's omega = inf solve: the A_inf that the table's A(w) and B(w)
     # prefer under the fit's structure (A -> A_inf like 1/w^2) is the one maximising R^2 at
-    # a near-exact order (8: R^2 ~ 1 - 1e-7). It agrees with the stored one to the 1 %
-    # single-mesh uncertainty stated in a_inf_default.json.
+    # a near-exact order (8: R^2 = 1 - 5.6e-5). With the table to 16 rad/s it agrees with
+    # the shipped one (Richardson-extrapolated, +-0.033 %) to 0.05 % (measured: 20.4253 kg
+    # m^2, 0.016 % below; orders 6 and 10 give 20.4326 and 20.4226). Before the extension
+    # (0.2-8 rad/s, A_inf from one coarse mesh) it was 1 %.
     from scipy.optimize import minimize_scalar
 
     w, a, b = _shipped_table()
@@ -216,8 +219,8 @@ def test_a_inf_agrees_with_the_trend_of_the_table():
     best = minimize_scalar(worst_r2, bounds=(17.0, 24.0), method="bounded",
                            options={"xatol": 1e-3})
     stored = rad.default_a_inf()["a_inf_kg_m2"]
-    assert -best.fun > 0.99999
-    assert best.x == pytest.approx(stored, rel=0.01)
+    assert -best.fun > 0.9999
+    assert best.x == pytest.approx(stored, rel=5e-4)
 
 
 def test_theory_section_12_quotes_the_fit(shipped_fit):

@@ -14,6 +14,7 @@ from gyrowave.hydro.table import (
     ROLL_COLUMNS,
     HydroTable,
     default_provenance,
+    default_table,
     from_columns,
     load_table,
     read_csv,
@@ -23,8 +24,16 @@ from gyrowave.hydro.table import (
 
 def test_shipped_table_covers_the_required_range(table):
     cols = table.to_columns()
-    assert table.omega_range == (0.2, 8.0)
+    assert table.omega_range == (0.2, 16.0)
     assert len(cols["omega"]) >= 60
+    # the two bands: 0.2-8 rad/s as computed first, 8.25-16 rad/s the extension
+    from gyrowave.hydro import bem
+
+    np.testing.assert_array_equal(cols["omega"], bem.DEFAULT_OMEGAS)
+    # wide enough for the radiation fit: B55 at the top below 1e-3 of its peak (it decays
+    # like exp(-2 k d), k = omega^2 / g)
+    b = cols["radiation_damping"]
+    assert b[-1] < 1e-3 * b.max() and np.argmax(b) < len(b) // 2
     assert np.all(np.diff(cols["omega"]) > 0)
     assert np.all(cols["radiation_damping"] >= 0)
     prov = default_provenance()
@@ -50,7 +59,7 @@ def test_shipped_table_physics(table):
 def test_export_cli_writes_exact_columns_and_round_trips(tmp_path, table, capsys):
     out = tmp_path / "t.csv"
     assert main(["hydro", "export", "--out", str(out)]) == 0
-    assert "80 frequencies, 0.2 to 8 rad/s" in capsys.readouterr().out
+    assert "122 frequencies, 0.2 to 16 rad/s" in capsys.readouterr().out
     lines = [ln for ln in out.read_text().splitlines() if not ln.startswith("#")]
     assert lines[0] == ",".join(table.columns)
     back = read_csv(out)
@@ -80,12 +89,12 @@ def test_interpolation_is_inside_only(table):
     spl = CubicSpline(np.log(w), np.log(b + floor))
     assert float(b55) == pytest.approx(float(np.exp(spl(np.log(4.0))) - floor), rel=1e-12)
     with jax.enable_x64(True):
-        outside = eqx.filter_jit(lambda t, w: t.at(w))(table, jnp.asarray(8.5))
+        outside = eqx.filter_jit(lambda t, w: t.at(w))(table, jnp.asarray(16.5))
     assert all(np.isnan(float(v)) for v in outside)
     # the ends are inside (clipped evaluation, no NaN) and give the nodes
-    ends = [float(v) for v in table.at(jnp.asarray(8.0))]
+    ends = [float(v) for v in table.at(jnp.asarray(16.0))]
     assert ends[0] == pytest.approx(cols["added_mass"][-1], rel=1e-12)
-    with pytest.raises(ConfigError, match=r"wave.omega = 0.1 rad/s is outside .* 0.2 to 8"):
+    with pytest.raises(ConfigError, match=r"wave.omega = 0.1 rad/s is outside .* 0.2 to 16"):
         table.check_omega(0.1)
 
 
@@ -129,8 +138,12 @@ def test_interpolation_between_nodes_is_within_half_a_percent(table):
     provenance records there (the 1080-panel mesh at the midpoint times the table's mesh
     correction; make_hydro_table.py, recomputed in part by tests/test_hydro_bem.py):
     within 0.5 % wherever the coefficient exceeds the recorded floor (B55, B44: 1e-8 of
-    their peaks, from about 0.8 rad/s; |X5|: 1e-3, leaving out its zero near 0.31 rad/s,
-    where the error is below 1e-5 of the peak instead), and as recorded. Linear
+    their peaks, from about 0.8 rad/s, and above their peak frequency 1e-2, to about
+    13 rad/s; |X5|: 1e-3, leaving out its zero near 0.31 rad/s, where the error is below
+    1e-5 of the peak instead), and as recorded. Above about 13 rad/s the dampings (under
+    1e-2 of their peaks) carry BEM noise of a few % that no interpolant follows (the tool's
+    INTERP_FLOOR_ABOVE_PEAK): there the error is below 5e-5 of the peak (measured 3.9e-5
+    for B55, 4.5e-5 for B44). Linear
     interpolation on the same nodes fails it (B55 13 % off at 1.04 rad/s)."""
     interp = default_provenance()["interpolation"]
     ref = interp["reference"]
@@ -151,10 +164,18 @@ def test_interpolation_between_nodes_is_within_half_a_percent(table):
         g = np.asarray(g)
         row = interp["columns"][col]
         big = np.abs(r) >= row["quoted_above_fraction_of_max"] * np.abs(r).max()
+        low = big.copy()
+        if row["quoted_above_fraction_of_max_above_peak"] is not None:
+            past = mid > mid[np.argmax(np.abs(r))]
+            big &= ~past | (np.abs(r) >= row["quoted_above_fraction_of_max_above_peak"]
+                            * np.abs(r).max())
+            noisy = low & ~big
+            assert noisy.any() and mid[noisy].min() > 12.5
+            assert np.abs(g[noisy] - r[noisy]).max() / np.abs(r).max() <= 5e-5, col
         rel = np.abs(g[big] - r[big]) / np.abs(r[big])
         assert rel.max() <= 0.005, (col, rel.max(), mid[big][np.argmax(rel)])
         assert rel.max() == pytest.approx(row["max_rel_error"], abs=2e-6), col
-        below = np.abs(g[~big] - r[~big]).max(initial=0.0) / np.abs(r).max()
+        below = np.abs(g[~low] - r[~low]).max(initial=0.0) / np.abs(r).max()
         assert below <= 1e-5, (col, below)
         if col == "X5":  # the amplitude and the phase, each
             assert np.abs(np.abs(g[big]) / np.abs(r[big]) - 1).max() <= 0.005
@@ -275,7 +296,7 @@ def test_roll_coefficients_are_optional(tmp_path, table):
     # B44 = 1e-3 w^2 is a straight line in (log w, log B44), which the spline keeps
     # (the floor, 1e-12 of the peak, shifts it by 1e-12 at most)
     assert b44 == pytest.approx(1e-3 * 4.0**2, rel=1e-10)
-    assert all(np.isnan(float(v)) for v in table.roll_at(jnp.asarray(9.0)))
+    assert all(np.isnan(float(v)) for v in table.roll_at(jnp.asarray(17.0)))
     p = tmp_path / "five.csv"
     five = HydroTable(**{k: getattr(table, k) for k in COLUMNS}, source="five")
     write_csv(five, p)
@@ -353,8 +374,11 @@ def test_observed_order_and_richardson_on_a_known_expansion():
     assert z[0] == pytest.approx(1 + 0j)
 
 
-def test_shipped_table_convergence_provenance_is_self_consistent(table):
-    """The provenance records three meshes refined in turn and a fourth (the check mesh),
+@pytest.mark.parametrize("band", ["0.2-8 rad/s", "8.25-16 rad/s"])
+def test_shipped_table_convergence_provenance_is_self_consistent(table, band):
+    """For each band of the table (0.2-8 rad/s: ``convergence``; its extension to 16 rad/s:
+    ``convergence.extension``, every node on the three meshes, the check mesh at 10, 12
+    and 14 rad/s) the provenance records three meshes refined in turn and a fourth (the check mesh),
     the order used for each column (the median of the orders observed on the finer triple:
     the asymptotic range), the estimated remaining error (<= 0.5 % for A55, B55 and the
     excitation, the issue's target) and the per-mesh values at the check frequencies:
@@ -368,7 +392,7 @@ def test_shipped_table_convergence_provenance_is_self_consistent(table):
     from gyrowave.hydro.convergence import effective_size, observed_order, richardson
 
     prov = default_provenance()
-    conv = prov["convergence"]
+    conv = prov["convergence"] if band == "0.2-8 rad/s" else prov["convergence"]["extension"]
     meshes = conv["meshes"]
     assert [m["panel_size_m"] for m in meshes] == [0.04, 0.028, 0.02]
     hs = []
@@ -380,7 +404,12 @@ def test_shipped_table_convergence_provenance_is_self_consistent(table):
         hs.append(effective_size(m["area_m2"], m["nb_panels"]))
     assert hs[0] > hs[1] > hs[2] > hs[3]
     err = conv["est_remaining_rel_error"]
-    assert max(err["A55"], err["B55"], err["X5"]) <= 0.005
+    if band == "0.2-8 rad/s":
+        assert max(err["A55"], err["B55"], err["X5"]) <= 0.005
+    else:  # measured 0.06 %, 0.51 % (the spread of the orders, 1.61-2.34, at 14 rad/s where
+        # B55 is 3e-3 of its peak) and 1.33 % (|X5| there is below 25 % of its peak, the
+        # coarsest mesh 13 % off it): reported as measured, not a target met
+        assert err["A55"] <= 0.005 and err["B55"] <= 0.006 and err["X5"] <= 0.015
     assert prov["inputs"]["method"] == "direct"
 
     c = table.to_columns()
@@ -402,7 +431,8 @@ def test_shipped_table_convergence_provenance_is_self_consistent(table):
         ext = richardson(vals[1], vals[2], hs[1], hs[2], p)
         np.testing.assert_allclose(np.abs(ext - ship[idx]), 0, atol=1e-9 * np.abs(ship).max())
         # the finer triple's orders, recomputed from the samples
-        sig = summary["significant_above_fraction_of_max"] * np.abs(ship).max()
+        rows = c["omega"] <= 8.0 if band == "0.2-8 rad/s" else c["omega"] > 8.0
+        sig = summary["significant_above_fraction_of_max"] * np.abs(ship[rows]).max()
         q = []
         for part in ([np.real, np.imag] if col == "X5" else [np.real]):
             f = [part(v) for v in (vals[1], vals[2], chk)]
@@ -412,7 +442,12 @@ def test_shipped_table_convergence_provenance_is_self_consistent(table):
             q.extend(o[keep])
         np.testing.assert_allclose(sorted(q), sorted(summary["observed_order_check_mesh"]),
                                    atol=1e-4)
-        assert p == pytest.approx(float(np.median(q)), abs=1e-12)
+        if q:
+            assert p == pytest.approx(float(np.median(q)), abs=1e-12)
+        else:  # A55, A44 above 8 rad/s: the meshes agree to 1e-3, the first band's order
+            assert band != "0.2-8 rad/s" and col in ("A55", "A44")
+            assert p == prov["convergence"]["columns"][col]["order_used"]
+            assert summary["max_rel_change_coarsest_mesh_to_extrapolated"] < 0.002
         # the three-mesh extrapolation (each frequency its own order; the finest mesh
         # where the order is not measurable) of the coarse and of the finer triple: its
         # move is the recorded bound on the model error, a bias where one-signed
@@ -455,3 +490,124 @@ def test_table_digest_names_the_interpolation(table, monkeypatch):
     before = sweeper.table_digest(table)
     monkeypatch.setattr(tb, "INTERPOLATION", "linear")
     assert sweeper.table_digest(table) != before
+
+
+def test_a_inf_is_the_richardson_extrapolation_of_its_meshes():
+    """The shipped A_inf (``infinite_frequency``, read by radiation.default_a_inf): the
+    omega = inf solves on the table's three meshes and its check mesh (the same panel
+    counts as the table's), the order observed on the finer triple recomputed from the
+    recorded values and used where it agrees with the coarse triple's (A55: 1.38 and 1.49;
+    A44, whose meshes differ by 1e-3 only, does not: 0.41 and 1.1, the first band's order
+    then), the two finest meshes extrapolated with it; the values converge monotonically,
+    and the finer triple's own three-mesh extrapolation is within the recorded error."""
+    from gyrowave.hydro import radiation
+    from gyrowave.hydro.convergence import effective_size, observed_order, richardson
+
+    prov = default_provenance()
+    rec = prov["infinite_frequency"]
+    conv = prov["convergence"]
+    assert [m["nb_panels"] for m in rec["meshes"]] == [
+        m["nb_panels"] for m in conv["meshes"] + [conv["check_mesh"]]]
+    hs = [effective_size(m["area_m2"], m["nb_panels"]) for m in rec["meshes"]]
+    d = radiation.default_a_inf()
+    for col in ("A55", "A44"):
+        r = rec[col]
+        f = np.asarray(r["meshes_kg_m2"])
+        assert np.all(np.diff(f) > 0) or np.all(np.diff(f) < 0)  # monotone in h
+        p = float(observed_order(f[1:], hs[1:]))
+        q = float(observed_order(f[:3], hs[:3]))
+        assert p == pytest.approx(r["observed_order_finer_triple"], abs=1e-9)
+        used = p if 1 / 1.5 <= p / q <= 1.5 else conv["columns"][col]["order_used"]
+        assert r["order_used"] == pytest.approx(used, abs=1e-12) and 1.0 < used < 3.0
+        ext = float(richardson(f[1], f[2], hs[1], hs[2], r["order_used"]))
+        assert ext == pytest.approx(r["value_kg_m2"], rel=1e-12)
+        three_f = float(richardson(f[2], f[3], hs[2], hs[3], p))
+        assert abs(three_f - ext) / ext <= r["est_remaining_rel_error"] + 1e-6
+        assert r["est_remaining_rel_error"] < 2e-3
+    assert d["a_inf_kg_m2"] == rec["A55"]["value_kg_m2"]
+    assert d["roll_a_inf_kg_m2"] == rec["A44"]["value_kg_m2"]
+
+
+def _kramers_kronig_a_inf(table, omega, top):
+    """A_inf implied by the table at ``omega`` [rad/s] through Kramers-Kronig,
+    A(w) - A_inf = (2/pi) PV int_0^inf B(v) / (v^2 - w^2) dv, with B = 0 beyond the table's
+    ``top`` and below its first node (B55 is 1e-14 of its peak there); the principal value
+    by subtracting B(w) / (v^2 - w^2), whose integral is exact."""
+    lo = float(table.omega[0])
+    nu = np.linspace(lo, top, 400001)
+    b = table.interp("radiation_damping", nu, np)
+    bw = float(table.interp("radiation_damping", omega, np))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = (b - bw) / (nu**2 - omega**2)
+    k = np.isfinite(g)
+    g = np.interp(nu, nu[k], g[k])  # the removable point at v = w
+    log = np.log(abs((top - omega) / (top + omega))) - np.log(abs((lo - omega) / (lo + omega)))
+    pv = np.trapezoid(g, nu) + bw / (2 * omega) * log
+    return float(table.interp("added_mass", omega, np)) - 2 / np.pi * pv
+
+
+def test_a55_tends_to_a_inf_by_kramers_kronig(table):
+    """A55 at the table's top is still 2.6 % below A_inf (A(w) - A_inf ~ -K(0) / w^2, K(0) =
+    (2/pi) int B: algebraic, not exponential), so the check is the Kramers-Kronig relation
+    between the table's A and B, independent of the omega = inf solve: at 10 to 15 rad/s
+    the A_inf they imply agrees with the shipped one within the A55 column's remaining
+    error plus A_inf's (and it can fail: without the extension, B cut at 8 rad/s, it is
+    off by several %)."""
+    from gyrowave.hydro import radiation
+
+    a_inf = radiation.default_a_inf()
+    prov = default_provenance()
+    tol = (prov["convergence"]["extension"]["est_remaining_rel_error"]["A55"]
+           + a_inf["est_remaining_rel_error"])
+    c = table.to_columns()
+    assert c["added_mass"][-1] < a_inf["a_inf_kg_m2"] * (1 - 0.02)
+    for w in (10.0, 12.0, 14.0, 15.0):
+        implied = _kramers_kronig_a_inf(table, w, 16.0)
+        assert implied == pytest.approx(a_inf["a_inf_kg_m2"], rel=tol), w
+    cut = _kramers_kronig_a_inf(table, 6.0, 8.0)
+    assert abs(cut / a_inf["a_inf_kg_m2"] - 1) > 0.02
+
+
+def test_export_writes_a_inf_and_the_radiation_fit(tmp_path, capsys):
+    """`hydro export` carries A_inf as the comment '# a_inf_kg_m2 = ...' (read back by
+    load_a_inf from the CSV as hydro.source), prints the fit's realisation (order, poles,
+    R^2, passivity: RadiationFit.summary()) and writes it beside the CSV; a CSV without the
+    comment is a table without A_inf (a ConfigError naming the comment when asked), a
+    malformed one is refused."""
+    import json
+
+    from gyrowave.hydro import radiation
+    from gyrowave.hydro.table import load_a_inf
+
+    out = tmp_path / "t.csv"
+    assert main(["hydro", "export", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    side = json.loads((tmp_path / "t.radiation.json").read_text())
+    c = default_table().to_columns()
+    fit = radiation.fit_radiation(c["omega"], c["added_mass"], c["radiation_damping"],
+                                  radiation.default_a_inf()["a_inf_kg_m2"])
+    want = fit.summary()
+    for k in ("order", "a_inf_kg_m2", "r2_added_mass", "r2_damping", "poles_rad_s"):
+        assert side[k] == want[k], k
+    assert f"radiation fit: order {fit.order}, R^2(A) = {fit.r2_added_mass:.5f}" in printed
+    assert f"R^2(B) = {fit.r2_damping:.5f} on 0.2 to 16 rad/s" in printed
+    p = fit.poles[0]
+    assert f"{p.real:.4g}{p.imag:+.4g}j" in printed
+    np.testing.assert_allclose(np.asarray(side["realisation"]["A"]), fit.A, rtol=0, atol=0)
+    cfg = load_config(None, [f"hydro.source={out}"])
+    assert load_a_inf(cfg)["a_inf_kg_m2"] == radiation.default_a_inf()["a_inf_kg_m2"]
+    # without the comment, and with a malformed one
+    bare = tmp_path / "bare.csv"
+    bare.write_text("\n".join(ln for ln in out.read_text().splitlines()
+                              if "a_inf_kg_m2" not in ln) + "\n")
+    with pytest.raises(ConfigError, match=r"has no infinite-frequency added mass .*"
+                                          r"'# a_inf_kg_m2 = <value>'"):
+        load_a_inf(load_config(None, [f"hydro.source={bare}"]))
+    assert main(["hydro", "export", "--set", f"hydro.source={bare}", "--out",
+                 str(tmp_path / "b2.csv")]) == 0
+    assert "no radiation fit" in capsys.readouterr().err
+    assert not (tmp_path / "b2.radiation.json").exists()
+    bad = tmp_path / "bad.csv"
+    bad.write_text("# a_inf_kg_m2 = twenty\n" + bare.read_text())
+    with pytest.raises(ConfigError, match=r"bad.csv: '# a_inf_kg_m2 = twenty' is not an"):
+        load_a_inf(load_config(None, [f"hydro.source={bad}"]))

@@ -92,9 +92,12 @@ def test_no_gyroscope_steady_state_where_the_transient_has_decayed(table, no_gyr
         r2 = r_squared(out["ys"][i, i0:, 0], ss)
         assert r2 >= 0.9999, (w, r2)
         checked.append(w)
-    # the decayed region is the upper part of the table (where B55 is not ~ 0); it holds the
-    # paper's headline frequency 4.76 rad/s
-    assert len(checked) >= 20 and min(checked) < 4.76 and max(checked) == omegas[-1]
+    # the decayed region is the middle of the table, where B55 is large enough (about
+    # 11 N m s: 4.1 to 9.5 rad/s; below, B55 ~ 0, and above, B55 falls off again like
+    # exp(-2 k d) to 1.5e-4 of its peak at 16 rad/s); it holds the paper's headline
+    # frequency 4.76 rad/s and the former top of the table, 8 rad/s
+    assert len(checked) >= 20 and min(checked) < 4.76 and max(checked) > 8.0
+    assert max(checked) < omegas[-1]
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow],

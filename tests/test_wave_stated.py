@@ -107,17 +107,17 @@ def test_bad_stated_values_are_refused_with_the_key(given, fragment):
         assert f"accepted: < {2 * (0.3 - 0.243 / 2):g} m" in str(err.value)
 
 
-@pytest.mark.parametrize("period", [40.0, 0.7])
+@pytest.mark.parametrize("period", [40.0, 0.35])
 def test_a_period_outside_the_table_is_refused_in_seconds(table, capsys, tmp_path, period):
-    """The table's omega range 0.2 to 8 rad/s as periods 2 pi / 8 to 2 pi / 0.2 s."""
+    """The table's omega range 0.2 to 16 rad/s as periods 2 pi / 16 to 2 pi / 0.2 s."""
     lo, hi = table.omega_range
     accepted = f"accepted: {2 * math.pi / hi:g} to {2 * math.pi / lo:g} s"
-    assert accepted == "accepted: 0.785398 to 31.4159 s"  # the range key_info documents
-    assert "0.785 to 31.4 s" in gyrowave.config.key_info("wave.period")["doc"]
+    assert accepted == "accepted: 0.392699 to 31.4159 s"  # the range key_info documents
+    assert "0.393 to 31.4 s" in gyrowave.config.key_info("wave.period")["doc"]
     with pytest.raises(ConfigError) as err:
         gyrowave.simulate(None, {**SHORT, "wave.period": period})
     assert f"wave.period = {period:g} s is outside the hydrodynamic table" in str(err.value)
-    assert accepted in str(err.value) and "accepted: 0.2 to 8 rad/s" not in str(err.value)
+    assert accepted in str(err.value) and "accepted: 0.2 to 16 rad/s" not in str(err.value)
     rc = main(["simulate", "--set", f"wave.period={period}", "--out", str(tmp_path / "r.h5")])
     line = capsys.readouterr().err
     assert rc == 2 and line.count("\n") == 1 and accepted in line

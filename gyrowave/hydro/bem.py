@@ -123,10 +123,13 @@ from .hull import (
 
 __all__ = [
     "DEFAULT_OMEGAS",
+    "LOW_OMEGAS",
+    "HIGH_OMEGAS",
     "DEFAULT_PANEL_SIZE",
     "capsule_mesh",
     "pitch_body",
     "compute_dataset",
+    "compute_infinite_frequency",
     "write_netcdf",
     "read_netcdf",
     "table_from_dataset",
@@ -135,8 +138,20 @@ __all__ = [
     "roll_excitation",
 ]
 
-#: Default angular frequencies of the shipped table [rad/s].
-DEFAULT_OMEGAS = np.linspace(0.2, 8.0, 80)
+#: The shipped table's first band [rad/s]: 80 nodes 0.0987 rad/s apart (computed first).
+LOW_OMEGAS = np.linspace(0.2, 8.0, 80)
+#: Its extension [rad/s]: 42 nodes, 8.25 to 13.5 rad/s 0.25 apart and 13.625 to 16 rad/s
+#: 0.125 apart, where B55 has fallen to 1.5e-4 of its peak (it decays like exp(-2 k d),
+#: k = omega^2 / g), so that the radiation kernel's fit (:mod:`gyrowave.hydro.radiation`)
+#: sees its whole support. 0.25 rad/s keeps about 10 nodes per period of the excitation's
+#: phase oscillation (the wave number changes by 2 pi over the hull's length every
+#: 30.8 / omega rad/s); above 13.5 rad/s, where B55 is below 1e-2 of its peak and undulates
+#: (its second differences in log change sign node to node), 0.25 rad/s left the spline 3.5 %
+#: off at the midpoints (measured on the 1080-panel mesh), hence the halved spacing.
+HIGH_OMEGAS = np.concatenate([np.linspace(8.25, 13.5, 22), np.linspace(13.625, 16.0, 20)])
+#: Default angular frequencies of the shipped table [rad/s] (both bands, 122 nodes), and of
+#: ``gyrowave hydro compute``.
+DEFAULT_OMEGAS = np.concatenate([LOW_OMEGAS, HIGH_OMEGAS])
 
 #: Head waves: propagating toward -x (coming from the bow at +x) [rad].
 HEAD_WAVE_DIRECTION = np.pi
@@ -235,6 +250,51 @@ def compute_dataset(
                                 lcg_from_bow, panel_size, method, rho, g, wave_direction,
                                 free_surface))
     return ds
+
+
+def compute_infinite_frequency(
+    *,
+    length=2.0,
+    diameter=0.243,
+    submergence=0.3,
+    vcg_from_top=0.133,
+    lcg_from_bow=1.0,
+    panel_size=DEFAULT_PANEL_SIZE,
+    rho=1025.0,
+    g=9.81,
+    method=DEFAULT_METHOD,
+    roll=False,
+):
+    """The infinite-frequency added masses: Capytaine's radiation problem at
+    ``omega = inf`` (free surface at ``z = 0`` where the potential vanishes, infinite
+    depth), the ``A_inf`` of the Cummins equation (:mod:`gyrowave.hydro.radiation`).
+
+    Parameters are those of :func:`compute_dataset` (the same hull, mesh and formulation).
+
+    Returns
+    -------
+    dict
+        ``A55_inf`` [kg m^2] (pitch about the CoG), with ``roll``: ``A44_inf`` [kg m^2];
+        ``nb_panels``, ``area_m2`` (the mesh) and ``method``. The damping at infinite
+        frequency is zero (no waves radiate), which Capytaine returns.
+    """
+    cpt = import_capytaine()
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    body = pitch_body(length, diameter, submergence, vcg_from_top, lcg_from_bow,
+                      panel_size=panel_size, roll=roll)
+    dofs = [PITCH, ROLL] if roll else [PITCH]
+    problems = [cpt.RadiationProblem(body=body, omega=np.inf, water_depth=np.inf,
+                                     radiating_dof=d, rho=float(rho), g=float(g))
+                for d in dofs]
+    results = cpt.BEMSolver(method=method).solve_all(problems, progress_bar=False)
+    by_dof = {r.radiating_dof: r for r in results}
+    out = {"A55_inf": float(by_dof[PITCH].added_mass[PITCH])}
+    if roll:
+        out["A44_inf"] = float(by_dof[ROLL].added_mass[ROLL])
+    out.update(nb_panels=int(body.mesh.nb_faces),
+               area_m2=float(body.mesh.merged().faces_areas.sum()), method=str(method))
+    return out
 
 
 def _check_inputs(omegas, method, free_surface):

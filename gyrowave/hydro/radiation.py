@@ -87,7 +87,8 @@ __all__ = [
 #: Highest order :func:`fit_radiation` tries by default (the cap).
 MAX_ORDER = 12
 
-_A_INF_FILE = Path(__file__).with_name("a_inf_default.json")
+#: The shipped table's provenance, where its A_inf is (key ``infinite_frequency``).
+_TABLE_JSON = Path(__file__).resolve().parents[1] / "data" / "hydro_default.json"
 
 
 class RadiationFitError(ValueError):
@@ -113,9 +114,18 @@ def passivity_grid(omega) -> np.ndarray:
 
 
 def default_a_inf() -> dict:
-    """The default hull's A_inf [kg m^2] and its provenance (``a_inf_default.json``): one
-    Capytaine radiation solve at omega = inf on the coarsest mesh of the shipped table."""
-    return json.loads(_A_INF_FILE.read_text())
+    """The shipped table's A_inf (the one place it is read): ``a_inf_kg_m2`` (pitch, about
+    the CoG) [kg m^2], ``roll_a_inf_kg_m2`` [kg m^2], ``est_remaining_rel_error`` (of the
+    pitch value) and ``record``, the convergence record of
+    ``gyrowave/data/hydro_default.json`` (key ``infinite_frequency``): Capytaine's omega =
+    inf radiation problem on the table's three meshes and its check mesh, Richardson-
+    extrapolated like every other number of the table (``tools/make_hydro_table.py``)."""
+    rec = json.loads(_TABLE_JSON.read_text())["infinite_frequency"]
+    return {"a_inf_kg_m2": float(rec["A55"]["value_kg_m2"]),
+            "roll_a_inf_kg_m2": float(rec["A44"]["value_kg_m2"]),
+            "est_remaining_rel_error": float(rec["A55"]["est_remaining_rel_error"]),
+            "source": "gyrowave/data/hydro_default.json (infinite_frequency)",
+            "record": rec}
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,10 @@ and, optionally (both or neither; a 5-column table has no roll data)::
     roll_added_mass        [kg m^2]  roll added mass A44 about the CoG
     roll_radiation_damping [N m s]   roll radiation damping B44 about the CoG (>= 0)
 
-Lines starting with '#' are comments (the export writes units and provenance there).
+Lines starting with '#' are comments (the export writes units and provenance there). One
+comment is read: ``# a_inf_kg_m2 = <value>``, the pitch infinite-frequency added mass A_inf
+[kg m^2] the radiation state-space model needs (:func:`read_csv_a_inf`, :func:`load_a_inf`);
+``gyrowave hydro export`` writes it.
 
 The table is interpolated by a not-a-knot cubic spline (:data:`INTERPOLATION`), inside its
 range only: a frequency outside it is an error at the configuration edge and NaN (a failed
@@ -303,6 +306,32 @@ def read_csv(path: str | Path) -> HydroTable:
     return from_columns({c: rows[:, i] for i, c in enumerate(header)}, str(path))
 
 
+#: The comment of a CSV table that carries its A_inf [kg m^2]: ``# a_inf_kg_m2 = 20.41``.
+A_INF_COMMENT = "a_inf_kg_m2"
+
+
+def read_csv_a_inf(path: str | Path) -> float | None:
+    """A CSV table's A_inf [kg m^2] from its comment ``# a_inf_kg_m2 = <value>``; None if
+    it has no such comment. A malformed or non-finite value is a :class:`ConfigError`."""
+    path = Path(path)
+    found = None
+    for ln in path.read_text().splitlines():
+        body = ln.strip().lstrip("#").strip()
+        if not ln.lstrip().startswith("#") or not body.startswith(A_INF_COMMENT):
+            continue
+        key, _, value = body.partition("=")
+        if key.strip() != A_INF_COMMENT:
+            continue
+        try:
+            found = float(value)
+        except ValueError:
+            found = float("nan")
+        if not np.isfinite(found) or found < 0:
+            raise ConfigError(f"{path}: '# {A_INF_COMMENT} = {value.strip()}' is not an "
+                              "added mass; accepted: a finite value >= 0 [kg m^2]")
+    return found
+
+
 def write_csv(table: HydroTable, path: str | Path, comments: list[str] | None = None) -> None:
     """Write the table's columns (with roll ones if any), full precision.
 
@@ -348,6 +377,44 @@ def default_table() -> HydroTable:
     with resources.as_file(ref) as p:
         table = read_csv(p)
     return HydroTable(**{c: getattr(table, c) for c in table.columns}, source="default")
+
+
+#: The NetCDF attribute of ``gyrowave hydro compute`` holding A_inf [kg m^2] (pitch, about the
+#: CoG); its roll counterpart is ``gyrowave_roll_a_inf_kg_m2``.
+A_INF_ATTR = "gyrowave_a_inf_kg_m2"
+
+
+def load_a_inf(cfg) -> dict:
+    """The infinite-frequency pitch added mass A_inf of the table named by ``hydro.source``
+    (``cfg`` read by attribute, as :func:`load_table`): ``{"a_inf_kg_m2": [kg m^2],
+    "source": str}``. The shipped table's is
+    :func:`gyrowave.hydro.radiation.default_a_inf`'s; a NetCDF's, its attribute
+    :data:`A_INF_ATTR` (written by ``gyrowave hydro compute``); a CSV's, its comment
+    ``# a_inf_kg_m2 = <value>``. A source without one is a :class:`ConfigError` naming the
+    ways to get it."""
+    from .radiation import default_a_inf
+
+    src = cfg.hydro.source
+    if src == "default":
+        d = default_a_inf()
+        return {"a_inf_kg_m2": d["a_inf_kg_m2"], "source": d["source"]}
+    load_table(cfg)  # the same checks (file, type, hull) as the table itself
+    path = Path(src)
+    if path.suffix.lower() == ".csv":
+        value = read_csv_a_inf(path)
+        where = f"its comment '# {A_INF_COMMENT} = <value>'"
+    else:
+        _, attrs = read_netcdf(path)
+        value = attrs.get(A_INF_ATTR)
+        value = None if value is None else float(np.asarray(value).ravel()[0])
+        where = f"its attribute {A_INF_ATTR}"
+    if value is None:
+        raise ConfigError(
+            f"hydro.source = {src!r} has no infinite-frequency added mass A_inf (read from "
+            f"{where}), which the radiation state-space model needs; compute the table with "
+            "gyrowave hydro compute (it solves omega = inf), or add the comment "
+            f"'# {A_INF_COMMENT} = <value>' [kg m^2] to the CSV")
+    return {"a_inf_kg_m2": value, "source": f"{src} ({where})"}
 
 
 def _provenance_geometry(provenance: dict) -> dict[str, float]:
