@@ -144,8 +144,9 @@ def test_impulse_response_of_the_table_matches_the_realisation(shipped_fit):
     fit = shipped_fit
     w, _, b = _shipped_table()
     # The table stops at 16 rad/s, where B is 1.5e-4 of its peak; beyond it take the fit's
-    # own B (to 400 rad/s, then its inverse-square asymptote). The two K(t) then differ only through the fit's error on the table's
-    # range, bounded by (2/pi) int_0^w_N |B_table - B_fit| dw (|cos| <= 1).
+    # own B (to 400 rad/s, then its inverse-square asymptote). The two K(t) then differ
+    # only through the fit's error on the table's range, bounded by
+    # (2/pi) int_0^w_N |B_table - B_fit| dw (|cos| <= 1).
     w_tail = np.geomspace(w[-1], 400.0, 4000)[1:]
     w_ext = np.concatenate([w, w_tail])
     b_ext = np.concatenate([b, fit.damping(w_tail)])
