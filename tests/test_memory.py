@@ -110,11 +110,11 @@ def test_regular_wave_differs_from_the_constant_model_by_the_fit_error_only(regu
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "the order-4 fit of the shipped table (R^2 0.9916 on A, 0.9961 on B) has A_fit - A = "
-    "+0.34 kg m^2 at 1 rad/s and +0.20 at 2.5: the mean powers differ by -1.12 % and "
-    "-0.67 % there (-0.44 % at 4.76, -0.10 % at 7), exactly as the fit's coefficients "
-    "predict (the test above); a better fit (a table reaching higher frequencies) is what "
-    "meets the issue's 0.5 %"))
+    "the order-4 fit of the shipped table (0.2-16 rad/s; R^2 0.9955 on A, 0.9968 on B; "
+    "orders 5-11 are not passive) has A_fit - A = +0.31 kg m^2 at 1 rad/s, +0.19 at 2.5 and "
+    "+0.24 at 4.76: the linear steady states' mean powers differ by -1.01 %, -0.62 % and "
+    "-0.56 % there (0.00 % at 7), which the solves reproduce (the test above); a fit whose "
+    "added mass is closer at low frequency is what meets the issue's 0.5 %"))
 def test_regular_wave_within_half_a_percent_of_the_constant_model(regular):
     """The issue's proof: the state-space model reaches the constant-coefficient steady
     state at each frequency within 0.5 % in mean power."""
