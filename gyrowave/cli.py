@@ -11,8 +11,10 @@
     gyrowave hydro export [CONFIG] [--set ...] --out TABLE.csv [--overwrite]
     gyrowave mission [CONFIG] [--set ...] [--from FILE.h5] [--out MISSION.json] [--overwrite]
     gyrowave plot FIGURE [INPUT.h5 ...] [--set ...] --out FIG.png|.svg|.pdf
-                  (tune: TUNE.h5 [CUBE.h5]; schedule: TUNE.h5 of tune --per)
+                  (tune: TUNE.h5 [CUBE.h5]; schedule: TUNE.h5 of tune --per;
+                  power-matrix: PM.h5 of power-matrix --out)
     gyrowave summary FILE.h5 [--per AXIS] [--csv OUT.csv]
+    gyrowave power-matrix CUBE.h5 [--scatter SITE.csv] [--select KEY=VALUE ...] [--out PM.h5]
 
 Bad input (a :class:`~gyrowave.config.ConfigError`) or a file-system error prints one line
 ``gyrowave: error: ...`` naming the key or the path and what is accepted, and exits with
@@ -278,6 +280,10 @@ def _cmd_plot(args) -> int:
     if kind == "schedule" and len(inputs) != 1:
         raise ConfigError(f"plot {args.figure}: expected one schedule record (TUNE.h5 from "
                           "`gyrowave tune --from CUBE.h5 --per AXIS`)")
+    if kind == "matrix" and (len(inputs) != 1 or args.config or args.overrides
+                             or args.metric):
+        raise ConfigError(f"plot {args.figure}: expected one power matrix (PM.h5 from "
+                          "`gyrowave power-matrix --out`) and no --config, --set or --metric")
     if kind in ("tune", "schedule") and args.config is not None:
         raise ConfigError(f"plot {args.figure}: --config has no use (the case is the "
                           "record's; --set changes a computed map)")
@@ -292,7 +298,7 @@ def _cmd_plot(args) -> int:
     elif kind == "tune":
         fig = fn(inputs[0], inputs[1] if len(inputs) == 2 else None, args.overrides,
                  args.metric)
-    elif kind == "schedule":
+    elif kind in ("schedule", "matrix"):
         fig = fn(inputs[0])
     elif kind == "runs":
         fig = fn(inputs or None, args.config, args.overrides)
@@ -315,6 +321,51 @@ def _cmd_summary(args) -> int:
         table.to_csv(args.csv)
         print(f"-> {args.csv}")
     return EXIT_OK
+
+
+def _cmd_power_matrix(args) -> int:
+    from .study.power_matrix import power_matrix
+
+    out = _check_output(args.out, args.overwrite, example="pm.h5") if args.out else None
+    select = {}
+    for item in args.select:
+        key, sep, value = item.partition("=")
+        try:
+            select[key.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise ConfigError(f"--select {item!r}: expected KEY=VALUE, a value of a cube "
+                              "axis (e.g. --select pto.damping=0.3)")
+    pm = power_matrix(args.cube, select=select, scatter=args.scatter)
+    print("\n".join(pm.lines()))
+    if out is not None:
+        pm.to_hdf5(out)
+        print(f"-> {out}")
+    return EXIT_OK
+
+
+def _add_power_matrix(sub) -> None:
+    """The ``gyrowave power-matrix`` subcommand and its arguments."""
+    p = sub.add_parser("power-matrix", help="a cube over Hs x Tp (or Te) x seeds reduced to "
+                       "the IEC TS 62600-100 power matrix, and a site's mean power and annual "
+                       "energy", description="Reduces mean_power over wave.seed per "
+                       "(wave.significant_height, wave.peak_period or wave.energy_period) "
+                       "bin: mean, std, count, min, max, the excluded cells counted; with "
+                       "--scatter, the site's mean power (sum P x occurrence) and annual "
+                       "energy (8 766 h x it).")
+    p.add_argument("cube", metavar="CUBE.h5", help="a sweep cube over "
+                   "wave.significant_height and wave.peak_period (or wave.energy_period)")
+    p.add_argument("--scatter", metavar="SITE.csv", help="a scatter table (occurrence over "
+                   "Hm0 x Te or Hs x Tp bins); 'example': the shipped example site "
+                   "(gyrowave/data/scatter_example.csv)")
+    p.add_argument("--select", action="append", default=[], metavar="KEY=VALUE",
+                   help="fix another cube axis at one of its values (repeatable); axes not "
+                   "selected are kept as a dimension of the tables")
+    p.add_argument("--out", default=None, metavar="PM.h5", help="also write the matrix "
+                   "(HDF5)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.set_defaults(func=_cmd_power_matrix)
 
 
 def _add_demo(sub) -> None:
@@ -423,7 +474,8 @@ def _add_plot(sub) -> None:
                        "cube; response reads run files (none: Fig. 10's pair, computed); "
                        "coupling reads cubes of two or more readings (none: computed); tune "
                        "reads a tune record and optionally a cube for its map (none: "
-                       "computed); schedule reads a schedule record (tune --per); the "
+                       "computed); schedule reads a schedule record (tune --per); "
+                       "power-matrix reads a PM.h5 (power-matrix --out); the "
                        "others are computed from the config and --set.")
     p.add_argument("figure", choices=list(FIGURES), metavar="FIGURE",
                    help="one of: " + ", ".join(FIGURES))
@@ -474,6 +526,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_hydro(sub)
     _add_plot(sub)
     _add_summary(sub)
+    _add_power_matrix(sub)
     return parser
 
 

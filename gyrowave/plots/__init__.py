@@ -13,6 +13,7 @@ low_frequency      the low-frequency cases in each reading      computed     Fig
 coupling           the coupling readings side by side           cubes        (new)
 tune               a tune record's path on the power map        tune record  (new)
 schedule           optimal keys and power against --per axis    tune record  (new)
+power_matrix       a power matrix and its site's scatter        PM.h5        (new)
 =================  ===========================================  ===========  ==========
 
 ``gyrowave plot NAME [INPUT ...] [--set KEY=VALUE ...] --out FIG.png`` draws the same
@@ -27,13 +28,15 @@ from .convergence import convergence
 from .dynamics import low_frequency, precession, response
 from .hydro import hydro
 from .maps import coupling, coupling_cubes, power_map
+from .power_matrix import power_matrix
 from .style import save
 from .tuning import schedule, tune
 from .verification import verification
 
 # CLI name -> (function, inputs): "none" computed, "cube" exactly one cube, "runs" one or
 # more run files or none (computed), "cubes" two or more cubes or none (computed), "tune"
-# one tune record and optionally a cube (the background), "schedule" one schedule record
+# one tune record and optionally a cube (the background), "schedule" one schedule record,
+# "matrix" one power matrix (PM.h5 of gyrowave power-matrix)
 FIGURES = {
     "hydro": (hydro, "none"),
     "verification": (verification, "none"),
@@ -45,10 +48,11 @@ FIGURES = {
     "coupling": (coupling, "cubes"),
     "tune": (tune, "tune"),
     "schedule": (schedule, "schedule"),
+    "power-matrix": (power_matrix, "matrix"),
 }
 
 __all__ = ["FIGURES", "convergence", "coupling", "coupling_cubes", "hydro", "low_frequency",
-           "power_map", "power_maps", "precession", "response", "save", "schedule",
+           "power_map", "power_maps", "power_matrix", "precession", "response", "save", "schedule",
            "time_series", "tune", "verification"]
 
 
