@@ -97,7 +97,7 @@ def _site_panel(fig, ax, pm: dict) -> None:
         ax.set_xlim(te[used[1].min()], te[used[1].max() + 1])
     p = float(np.ravel(attrs["site_mean_power"])[0])
     unc = float(np.ravel(attrs["uncovered_occurrence"])[0])
-    bound = ">= " if unc > 0 else ""
+    bound = "≥ " if unc > 0 else ""
     ax.set_title(f"site: mean power {bound}{p:.3g} W, annual energy {bound}"
                  f"{8.766 * p:.3g} kWh\noutlined: bins with a matrix value"
                  + (f" ({unc:.0%} of the time in none)" if unc > 0 else ""))
