@@ -51,12 +51,48 @@ class Problem(eqx.Module):
     objective: str = eqx.field(static=True)
     limits: tuple[Limit, ...] = eqx.field(static=True)
     smoothing: float = eqx.field(static=True)
+    # > 0: each lane is that many sea realisations (a cube's wave.seed axis): the lane's
+    # SystemParams leaves carry a leading seed axis, and its objective is their mean
+    seeds: int = eqx.field(static=True, default=0)
 
     def physical(self, u):
         return jnp.stack([t.to_physical(u[i]) for i, t in enumerate(self.tuned)])
 
     def _evaluate(self, u, args):
-        """Loss and aux of one lane at u (no derivatives)."""
+        """Loss and aux of one lane at u (no derivatives); with :attr:`seeds`, of its
+        realisations: :meth:`_over_seeds`."""
+        if not self.seeds:
+            return self._evaluate_one(u, args)
+        sp, table, scale, lam, mu = args
+        losses, aux = jax.vmap(lambda s: self._evaluate_one(u, (s, table, scale, lam, mu))
+                               )(sp)
+        return self._over_seeds(losses, aux)
+
+    def _over_seeds(self, losses, aux):
+        """One lane's loss and aux from those of its seeds (leading axis): the objective
+        and the absorption limit their mean (the mean over seeds of the cells' mean power,
+        as a power matrix takes it), the loss the seeds' mean (the objective's term is then
+        -mean objective / scale; each seed's limit terms averaged); a limit's measured
+        extremum the worst seed's, its violation the largest; ok only if every seed is ok
+        (else the first failed seed's status); outside the model if any seed is."""
+        status = aux["status"]
+        ok = status == STATUS_OK
+        out = dict(aux)
+        out["objective"] = jnp.mean(aux["objective"])
+        out["power_bound"] = jnp.mean(aux["power_bound"])
+        out["outside_model"] = jnp.max(aux["outside_model"])
+        out["status"] = jnp.where(jnp.all(ok), status[0],
+                                  status[jnp.argmax(~ok)].astype(status.dtype))
+        for lim in self.limits:
+            pick = jnp.max if WINDOW_EXTREMA[lim.metric][1] is jnp.maximum else jnp.min
+            for name in (f"limit_{lim.metric}", f"smooth_{lim.metric}"):
+                out[name] = pick(aux[name])
+        if self.limits:
+            out["violation"] = jnp.max(aux["violation"], axis=0)
+        return jnp.mean(losses), out
+
+    def _evaluate_one(self, u, args):
+        """Loss and aux of one cell (one sea realisation) at u."""
         sp, table, scale, lam, mu = args
         x = self.physical(u)
         sp = eqx.tree_at(lambda s: tuple(getattr(s, t.field) for t in self.tuned), sp,

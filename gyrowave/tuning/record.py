@@ -145,6 +145,9 @@ def write(result, path: str | Path) -> None:
         a["source"] = result.source or ""
         if result.cube_best is not None:
             a["cube_best"] = float(result.cube_best[0])
+        if getattr(result, "seeds", None) is not None:  # the objective: the seeds' mean
+            a["seeds"] = np.asarray(result.seeds, dtype=float)
+            a["seed_axis"] = "wave.seed"
         a["per"] = result.per[0] if schedule else ""
         a["wall_time"] = float(result.wall_time)
         a["evaluations"] = int(result.evaluations)

@@ -54,6 +54,8 @@ class TuneResult:
     # with a cube: its best cell per group [W] (with limits: the best feasible one, NaN
     # where none is)
     cube_best: np.ndarray | None = None
+    # the wave.seed values the objective is the mean over (a cube's seed axis), or None
+    seeds: np.ndarray | None = None
     # per group: the iteration whose point is the result, where the final iterate missed a
     # limit or had less power than a feasible point seen before (-1: the final iterate)
     best_seen: np.ndarray | None = None

@@ -4,9 +4,12 @@ The cube's resolved config (attribute ``config``) is the base. A CONFIG file giv
 (its ``[sweep]`` and ``[tune]`` sections aside) and ``--set`` values are accepted where they
 agree with it and refused where they contradict it, naming the key; a value of a cube axis
 that is one of the axis's values selects that slice of the cube; an axis of one value is
-that value (a slice without being named). Every other cube axis must then be tuned, or the
-``--per`` axis: a resolved key (``wave.omega``) or a stated one (``wave.period`` T [s],
-``wave.height`` H [m]), whose values the model reads as 2 pi / T and H / 2.
+that value (a slice without being named). A ``wave.seed`` axis (realisations of a sea
+state) is averaged over: the objective is the mean over the seeds of the same cells, as a
+power matrix takes it, and every lane of the tuner is that many realisations. Every other
+cube axis must then be tuned, or the ``--per`` axis: a resolved key (``wave.omega``) or a
+stated one (``wave.period`` T [s], ``wave.height`` H [m]), whose values the model reads as
+2 pi / T and H / 2.
 
 Starts: per value of the ``per`` axis (or once), the cube's distinct local maxima of the
 objective over the tuned axes (cells not below any neighbour, diagonals included), best
@@ -37,6 +40,8 @@ from ..config import (
 )
 from .spec import LIMIT_MET, Tuned, TuneSettings, parse_tune
 
+SEED_KEY = "wave.seed"  # a cube axis of sea realisations: the tuner averages over it
+
 
 @dataclasses.dataclass
 class Plan:
@@ -59,6 +64,9 @@ class Plan:
     best_mean_power: np.ndarray | None = None
     # the exprk4 substeps the cube's cells were computed with (0: unknown or adaptive)
     cube_substeps: int = 0
+    # the cube's wave.seed values averaged over (a sea state's realisations); None: no
+    # seed axis (or one fixed by a given value)
+    seeds: np.ndarray | None = None
 
 
 def _given_values(config, overrides, base: Config | None) -> dict:
@@ -114,7 +122,7 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
     plan = _starts(cells, tuned, fixed, ts, per, axes, path)
     per_values = None if per is None else np.asarray(axes[per], dtype=float)
     return dataclasses.replace(
-        plan, cfg=cfg, per_values=per_values,
+        plan, cfg=cfg, per_values=per_values, seeds=cells.seeds,
         per_resolved=None if per is None else resolved_values(per, per_values),
         cube_substeps=int(c["attrs"].get("solver_substeps", 0))
         if c["attrs"].get("solver_solver", "exprk4") == "exprk4" else 0)
@@ -160,8 +168,13 @@ def _check_axes(axes, slices, tuned, per, path) -> None:
     if per is not None and per not in STATED and per not in CONFIG_FIELDS:
         raise ConfigError(f"--per {per}: not a key the model reads per lane; accepted: "
                           f"{', '.join([*CONFIG_FIELDS, *STATED])}")
+    if SEED_KEY in {t.key for t in tuned} or per == SEED_KEY:
+        raise ConfigError(f"{SEED_KEY}: the sea's realisations are averaged over (the "
+                          "objective is their mean), not tuned or scheduled; --set "
+                          f"{SEED_KEY}=VALUE takes one of them")
     for key in axes:
-        if key not in slices and key != per and key not in {t.key for t in tuned}:
+        if key not in slices and key != per and key not in {t.key for t in tuned} \
+                and key != SEED_KEY:
             raise ConfigError(f"cube axis {key} is neither tuned, nor --per, nor fixed: "
                               f"use --per {key}, or --set {key}=VALUE (one of its values)")
 
@@ -169,7 +182,9 @@ def _check_axes(axes, slices, tuned, per, path) -> None:
 class _Cells:
     """The cube's cells as (group, tuned axes...): ``values`` (the objective, NaN where the
     status is not ok: a failed cell, or one outside the model, whose metrics the cube
-    keeps), ``miss`` (the worst relative miss of a limit, <= 0.01: met, as the tuner's
+    keeps; over a ``wave.seed`` axis the mean over the seeds, NaN unless every seed is
+    ok: the tuner's objective there), ``seeds`` (that axis's values, or None), ``miss``
+    (the worst relative miss of a limit, <= 0.01: met, as the tuner's
     result is), ``measured`` (the limited metrics), ``mean`` (mean power), ``grid`` (the
     tuned axes' values), ``inside`` (the cells inside the tuned bounds)."""
 
@@ -185,10 +200,18 @@ class _Cells:
         self.tuned_axes = [t for t in tuned if t.key in axes]
         order = ([kept.index(per)] if per else []) + [kept.index(t.key)
                                                       for t in self.tuned_axes]
+        over_seeds = SEED_KEY in kept
+        self.seeds = np.asarray(axes[SEED_KEY], dtype=float) if over_seeds else None
+        if over_seeds:
+            order.append(kept.index(SEED_KEY))
 
         def arrange(name):  # a cube dataset as (group, tuned axes...), status ok only
             a = np.where(ok, np.asarray(c["data"][name], dtype=float), np.nan)
             a = np.transpose(np.asarray(a)[index], order)
+            if over_seeds:  # the mean over the realisations (NaN if one is not ok);
+                # a limit's metric the worst seed's (as the tuner's lanes measure it)
+                worst = {"min": np.min, "max": np.max}.get(_extremum(name), np.mean)
+                a = worst(a, axis=-1)
             return a[None] if per is None else a
 
         self.values = arrange(objective)
@@ -205,6 +228,18 @@ class _Cells:
             shape = [1] * len(self.grid)
             shape[d] = len(g)
             self.inside &= ((g >= t.lo) & (g <= t.hi)).reshape(shape)
+
+
+def _extremum(metric: str) -> str:
+    """'max' or 'min': which extremum a limited window metric is (as the tuner's lanes
+    combine seeds), '' for any other metric (averaged)."""
+    from ..physics.model import WINDOW_EXTREMA
+
+    if metric not in WINDOW_EXTREMA:
+        return ""
+    import jax.numpy as jnp
+
+    return "max" if WINDOW_EXTREMA[metric][1] is jnp.maximum else "min"
 
 
 def _starts(cells: _Cells, tuned, fixed: dict, ts: TuneSettings, per, axes, path) -> Plan:

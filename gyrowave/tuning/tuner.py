@@ -26,6 +26,7 @@ from ..spelling import python_names
 from .lane import Problem, evaluate, lane_pool, power_scale, unchecked
 from .optimise import MU_START, Run, optimise
 from .result import TuneResult
+from .source import SEED_KEY
 from .spec import (
     RESOLVED_KEY,
     Limit,
@@ -96,12 +97,21 @@ def tune(config: Config | str | Path | None = None,
         plan = None
         tuned, starts = _point_starts(tune, cfg, per)
     table = load_table(cfg) if table is None else table
+    seeds = plan.seeds if plan is not None else None
+    if seeds is not None and objective != "mean_power":
+        raise ConfigError(f"--objective {objective}: over a cube's wave.seed axis the "
+                          "objective is the mean over seeds of mean_power; use "
+                          "--objective mean_power, or --set wave.seed=VALUE (one seed)")
     sps, solver_settings, step_note = _lanes(cfg, table, tuned, starts, plan)
     scale = power_scale(sps, table)
+    if seeds is not None:  # (lanes x seeds) -> lanes of seeds
+        scale = scale.reshape(-1, len(seeds)).mean(axis=1)
+        sps = jax.tree.map(lambda v: np.asarray(v).reshape(-1, len(seeds)), sps)
     y0 = np.stack([t.to_internal(starts[:, :, j].reshape(-1)) for j, t in enumerate(tuned)],
                   axis=1)
     problem = Problem(tuned=tuned, settings=unchecked(solver_settings), objective=objective,
-                      limits=lims, smoothing=ts.smoothing)
+                      limits=lims, smoothing=ts.smoothing,
+                      seeds=0 if seeds is None else len(seeds))
     with jax.enable_x64(True):
         args = (jax.tree.map(jnp.asarray, sps), table, jnp.asarray(scale), None, None)
         from ..progress import tuning_progress  # a bar of iterations (or the caller's hook)
@@ -119,6 +129,7 @@ def tune(config: Config | str | Path | None = None,
                      str(source) if source is not None else None,
                      time.perf_counter() - t_start)
     result.cube_best = plan.cube_best if plan is not None else None
+    result.seeds = seeds
     result.step_note = step_note
     if plan is not None:
         keep_best_cell(result, plan)
@@ -164,11 +175,24 @@ def _lanes(cfg: Config, table, tuned, starts, plan):
     solver_settings, step_note = choose_step(
         corner_cells, table, solver_settings, cfg,
         at_least=plan.cube_substeps if plan is not None else 0)
-    check_cells(corner_cells, table, solver_settings, cfg.simulation.coupling)
     lane_values = {t.field: starts[:, :, j].reshape(-1) for j, t in enumerate(tuned)}
     if per_field is not None:
         lane_values[per_field] = np.repeat(plan.per_resolved, n_starts)
+    seeds = plan.seeds if plan is not None else None
+    if seeds is not None:  # every lane and corner once per seed (the seed varies fastest)
+        seed_field = CONFIG_FIELDS[SEED_KEY]
+        corner_cells = broadcast_params(base, _with_seeds(edge_values, seeds, seed_field))
+        lane_values = _with_seeds(lane_values, seeds, seed_field)
+    check_cells(corner_cells, table, solver_settings, cfg.simulation.coupling)
     return broadcast_params(base, lane_values), solver_settings, step_note
+
+
+def _with_seeds(values: dict, seeds, seed_field: str) -> dict:
+    """``values`` (field -> (n,)) repeated for every seed: (n x seeds,), the seed last."""
+    n = len(next(iter(values.values())))
+    out = {k: np.repeat(np.asarray(v), len(seeds)) for k, v in values.items()}
+    out[seed_field] = np.tile(np.asarray(seeds, dtype=float), n)
+    return out
 
 
 def warm_up(config: Config | None, tune: Mapping[str, tuple[float, float]] | Sequence[str], *,
