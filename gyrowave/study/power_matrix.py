@@ -469,12 +469,35 @@ def _table_lines(pm: PowerMatrix, mean: np.ndarray, count: np.ndarray) -> list[s
     return rows
 
 
+def off_centre(pm: PowerMatrix) -> str:
+    """How far the matrix's values inside the scatter sit from their bins' centres, as
+    text ("0.012 s in Te"), or "" where every one is at its centre (to 1e-9 of the bin)."""
+    s, sc = pm.site, pm.site.scatter
+    parts = []
+    for values, bins, edges, key, unit in (
+            (pm.height, s.h_bin, sc.height_edges, HEIGHT_KEY, "m"),
+            (s.periods, s.t_bin, sc.period_edges, sc.period_key, "s")):
+        inside = bins >= 0
+        if not inside.any():
+            continue
+        b = bins[inside]
+        centre = 0.5 * (edges[b] + edges[b + 1])
+        d = np.abs(values[inside] - centre)
+        if np.any(d > 1e-9 * (edges[b + 1] - edges[b])):
+            parts.append(f"{d.max():.3g} {unit} in {SYMBOL[key]}")
+    return ", ".join(parts)
+
+
 def _site_lines(pm: PowerMatrix, idx) -> list[str]:
     s = pm.site
     p, unc = float(s.mean_power[idx]), float(s.uncovered[idx])
     out = [f"  site {s.scatter.path} ({s.scatter.source_line()})"]
     if s.conversion:
         out.append(f"  {s.conversion}")
+    off = off_centre(pm)
+    if off:
+        out.append(f"  the cube's values sit off their bins' centres by up to {off} (each "
+                   "bin takes the value of the cube's sea state inside it)")
     if unc > 0:
         out.append(f"  site mean power >= {p:.4g} W (a lower bound: bins holding "
                    f"{unc:.2%} of the occurrence have no matrix value); annual energy >= "
