@@ -178,6 +178,12 @@ def test_site_mean_power_and_annual_energy_tp_cube_te_scatter(known, tmp_path):
     assert back["attrs"]["site_kind"] == "lower bound"
     assert back["attrs"]["config"] == JONSWAP
     np.testing.assert_array_equal(back["tables"]["count"], pm.tables["count"])
+    import xarray as xr  # the tables' axes are dimension scales named by their keys
+
+    with xr.open_dataset(tmp_path / "pm.h5", engine="h5netcdf") as ds:
+        assert ds["mean_power"].dims == ("wave.significant_height", "wave.peak_period")
+        assert ds["mean_power"].attrs["units"] == "W"
+        np.testing.assert_array_equal(ds["wave.peak_period"].values, TP)
 
 
 def test_a_covered_site_is_exact_and_a_same_key_scatter_is_not_converted(tmp_path):

@@ -367,8 +367,8 @@ def _write(pm: PowerMatrix, path: Path) -> Path:
         f.attrs["period_key"] = pm.period_key
         f.attrs["std_ddof"] = 1
         f.attrs["gamma"] = np.nan if pm.gamma is None else pm.gamma
-        if pm.seed_values is not None:
-            f.create_dataset(SEED_KEY, data=pm.seed_values).attrs["units"] = "1"
+        if pm.seed_values is not None:  # the seeds reduced over: a scale of their own
+            _scale(f, SEED_KEY, pm.seed_values, "1", "the cube's seeds (reduced over)")
         if pm.site is not None:
             _write_site(f, pm, scales)
     return path
@@ -391,9 +391,9 @@ def _write_site(f: h5py.File, pm: PowerMatrix, scales) -> None:
     hs = _scale(f, "scatter/significant_height", sc.height_centres, "m", "bin centres")
     ts = _scale(f, f"scatter/{sc.period_key.split('.', 1)[1]}", sc.period_centres, "s",
                 "bin centres")
-    g.create_dataset("significant_height_edges", data=sc.height_edges).attrs["units"] = "m"
-    g.create_dataset(f"{sc.period_key.split('.', 1)[1]}_edges",
-                     data=sc.period_edges).attrs["units"] = "s"
+    _scale(f, "scatter/significant_height_edges", sc.height_edges, "m", "bin edges")
+    _scale(f, f"scatter/{sc.period_key.split('.', 1)[1]}_edges", sc.period_edges, "s",
+           "bin edges")
     o = g.create_dataset("occurrence", data=sc.occurrence)
     o.attrs["units"] = "1"
     o.dims[0].attach_scale(hs)
