@@ -14,6 +14,8 @@ implementation)::
     gyrowave.STATUS_OK, STATUS_SOLVER_FAILED, STATUS_NON_FINITE, STATUS_MAX_STEPS,
     STATUS_INACCURATE, STATUS_OUTSIDE_MODEL, NOT_COMPUTED, STATUS_TEXT
     gyrowave.summary(path_or_result, per=None, csv=None) -> Summary   a table with units
+    gyrowave.power_matrix(cube, select=None, scatter=None) -> PowerMatrix   IEC tables, a site
+    gyrowave.read_scatter(path) -> Scatter                  a site's scatter table (CSV)
     gyrowave.plots.<figure>(...) -> matplotlib Figure      (imported on first use)
 
 JAX's float64 mode is enabled inside gyrowave's own entry points only, never at import.
@@ -47,6 +49,8 @@ _LAZY = {
     "tune": "tuning", "TuneResult": "tuning",
     "summary": "report", "Summary": "report",
     "mission": "budget", "Mission": "budget",
+    "power_matrix": "study.power_matrix", "PowerMatrix": "study.power_matrix",
+    "read_scatter": "study.scatter", "Scatter": "study.scatter",
 }
 # Submodules reachable as attributes (``gyrowave.plots.power_map(cube)`` after ``import
 # gyrowave``), imported on first use like the names above (matplotlib only then).
