@@ -3,47 +3,39 @@ seeds of the same cells, checked against plain solves of each realisation."""
 
 import numpy as np
 import pytest
-from conftest import SHORT_RUN
+from conftest import TUNE_BOUNDS
 
 import gyrowave
 from gyrowave.config import ConfigError
 from gyrowave.study.run import simulate
 from gyrowave.tuning import source, tune, tuner
 
-
-@pytest.fixture(scope="module")
-def amplitude_cube(tmp_path_factory):
-    """B_g x a (two amplitudes standing in for two realisations of one sea), short runs."""
-    out = tmp_path_factory.mktemp("seeds") / "cube.h5"
-    gyrowave.sweep(axes={"pto.damping": {"start": 0.3, "stop": 3.0, "num": 3,
-                                         "spacing": "log"},
-                         "wave.amplitude": [0.05, 0.1]},
-                   out=out, overrides={**SHORT_RUN, "wave.omega": 4.76}, progress=False)
-    return out
+AXIS = "wave.omega"  # cube3's two frequencies stand in for two realisations of one sea
 
 
-def test_the_objective_is_the_mean_over_the_seed_axis(amplitude_cube, monkeypatch):
+@pytest.mark.slow  # one compile of the tuner with two realisations a lane (~40 s)
+def test_the_objective_is_the_mean_over_the_seed_axis(cube3, monkeypatch):
     """The averaging is generic over the axis the tuner calls the seed axis: with
-    wave.amplitude in that role, each lane is two solves and its objective their mean,
+    cube3's wave.omega in that role, each lane is two solves and its objective their mean,
     which plain solves at the result reproduce; the cube's best cell is the mean over the
     axis too."""
-    monkeypatch.setattr(source, "SEED_KEY", "wave.amplitude")
-    monkeypatch.setattr(tuner, "SEED_KEY", "wave.amplitude")
-    r = tune(None, tune={"pto.damping": (0.3, 3.0)}, source=amplitude_cube,
-             settings={"iterations": 3, "starts": 1})
-    assert list(r.seeds) == [0.05, 0.1]
-    bg = float(r.values["pto.damping"])
-    runs = [simulate(r.config.replace(**{"pto.damping": bg, "wave.amplitude": a}))
-            .summary["mean_power"] for a in (0.05, 0.1)]
+    monkeypatch.setattr(source, "SEED_KEY", AXIS)
+    monkeypatch.setattr(tuner, "SEED_KEY", AXIS)
+    r = tune(None, tune=TUNE_BOUNDS, source=cube3, settings={"iterations": 3, "starts": 1})
+    assert list(r.seeds) == [3.0, 4.76]
+    at = {k: float(r.values[k]) for k in TUNE_BOUNDS}
+    runs = [simulate(r.config.replace(**at, **{AXIS: w})).summary["mean_power"]
+            for w in (3.0, 4.76)]
     assert r.objective == pytest.approx(np.mean(runs), rel=1e-12)
     assert r.mean_power == pytest.approx(np.mean(runs), rel=1e-12)
-    c = gyrowave.open_cube(amplitude_cube)
-    assert float(r.cube_best) == pytest.approx(float(c.mean_power.mean("wave.amplitude").max()),
+    assert abs(runs[1] / runs[0] - 1) > 0.1  # the two "seeds" differ: the mean is a mean
+    c = gyrowave.open_cube(cube3)
+    assert float(r.cube_best) == pytest.approx(float(c.mean_power.mean(AXIS).max()),
                                                rel=1e-14)
     assert r.objective >= r.cube_best
     with pytest.raises(ConfigError, match="averaged over"):
-        tune(None, tune={"wave.amplitude": (0.05, 0.1)}, source=amplitude_cube,
-             settings={"iterations": 1, "starts": 1}, overrides={"pto.damping": 0.3})
+        tune(None, tune={AXIS: (3.0, 4.76), **TUNE_BOUNDS}, source=cube3,
+             settings={"iterations": 1, "starts": 1})
     with pytest.raises(ConfigError, match="objective"):
-        tune(None, tune={"pto.damping": (0.3, 3.0)}, source=amplitude_cube,
-             objective="rms_power", settings={"iterations": 1, "starts": 1})
+        tune(None, tune=TUNE_BOUNDS, source=cube3, objective="rms_power",
+             settings={"iterations": 1, "starts": 1})
