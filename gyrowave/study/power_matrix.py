@@ -299,7 +299,7 @@ def _bins(edges, values, key: str, scatter: Scatter, what: str) -> np.ndarray:
     b = Scatter.bin_of(edges, values)
     inside = b[b >= 0]
     if len(np.unique(inside)) < len(inside):
-        dup = int(inside[np.flatnonzero(np.bincount(inside) > 1)[0]])
+        dup = int(np.flatnonzero(np.bincount(inside) > 1)[0])  # the bin holding two
         vals = [f"{v:g}" for v, i in zip(values, b) if i == dup]
         raise ConfigError(f"--scatter {scatter.path}: the bins do not match the cube: the "
                           f"cube's {what} {' and '.join(vals)} fall in one {SYMBOL[key]} bin "
