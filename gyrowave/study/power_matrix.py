@@ -74,6 +74,10 @@ TABLE_DOC = {
     "not_computed": ("1", "seeds excluded: not computed (status -1)"),
 }
 POWER_MATRIX_MARK = "power_matrix"  # the file attribute that says what PM.h5 is
+# the cube's sea metrics (gyrowave.sea.SEA_METRICS) carried into PM.h5 as their mean over
+# the ok seeds, where the cube has them: the record's realised Hm0 [m], the energy flux J
+# [W/m], the capture width P / J [m], the share of the absorption limit [-]
+SEA_TABLES = ("hm0_record", "energy_flux", "capture_width", "bound_share")
 
 
 def reduce_seeds(power, status, axis: int = -1) -> dict[str, np.ndarray]:
@@ -171,11 +175,13 @@ def _cube_arrays(path: Path, names: tuple[str, ...]) -> tuple[dict, dict, dict]:
             axes = {k: np.asarray(f[k][()], dtype=float) for k, _ in spec["axes"]}
             data = {"status": f["status"][()]}
             data.update({n: f[n][()] for n in names if n in f and n != "status"})
+            units = {n: str(f[n].attrs.get("units", "")) for n in names if n in f}
             attrs = {k: f.attrs[k] for k in ("config", "gyrowave_version") if k in f.attrs}
     except (OSError, KeyError, ValueError) as e:
         raise ConfigError(f"{path}: not a readable gyrowave cube ({e})") from None
     if "mean_power" not in data:
         raise ConfigError(f"{path}: the cube has no mean_power dataset")
+    attrs["units"] = units
     return axes, data, attrs
 
 
@@ -239,7 +245,7 @@ def power_matrix(cube_path: str | Path, select: dict | None = None,
     cube that is not a power-matrix cube, naming the missing axis; a bad selection; a
     scatter whose bins do not match) or InputFileError (a missing or corrupt file)."""
     path = expect_kind(cube_path, "cube")
-    axes, data, attrs = _cube_arrays(path, ("mean_power", "status"))
+    axes, data, attrs = _cube_arrays(path, ("mean_power", "status", *SEA_TABLES))
     period_key = _matrix_axes(axes, path)
     index = _selection(axes, dict(select or {}), path)
     names = list(axes)
@@ -254,7 +260,16 @@ def power_matrix(cube_path: str | Path, select: dict | None = None,
         a = np.transpose(np.asarray(a)[sl], order)
         return a if SEED_KEY in left else a[..., None]
 
-    tables = reduce_seeds(arrange(data["mean_power"]), arrange(data["status"]))
+    status = arrange(data["status"])
+    tables = reduce_seeds(arrange(data["mean_power"]), status)
+    extra = {}
+    for name in SEA_TABLES:  # the mean over the ok seeds (as the power's)
+        if name in data:
+            ok = status == STATUS_OK
+            v = np.where(ok, arrange(data[name]), 0.0).sum(-1)
+            n = ok.sum(-1)
+            extra[name] = (np.where(n > 0, v / np.maximum(n, 1), np.nan),
+                           attrs["units"].get(name, ""))
     seeds = axes.get(SEED_KEY) if SEED_KEY in left else None
     pm = PowerMatrix(
         height=axes[HEIGHT_KEY], period=axes[period_key], period_key=period_key,
@@ -263,7 +278,7 @@ def power_matrix(cube_path: str | Path, select: dict | None = None,
         select={k: float(axes[k][i]) for k, i in index.items()}, cube_path=str(path),
         cube_config=str(attrs.get("config", "")),
         cube_version=str(attrs.get("gyrowave_version", "?")),
-        gamma=_cube_gamma(str(attrs.get("config", "")), axes, index))
+        gamma=_cube_gamma(str(attrs.get("config", "")), axes, index), extra=extra)
     if scatter is not None:
         from .scatter import read_scatter
 
@@ -355,6 +370,12 @@ def _write(pm: PowerMatrix, path: Path) -> Path:
             d.attrs["units"], d.attrs["description"] = TABLE_DOC[name]
             for i, s in enumerate(scales):
                 d.dims[i].attach_scale(s)
+        for name, (a, unit) in pm.extra.items():
+            d = f.create_dataset(name, data=a)
+            d.attrs["units"] = unit
+            d.attrs["description"] = f"mean over the ok seeds of the cells' {name}"
+            for i, s in enumerate(scales):
+                d.dims[i].attach_scale(s)
         f.attrs[POWER_MATRIX_MARK] = "IEC TS 62600-100 power matrix (gyrowave power-matrix)"
         f.attrs["gyrowave_version"] = __version__
         f.attrs["cube"] = pm.cube_path
@@ -437,6 +458,11 @@ def _lines(pm: PowerMatrix) -> list[str]:
            + (f", selected {json.dumps(pm.select)}" if pm.select else ""),
            f"  cells: {cells['count']} ok; excluded: {cells['failed']} failed, "
            f"{cells['outside_model']} outside the model, {cells['not_computed']} not computed"]
+    if "hm0_record" in pm.extra:  # the records' realised Hm0 against the target Hs
+        ratio = pm.extra["hm0_record"][0] / pm.height[:, None]
+        if np.isfinite(ratio).any():
+            out.append(f"  the records' realised Hm0: {np.nanmin(ratio):.4f} to "
+                       f"{np.nanmax(ratio):.4f} x the bin's target Hs")
     kept = list(pm.kept)
     for idx in np.ndindex(*t["mean_power"].shape[:-2]):
         where = ", ".join(f"{k} = {pm.kept[k][i]:g}" for k, i in zip(kept, idx))
@@ -523,7 +549,8 @@ def read_power_matrix(path: str | Path) -> dict:
             pk = str(attrs["period_key"])
             out = {"axes": {k: f[k][()] for k in (*kept, HEIGHT_KEY, pk)},
                    "tables": {k: f[k][()] for k in (*POWER_TABLES, *COUNT_TABLES)},
-                   "attrs": attrs, "kept": kept, "period_key": pk}
+                   "attrs": attrs, "kept": kept, "period_key": pk,
+                   "sea": {k: f[k][()] for k in SEA_TABLES if k in f}}
             if "scatter" in f:
                 g = f["scatter"]
                 out["occurrence"] = f["occurrence"][()]
