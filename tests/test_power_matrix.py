@@ -257,8 +257,8 @@ def test_bad_cubes_and_mismatched_scatters_are_refused(known, tmp_path):
         pmx.power_matrix(path, select={"pto.damping": 1.0}, scatter=wide)
     coarse = tmp_path / "coarse.csv"  # Te 2.71 and 3.16 s (Tp 3, 3.5) in the third bin
     write_scatter(coarse, [0.05, 0.1, 0.15, 0.2], [1.0, 2.0, 2.5, 3.5], np.ones((3, 3)))
-    with pytest.raises(ConfigError, match=r"\(converted\) 2\.7109\d and 3\.1627\d fall in one Te bin "
-                       r"\[2\.5, 3\.5\)"):
+    with pytest.raises(ConfigError, match=r"\(converted\) 2\.7109\d and 3\.1627\d fall in one "
+                       r"Te bin \[2\.5, 3\.5\)"):
         pmx.power_matrix(path, select={"pto.damping": 1.0}, scatter=coarse)
     nogamma = write_cube(tmp_path / "ng.h5", [("wave.significant_height", HS),
                                               ("wave.peak_period", TP)],

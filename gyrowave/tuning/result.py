@@ -120,7 +120,13 @@ class TuneResult:
         (:func:`gyrowave.config.wave_text`)."""
         from ..config import wave_text
 
-        return wave_text(self.configs[g].wave, self.per[0] if self.per is not None else None)
+        leave = ([self.per[0]] if self.per is not None else []) + (
+            ["wave.seed"] if self.seeds is not None else [])
+        text = wave_text(self.configs[g].wave, tuple(leave) or None)
+        if self.seeds is not None:  # the objective: the mean over the cube's seeds
+            text += (", " if text else "") + "mean over wave.seed " + ", ".join(
+                f"{s:g}" for s in self.seeds)
+        return text
 
     def values_text(self, g: int = 0) -> str:
         """The tuned values of group ``g``, a key on a bound named so: 'pto.damping 10 (at

@@ -97,9 +97,12 @@ def plan_from_cube(source, config, overrides, tune_items, per, objective,
         raise ConfigError(f"--from {path}: not a readable gyrowave cube: {e}") from None
     cube_cfg = config_from_toml(c["attrs"]["config"])
     axes = c["axes"]
-    # validate what was given like any config (types, ranges), then compare with the cube
-    if base is None:
+    # validate what was given like any config (types, ranges), then compare with the cube;
+    # bare overrides on the cube's config (an irregular sea's keys are read only there)
+    if base is None and config is not None:
         load_config(config, overrides)
+    elif base is None:
+        cube_cfg.replace(**dict(override_pairs(overrides)))
     tuned_keys = set()
     for item in (tune_items if isinstance(tune_items, dict) else
                  [s.split("=", 1)[0].strip() for s in tune_items]):
