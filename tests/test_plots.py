@@ -590,6 +590,30 @@ def reading_cubes():
             for c in key_info("simulation.coupling")["choices"]}
 
 
+def _power_matrices(tmp_path):
+    """PM.h5 of a 5 Hs x 7 Tp x 3 seed cube written from known arrays (a bin with a failed
+    seed, one without an ok seed), alone and with the example site."""
+    from test_power_matrix import write_cube
+
+    from gyrowave.study.power_matrix import power_matrix
+
+    hs = np.array([0.025, 0.075, 0.125, 0.175, 0.225])
+    tp = np.array([1.625, 1.875, 2.125, 2.375, 2.625, 2.875, 3.125]) / 0.90365
+    p = (hs[:, None, None] ** 2 * 8.0 / tp[None, :, None] ** 2
+         * np.array([0.98, 1.0, 1.02])[None, None, :])
+    status = np.zeros(p.shape, np.int8)
+    status[4, 0, :] = 5
+    status[3, 0, 1] = 1
+    cube = write_cube(tmp_path / "pm_cube.h5", [("wave.significant_height", hs),
+                                               ("wave.peak_period", tp),
+                                               ("wave.seed", [1, 2, 3])],
+                      {"mean_power": p, "status": status})
+    out = []
+    for name, scatter in (("pm_alone.h5", None), ("pm_site.h5", "example")):
+        out.append(power_matrix(cube, scatter=scatter).to_hdf5(tmp_path / name))
+    return out
+
+
 def _eight_spins(cube3):
     """cube3 on the paper grid's eight spins (nearest values repeated): its panel count."""
     ds = gyrowave.open_cube(cube3)
@@ -632,6 +656,8 @@ def _figures(name, request):
                 plots.tune(records["point"], get("cube3"), keys=("pto.damping",))]
     if name == "schedule":
         return [plots.schedule(get("tune_records")["schedule"])]
+    if name == "power-matrix":
+        return [plots.power_matrix(p) for p in _power_matrices(get("tmp_path"))]
     raise AssertionError(f"no layout case for the figure {name!r}: add one")
 
 

@@ -28,7 +28,7 @@ def _annotate(ax, xs, ys, values, fmt, norm, cmap, skip=None):
                 continue
             r, g, b, _ = cmap(norm(v))
             light = 0.299 * r + 0.587 * g + 0.114 * b > 0.5
-            ax.text(x, y, fmt(i, j, v), ha="center", va="center", fontsize=6.5,
+            ax.text(x, y, fmt(i, j, v), ha="center", va="center", fontsize=7,
                     color="black" if light else "white")
 
 
@@ -80,14 +80,14 @@ def _site_panel(fig, ax, pm: dict) -> None:
                          shading="flat")
     ax.grid(False)
     _annotate(ax, 0.5 * (te[1:] + te[:-1]), 0.5 * (he[1:] + he[:-1]), shown,
-              lambda i, j, v: f"{v:.1f}", norm, cmap, skip=lambda v: v < 0.5)
+              lambda i, j, v: f"{v:.0f}", norm, cmap, skip=lambda v: v < 1.0)
     covered = sc["covered"]
     while covered.ndim > 2:
         covered = covered[0]
     edge_h, edge_t = np.nonzero(covered)
     for i, j in zip(edge_h, edge_t):
         ax.add_patch(_box(te[j], he[i], te[j + 1] - te[j], he[i + 1] - he[i]))
-    style.colorbar(fig, mesh, ax=ax, label="occurrence [% of the time] (written from 0.5 %)")
+    style.colorbar(fig, mesh, ax=ax, label="occurrence [% of the time] (written from 1 %)")
     ax.set_xlabel(_axis_label(skey))
     ax.set_ylabel(_axis_label("wave.significant_height"))
     # the part of the table that holds the time: bins of 0.05 % or more, and the matrix's
@@ -98,9 +98,9 @@ def _site_panel(fig, ax, pm: dict) -> None:
     p = float(np.ravel(attrs["site_mean_power"])[0])
     unc = float(np.ravel(attrs["uncovered_occurrence"])[0])
     bound = "≥ " if unc > 0 else ""
-    ax.set_title(f"site: mean power {bound}{p:.3g} W, annual energy {bound}"
-                 f"{8.766 * p:.3g} kWh\noutlined: bins with a matrix value"
-                 + (f" ({unc:.0%} of the time in none)" if unc > 0 else ""))
+    ax.set_title(f"site: {bound}{p:.3g} W mean, {bound}{8.766 * p:.3g} kWh a year\n"
+                 "outlined: bins in the matrix"
+                 + (f" ({unc:.0%} of the time in none)" if unc > 0 else ""), pad=10)
 
 
 def _box(x, y, w, h):
@@ -121,7 +121,7 @@ def power_matrix(path):
                           "(one matrix each); write one matrix: gyrowave power-matrix "
                           "--select KEY=VALUE for each of them")
     site = "scatter" in pm
-    fig, axes = style.figure(1, 2 if site else 1, width=11.0 if site else 6.0, height=4.6)
+    fig, axes = style.figure(1, 2 if site else 1, width=10.0 if site else 5.5, height=4.6)
     _matrix_panel(fig, axes[0, 0], pm)
     if site:
         _site_panel(fig, axes[0, 1], pm)
