@@ -75,7 +75,7 @@ def tune(config: Config | str | Path | None = None,
     Float64 throughout (enabled for the call). Raises :class:`ConfigError` on bad input.
     """
     from ..compile_cache import enable_compile_cache
-    from ..hydro.table import load_table
+    from ..hydro.table import for_radiation, load_table
 
     enable_compile_cache()  # as the CLI (gyrowave.compile_cache)
     t_start = time.perf_counter()
@@ -96,7 +96,7 @@ def tune(config: Config | str | Path | None = None,
     else:
         plan = None
         tuned, starts = _point_starts(tune, cfg, per)
-    table = load_table(cfg) if table is None else table
+    table = load_table(cfg) if table is None else for_radiation(table, cfg)
     seeds = plan.seeds if plan is not None else None
     if seeds is not None and objective != "mean_power":
         raise ConfigError(f"--objective {objective}: over a cube's wave.seed axis the "
