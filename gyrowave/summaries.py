@@ -193,9 +193,11 @@ def run_summary(attrs: Mapping, name: str) -> Summary:
     units = [_key_unit(k) for k in HEAD_KEYS] + [""]
     row: list[Any] = [float(getattr(getattr(cfg, k.split(".")[0]), k.split(".")[1]))
                       for k in HEAD_KEYS] + [cfg.simulation.coupling]
+    from .sea import SEA_METRICS
+
     for m in metrics:
-        if m in attrs:
-            cols.append(m)
+        if m in attrs and not (m in SEA_METRICS and np.isnan(float(attrs[m]))):
+            cols.append(m)  # (a regular wave's sea metrics, NaN, are left out)
             units.append(_text(attrs[f"units_{m}"]))
             row.append(float(attrs[m]))
     if "mean_power" in attrs and "power_bound" in attrs:
@@ -270,8 +272,8 @@ def _cube_summary(data: dict, attrs: Mapping, name: str, per: str | None,
         row.append(texts.get(int(status[idx]), str(int(status[idx]))))
         row.append(counts)
         edge = [f"{k} {'lowest' if idx[j] == 0 else 'highest'} {_fmt(float(axes[k][idx[j]]))}"
-                for j, k in enumerate(keys) if k != per and len(axes[k]) > 1
-                and idx[j] in (0, len(axes[k]) - 1)]
+                for j, k in enumerate(keys) if k not in (per, "wave.seed")
+                and len(axes[k]) > 1 and idx[j] in (0, len(axes[k]) - 1)]  # seeds: no range
         row.append(", ".join(edge))
         rows.append(row)
     n_ok = int(np.sum(status == STATUS_OK))

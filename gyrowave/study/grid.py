@@ -224,8 +224,16 @@ def sweep_spec(section: dict[str, Any], cfg: Config) -> SweepSpec:
             raise ConfigError(f"sweep.axes.\"{key}\": the range overflows float64")
         if len(np.unique(values)) != len(values):
             raise ConfigError(f"sweep.axes.\"{key}\": values must be distinct")
+        if key == "wave.seed" and not np.all(values == np.round(values)):
+            raise ConfigError(f"sweep.axes.\"{key}\": seeds are whole numbers; got "
+                              f"{values[values != np.round(values)][0]:g}")
         for v in (values.min(), values.max()):
             cfg.replace(**{key: float(v)})  # the key's own range and the consistency rules
+        pair = {"wave.peak_period", "wave.energy_period"}
+        if key in pair and pair - {key} <= {k for k, _ in axes}:
+            raise ConfigError("sweep axes \"wave.energy_period\" and \"wave.peak_period\" are "
+                              "both given; sweep one of them (wave.energy_period replaces "
+                              "wave.peak_period)")
         if partner(key) in {k for k, _ in axes}:
             stated, resolved = (key, partner(key)) if key in STATED else (partner(key), key)
             raise ConfigError(f"sweep axes \"{stated}\" and \"{resolved}\" are both given; "
