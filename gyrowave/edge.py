@@ -190,7 +190,7 @@ def check_structure(cells: SystemParams) -> None:
             f"flywheel.transverse_inertia = {j.flat[i]:g} kg m^2 is negative; accepted: "
             "pto.inertia >= flywheel.transverse_inertia")
     if np.any((np.asarray(cells.pto_efficiency) != 1.0)
-              & (np.asarray(cells.winding_resistance) > 0)):  # theory.md section 13
+              & (np.asarray(cells.winding_resistance) > 0)):  # theory.md section 14
         raise ConfigError("pto.efficiency != 1 and pto.winding_resistance > 0: the generator is "
                           "a plain efficiency or a two-port (gear ratio, torque constant, "
                           "resistance), not both; accepted: one of them at its default")

@@ -1,4 +1,4 @@
-"""The loss coefficients of one trajectory (docs/theory.md section 13, "Losses and net
+"""The loss coefficients of one trajectory (docs/theory.md section 14, "Losses and net
 power"): gimbal friction in the precession equation, the generator and the spin motor in
 the statistics. Every default is the ideal device (no loss)."""
 

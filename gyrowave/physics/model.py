@@ -144,7 +144,7 @@ class SystemParams(eqx.Module):
     roll: bool = eqx.field(static=True, default=False)
     # 'constant' | 'state-space' (static): the pitch radiation model (simulation.radiation)
     radiation: str = eqx.field(static=True, default="constant")
-    # -- losses (docs/theory.md section 13; physics/losses.py): the defaults are ideal
+    # -- losses (docs/theory.md section 14; physics/losses.py): the defaults are ideal
     friction_viscous: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # b_f [N m s]
     friction_coulomb: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # tau_f [N m]
     friction_width: jax.Array = eqx.field(converter=_as_leaf, default=0.01)  # w [rad/s]
@@ -220,7 +220,7 @@ class ModelParams(eqx.Module):
     radiation_b: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n,)
     radiation_c: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n,)
     radiation_order: int = eqx.field(static=True, default=0)  # n
-    # the losses (docs/theory.md section 13; the defaults: none)
+    # the losses (docs/theory.md section 14; the defaults: none)
     loss: LossParams = LossParams()
 
 

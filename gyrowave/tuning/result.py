@@ -54,6 +54,8 @@ class TuneResult:
     # with a cube: its best cell per group [W] (with limits: the best feasible one, NaN
     # where none is)
     cube_best: np.ndarray | None = None
+    # the wave.seed values the objective is the mean over (a cube's seed axis), or None
+    seeds: np.ndarray | None = None
     # per group: the iteration whose point is the result, where the final iterate missed a
     # limit or had less power than a feasible point seen before (-1: the final iterate)
     best_seen: np.ndarray | None = None
@@ -118,7 +120,13 @@ class TuneResult:
         (:func:`gyrowave.config.wave_text`)."""
         from ..config import wave_text
 
-        return wave_text(self.configs[g].wave, self.per[0] if self.per is not None else None)
+        leave = ([self.per[0]] if self.per is not None else []) + (
+            ["wave.seed"] if self.seeds is not None else [])
+        text = wave_text(self.configs[g].wave, tuple(leave) or None)
+        if self.seeds is not None:  # the objective: the mean over the cube's seeds
+            text += (", " if text else "") + "mean over wave.seed " + ", ".join(
+                f"{s:g}" for s in self.seeds)
+        return text
 
     def values_text(self, g: int = 0) -> str:
         """The tuned values of group ``g``, a key on a bound named so: 'pto.damping 10 (at
