@@ -187,43 +187,8 @@ def _hydro_out(path: str, suffixes: tuple[str, ...], what: str, overwrite: bool)
     return out
 
 
-def _parse_omegas(text: str | None):
-    """``--omegas``: 'LO:HI:N' (N evenly spaced) or a comma list [rad/s]; None: default."""
-    import numpy as np
-
-    from .hydro import bem
-
-    if text is None:
-        return bem.DEFAULT_OMEGAS
-    try:
-        if ":" in text:
-            lo, hi, n = text.split(":")
-            w = np.linspace(float(lo), float(hi), int(n))
-        else:
-            w = np.array([float(x) for x in text.split(",")])
-    except ValueError:
-        raise ConfigError(f"--omegas {text!r}: accepted: LO:HI:N or a comma-separated list "
-                          "of frequencies [rad/s]") from None
-    if w.size < 2 or not np.all(np.isfinite(w)) or w[0] <= 0 or np.any(np.diff(w) <= 0):
-        raise ConfigError(f"--omegas {text!r}: need >= 2 positive, strictly increasing "
-                          "frequencies [rad/s]")
-    return w
-
-
-def _fit_lines(summary: dict) -> list[str]:
-    """The radiation fit's realisation in words (order, poles, R^2, passivity)."""
-    poles = ", ".join(f"{re:.4g}{im:+.4g}j" for re, im in summary["poles_rad_s"])
-    lo, hi = summary["omega_range_rad_s"]
-    return [f"radiation fit: order {summary['order']}, R^2(A) = {summary['r2_added_mass']:.5f}"
-            f", R^2(B) = {summary['r2_damping']:.5f} on {lo:g} to {hi:g} rad/s, A_inf = "
-            f"{summary['a_inf_kg_m2']:.4f} kg m^2",
-            f"radiation fit poles [rad/s]: {poles}",
-            f"radiation fit passivity: min Re K = {summary['min_re_K_N_m_s']:.3g} N m s at "
-            f"{summary['min_re_K_at_rad_s']:.4g} rad/s"]
-
-
 def _radiation_fit(cfg, table):
-    """(A_inf record, the fit's summary with its realisation, or None; the error text)."""
+    """(A_inf record, the fit's record with its realisation, or None; the error text)."""
     from .hydro import radiation
     from .hydro.table import load_a_inf
 
@@ -237,20 +202,13 @@ def _radiation_fit(cfg, table):
                                       a_inf["a_inf_kg_m2"])
     except radiation.RadiationFitError as e:
         return a_inf, None, f"the radiation fit failed: {e}"
-    out = {**fit.summary(), "a_inf_source": a_inf["source"],
-           "history": [list(h) for h in fit.history],
-           "realisation": {"A": fit.A.tolist(), "B": fit.B.ravel().tolist(),
-                           "C": fit.C.ravel().tolist(), "numerator": fit.numerator.tolist(),
-                           "denominator": fit.denominator.tolist(),
-                           "note": "x' = A x + B phi', radiation moment C x [N m]; K(s) = "
-                                   "numerator(s) / denominator(s) [N m s], s in rad/s, "
-                                   "highest power first"}}
-    return a_inf, out, None
+    return a_inf, {**radiation.fit_record(fit), "a_inf_source": a_inf["source"]}, None
 
 
 def _cmd_hydro_export(args) -> int:
     import json
 
+    from .hydro import radiation
     from .hydro.table import A_INF_COMMENT, UNITS, default_provenance, load_table, write_csv
 
     cfg = load_config(args.config, args.overrides)
@@ -280,7 +238,7 @@ def _cmd_hydro_export(args) -> int:
         comments.append(f"{A_INF_COMMENT} = {a_inf['a_inf_kg_m2']!r}")
         comments.append(f"A_inf [kg m^2] (pitch, omega = inf) from {a_inf['source']}")
     if fit is not None:
-        comments += _fit_lines(fit) + [f"radiation fit realisation: {side.name}"]
+        comments += radiation.describe(fit) + [f"radiation fit realisation: {side.name}"]
     write_csv(table, out, comments=comments)
     lo, hi = table.omega_range
     print(f"hydrodynamic table ({table.source}): {len(table.to_columns()['omega'])} "
@@ -289,7 +247,7 @@ def _cmd_hydro_export(args) -> int:
         print(f"no radiation fit: {problem}", file=sys.stderr)
         return EXIT_OK if a_inf is None else EXIT_FAILED
     side.write_text(json.dumps(fit, indent=2) + "\n")
-    for line in _fit_lines(fit):
+    for line in radiation.describe(fit):
         print(line)
     print(f"radiation fit realisation (A, B, C, K(s)) -> {side}")
     return EXIT_OK
@@ -301,7 +259,7 @@ def _cmd_hydro_compute(args) -> int:
 
     cfg = load_config(args.config, args.overrides)
     out = _hydro_out(args.out, (".nc",), "the Capytaine dataset", args.overwrite)
-    omegas = _parse_omegas(args.omegas)
+    omegas = bem.parse_omegas(args.omegas)
     a, h = cfg.auv, cfg.hydro
     hull = dict(length=a.length, diameter=a.diameter, submergence=h.submergence,
                 vcg_from_top=a.vcg_from_top, lcg_from_bow=a.lcg_from_bow,

@@ -389,3 +389,25 @@ def _provenance(cpt, body, length, diameter, submergence, vcg_from_top, lcg_from
         "gyrowave_capytaine_version": str(cpt.__version__),
         "gyrowave_date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
     }
+
+
+def parse_omegas(text: str | None) -> np.ndarray:
+    """``gyrowave hydro compute --omegas``: 'LO:HI:N' (N evenly spaced) or a comma list
+    [rad/s]; None: :data:`DEFAULT_OMEGAS` (the shipped table's). A ConfigError otherwise."""
+    from ..config import ConfigError
+
+    if text is None:
+        return DEFAULT_OMEGAS
+    try:
+        if ":" in text:
+            lo, hi, n = text.split(":")
+            w = np.linspace(float(lo), float(hi), int(n))
+        else:
+            w = np.array([float(x) for x in text.split(",")])
+    except ValueError:
+        raise ConfigError(f"--omegas {text!r}: accepted: LO:HI:N or a comma-separated list "
+                          "of frequencies [rad/s]") from None
+    if w.size < 2 or not np.all(np.isfinite(w)) or w[0] <= 0 or np.any(np.diff(w) <= 0):
+        raise ConfigError(f"--omegas {text!r}: need >= 2 positive, strictly increasing "
+                          "frequencies [rad/s]")
+    return w

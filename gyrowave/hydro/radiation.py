@@ -475,3 +475,29 @@ def impulse_response_from_damping(omega, damping, t, *, tail="inverse-square"):
         si, _ = special.sici(wn * t_arr)
         total = total + bn * wn**2 * (np.cos(wn * t_arr) / wn - t_arr * (np.pi / 2 - si))
     return (2.0 / np.pi * total).reshape(np.shape(t))
+
+
+def describe(summary: dict) -> list[str]:
+    """A fit's :meth:`RadiationFit.summary` in words (order, R^2, poles, passivity): the
+    lines ``gyrowave hydro export`` prints and writes into the exported table."""
+    poles = ", ".join(f"{re:.4g}{im:+.4g}j" for re, im in summary["poles_rad_s"])
+    lo, hi = summary["omega_range_rad_s"]
+    return [f"radiation fit: order {summary['order']}, R^2(A) = {summary['r2_added_mass']:.5f}"
+            f", R^2(B) = {summary['r2_damping']:.5f} on {lo:g} to {hi:g} rad/s, A_inf = "
+            f"{summary['a_inf_kg_m2']:.4f} kg m^2",
+            f"radiation fit poles [rad/s]: {poles}",
+            f"radiation fit passivity: min Re K = {summary['min_re_K_N_m_s']:.3g} N m s at "
+            f"{summary['min_re_K_at_rad_s']:.4g} rad/s"]
+
+
+def fit_record(fit: RadiationFit) -> dict:
+    """The fit as JSON-ready data: its :meth:`~RadiationFit.summary`, the order history
+    and the realisation (A, B, C and K(s)'s polynomials), as ``gyrowave hydro export``
+    stores it beside the table (``TABLE.radiation.json``)."""
+    return {**fit.summary(), "history": [list(h) for h in fit.history],
+            "realisation": {"A": fit.A.tolist(), "B": fit.B.ravel().tolist(),
+                            "C": fit.C.ravel().tolist(), "numerator": fit.numerator.tolist(),
+                            "denominator": fit.denominator.tolist(),
+                            "note": "x' = A x + B phi', radiation moment C x [N m]; K(s) = "
+                                    "numerator(s) / denominator(s) [N m s], s in rad/s, "
+                                    "highest power first"}}
