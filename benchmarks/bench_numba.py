@@ -94,9 +94,9 @@ def sincos(x):
     pc = pc * r2 + K1
     s = r + r * r2 * ps
     c = 1.0 + r2 * pc
-    q = np.int64(j) & 3
-    sn = s if q == 0 else (c if q == 1 else (-s if q == 2 else -c))
-    cs = c if q == 0 else (-s if q == 1 else (-c if q == 2 else s))
+    q = j - 4.0 * math.floor(0.25 * j)  # the quadrant j mod 4, as a float (0, 1, 2, 3)
+    sn = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
+    cs = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
     return sn, cs
 
 
@@ -150,7 +150,8 @@ def rhs(t, u, p, inv_m, inv_j, lam, out, nb):
     for ln in range(nb):  # the lane loop innermost
         phi, phi_dot, beta, beta_dot = u[0, ln], u[1, ln], u[2, ln], u[3, ln]
         ramp = p[P_RAMP, ln]
-        r = min(max(t / ramp, 0.0), 1.0) if ramp > 0.0 else 1.0
+        r = min(max(t / ramp, 0.0), 1.0)
+        r = r if ramp > 0.0 else 1.0
         _, cw = sincos(p[P_OM, ln] * t + p[P_PH, ln])
         m = r * p[P_F5, ln] * cw
         sb, cb = sincos(beta)
@@ -288,17 +289,20 @@ def solve(params, dt, substeps, n_out, t_w, t_end):
 # multiply-add counts 2, min/max/select/compare 1, a division by a per-lane constant is a
 # multiplication by its reciprocal, formed once per lane).
 FLOPS = {
-    # vector field: the wave moment (ramp: 1 mul + 2 min/max; omega t + phase: 1 fma;
-    # r F5 cos: 2 mul), the drive and gyro (3 mul), the precession and pitch
-    # accelerations (5 + 7), power (2), quadratures (1 + 2 + 1 + 4), N3 (2)
-    "vector field (less sin/cos)": 3 + 2 + 2 + 3 + 5 + 7 + 2 + 1 + 2 + 1 + 4 + 2,
-    # two sincos: reduction 2 (x 2/pi + 1/2, floor) + 3 fma, r2 1, two Horner chains of 8
-    # fma, s: 2 mul + 1 add, c: 1 fma, quadrant: 1 convert, 1 and, 6 selects
-    "2 x sincos": 2 * (2 + 3 * 2 + 1 + 2 * 8 * 2 + 3 + 2 + 2 + 6),
-    # the stage combinations: stages 2-5 form 4 components from 1, 2, 3, 4 earlier stages
-    # (one fma each, the stiff one 1 mul more), averaged over the five stages; the step's
-    # end combines 9 components from 5 stages (3 explicit weights are 0: skipped in
-    # gyrowave's explicit components; the stiff one uses all 5 and e^z y)
+    # vector field: the stage time t + c_i h (1 fma: 2), the ramp (1 mul + min + max: 3),
+    # omega t + phase (1 fma: 2), r F5 cos (2 mul), gyro h sin(beta) (1) and the drive
+    # s h sin(beta) phi_dot (3), the precession and pitch accelerations (5 + 7, the divisions
+    # by J and M as multiplications by reciprocals formed once per lane), N3 = f3 + lam y3
+    # (2), the power (2) and the quadratures (1 + 2 + 1 + 4)
+    "vector field (less sin/cos)": 2 + 3 + 2 + 2 + 1 + 3 + 5 + 7 + 2 + 2 + 1 + 2 + 1 + 4,
+    # two sincos (the wave's cos and the gimbal's sin and cos): reduction floor(x 2/pi + 1/2)
+    # (1 fma + floor: 3) and 3 fma (6), r^2 (1), two Horner chains of 8 fma (32), sin
+    # r + r r^2 P (3), cos 1 + r^2 Q (1 fma: 2), the quadrant: convert, and, 6 selects (8)
+    "2 x sincos": 2 * (3 + 6 + 1 + 32 + 3 + 2 + 8),
+    # the stage combinations: stages 2-5 form the 4 components the field reads from 1, 2, 3, 4
+    # earlier stages (one fma each, the stiff one 1 mul more: 84); the step's end combines
+    # 9 components from the 5 stages (the 8 explicit ones: 3 nonzero weights, 48; the stiff
+    # one: 5 weights and e^z y, 11): 143 a step, over its five stages
     "stage combinations (per stage)": (4 * (1 + 2 + 3 + 4) * 2 + 4 * 1
                                        + (8 * 3 * 2 + 5 * 2 + 1)) / 5,
 }
