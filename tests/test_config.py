@@ -9,6 +9,7 @@ import pytest
 
 from gyrowave.cli import main
 from gyrowave.config import Config, ConfigError, all_keys, key_info, load_config
+from gyrowave.sea import SEA_KEYS
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -28,7 +29,8 @@ def test_paper_toml_holds_table_i_with_units():
         elif "=" in text and not text.startswith("#"):
             lines[f"{section}.{text.split('=')[0].strip()}"] = text
     table_i = [k for k in all_keys() if k.split(".")[0] in ("auv", "flywheel", "pto", "wave")
-               and not key_info(k)["replaces"]]  # wave.height, wave.period: alternatives
+               and not key_info(k)["replaces"]  # wave.height, wave.period: alternatives
+               and k.removeprefix("wave.") not in SEA_KEYS]  # an irregular sea's: not Table I
     table_i += ["simulation.duration", "simulation.dt", "simulation.ramp"]
     missing = [k for k in table_i if k not in lines]
     assert not missing, missing
@@ -101,11 +103,11 @@ def test_unknown_section_and_bad_toml(tmp_path):
 
 
 def test_cli_error_is_one_line_exit_2(capsys, tmp_path):
-    rc = main(["simulate", "--set", "wave.omega=9.5", "--out", str(tmp_path / "r.h5")])
+    rc = main(["simulate", "--set", "wave.omega=17.5", "--out", str(tmp_path / "r.h5")])
     err = capsys.readouterr().err
     assert rc == 2
-    assert err.count("\n") == 1 and err.startswith("gyrowave: error: wave.omega = 9.5 rad/s")
-    assert "accepted: 0.2 to 8 rad/s" in err
+    assert err.count("\n") == 1 and err.startswith("gyrowave: error: wave.omega = 17.5 rad/s")
+    assert "accepted: 0.2 to 16 rad/s" in err
     assert not (tmp_path / "r.h5").exists()
 
 
