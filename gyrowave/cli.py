@@ -5,7 +5,8 @@
     gyrowave sweep CONFIG [--set ...] --out CUBE.h5 [--resume] [--executor local|dask]
                    [--scheduler ADDRESS | --workers N] [--quiet] [--dry-run]
     gyrowave tune [CONFIG] [--set ...] --tune KEY=LOW:HIGH [--tune ...] [--from CUBE.h5]
-                  [--per AXIS] [--limit METRIC<=VALUE ...] [--objective mean_power|rms_power]
+                  [--per AXIS] [--limit METRIC<=VALUE ...]
+                  [--objective mean_power|rms_power|electrical_power|net_power]
                   --out TUNE.h5 [--overwrite]
     gyrowave hydro compute [CONFIG] [--set ...] --out HYDRO.nc [--omegas LO:HI:N] [--overwrite]
     gyrowave hydro export [CONFIG] [--set ...] --out TABLE.csv [--overwrite]
@@ -444,8 +445,13 @@ def _add_tune(sub) -> None:
     p.add_argument("--limit", action="append", default=[], metavar="METRIC<=VALUE",
                    help="a limit on peak_power [W], pitch_amplitude, precession_max or "
                         "precession_min [rad] (repeatable; also >=)")
-    p.add_argument("--objective", choices=("mean_power", "rms_power"), default="mean_power",
-                   help="what to maximise (default: %(default)s)")
+    # = gyrowave.tuning.spec.OBJECTIVES (not imported here: it loads JAX; test_losses checks)
+    p.add_argument("--objective", choices=("mean_power", "rms_power", "electrical_power",
+                                           "net_power"), default="mean_power",
+                   help="what to maximise: the gross PTO power, its rms, the generator's "
+                        "electrical power or the net power (electrical less the spin "
+                        "motor's; the losses' keys: docs/theory.md, 'Losses and net "
+                        "power') (default: %(default)s)")
     p.add_argument("--out", required=True, help="tune record to write (HDF5)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.set_defaults(func=_cmd_tune)
@@ -506,9 +512,11 @@ def _add_plot(sub) -> None:
     p.add_argument("--config", default=None, help="TOML configuration file (computed figures)")
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE", help="override one key (repeatable)")
-    p.add_argument("--metric", default=None, choices=("mean_power", "rms_power"),
+    p.add_argument("--metric", default=None,
+                   choices=("mean_power", "rms_power", "electrical_power", "net_power"),
                    help="power shown on maps (default: mean_power, for tune the record's "
-                        "objective; the paper's Fig. 11 is rms)")
+                        "objective; the paper's Fig. 11 is rms; net_power: with losses, "
+                        "docs/theory.md section 14)")
     p.add_argument("--out", required=True, help="figure to write: .png, .svg or .pdf")
     p.set_defaults(func=_cmd_plot)
 

@@ -69,6 +69,18 @@ CONFIG_FIELDS = {
     "auv.roll_inertia": "roll_inertia",
     "auv.roll_restoring": "roll_restoring",
     "auv.roll_damping_ratio": "roll_damping_ratio",
+    # losses (docs/theory.md, "Losses and net power")
+    "pto.friction_viscous": "friction_viscous",
+    "pto.friction_coulomb": "friction_coulomb",
+    "pto.friction_width": "friction_width",
+    "pto.efficiency": "pto_efficiency",
+    "pto.gear_ratio": "gear_ratio",
+    "pto.torque_constant": "torque_constant",
+    "pto.winding_resistance": "winding_resistance",
+    "flywheel.bearing_torque": "bearing_torque",
+    "flywheel.bearing_viscous": "bearing_viscous",
+    "flywheel.windage": "windage",
+    "flywheel.motor_efficiency": "motor_efficiency",
     # an irregular sea (wave.spectrum not 'regular'; docs/theory.md section 11)
     "wave.significant_height": "significant_height",
     "wave.peak_period": "peak_period",
@@ -102,9 +114,34 @@ def system_params(cfg, axes: tuple[str, ...] = ()) -> SystemParams:
                       first_order=bool(coupling == "literal" and
                                        values["pto_inertia"] == values["transverse_inertia"]),
                       roll=bool(cfg.auv.roll), radiation=cfg.simulation.radiation,
+                      friction=has_friction(cfg),
+                      reactive_loss=bool(cfg.flywheel.motor_efficiency < 1.0),
                       **sea_structure(cfg, tuple(axes)))
     check_structure(sp)
     return sp
+
+
+FRICTION_KEYS = ("pto.friction_viscous", "pto.friction_coulomb")
+
+
+def has_friction(cfg) -> bool:
+    """True when the config has gimbal friction (``pto.friction_viscous`` or
+    ``pto.friction_coulomb`` > 0): the model then carries the friction work slot (static
+    structure). A sweep's axes: :func:`with_friction`."""
+    return any(float(getattr(cfg.pto, k.split(".")[1])) > 0 for k in FRICTION_KEYS)
+
+
+def with_friction(base: SystemParams, axes: dict) -> SystemParams:
+    """``base`` with the static loss structure on where a sweep axis (config key -> values)
+    asks for it: ``friction`` where it gives a friction key a value > 0 (a cell at 0 then
+    integrates zero friction), ``reactive_loss`` where ``flywheel.motor_efficiency`` < 1."""
+    if not base.friction and any(k in axes and np.any(np.asarray(axes[k], float) > 0)
+                                 for k in FRICTION_KEYS):
+        base = dataclasses.replace(base, friction=True)
+    eta = axes.get("flywheel.motor_efficiency")
+    if not base.reactive_loss and eta is not None and np.any(np.asarray(eta, float) < 1):
+        base = dataclasses.replace(base, reactive_loss=True)
+    return base
 
 
 def sea_structure(cfg: Config, axes: tuple[str, ...] = ()) -> dict:
@@ -152,6 +189,16 @@ def check_structure(cells: SystemParams) -> None:
             f"simulation.coupling = 'literal': the precession inertia pto.inertia - "
             f"flywheel.transverse_inertia = {j.flat[i]:g} kg m^2 is negative; accepted: "
             "pto.inertia >= flywheel.transverse_inertia")
+    if np.any((np.asarray(cells.pto_efficiency) != 1.0)
+              & (np.asarray(cells.winding_resistance) > 0)):  # theory.md section 14
+        raise ConfigError("pto.efficiency != 1 and pto.winding_resistance > 0: the generator is "
+                          "a plain efficiency or a two-port (gear ratio, torque constant, "
+                          "resistance), not both; accepted: one of them at its default")
+    if cells.first_order and cells.friction:
+        raise ConfigError(
+            "pto.friction_viscous / pto.friction_coulomb > 0 with the first-order literal "
+            "precession (simulation.coupling = 'literal', J = 0): gimbal friction needs a "
+            "second-order precession; accepted: both 0 there")
     if cells.first_order:
         if np.any(j != 0):
             raise ConfigError(

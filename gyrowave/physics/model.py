@@ -1,3 +1,4 @@
+# long: the model is one unit (parameters, equations, energy, window quantities), read in one place
 """The coupled pitch-precession model: parameters, vector field, energy.
 
 State ``y = (phi, phi_dot, beta, beta_dot, W, D, E_pto, Q, G[, theta, theta_dot][, x])``:
@@ -15,6 +16,11 @@ State ``y = (phi, phi_dot, beta, beta_dot, W, D, E_pto, Q, G[, theta, theta_dot]
     theta [rad], theta_dot [rad/s] hull roll and roll rate (only with ``roll``)
     x          the n memory states of radiation with memory (``radiation_order`` n > 0,
                ``simulation.radiation = 'state-space'``), the last n slots
+    E_f [J]    friction work (only with gimbal friction, ``friction``), the very last slot:
+               integral of (b_f beta_dot + tau_f tanh(beta_dot / w)) beta_dot
+
+With gimbal friction the precession equation's left side adds b_f beta_dot + tau_f
+tanh(beta_dot / w) and the identity reads dE = W - D - E_pto - E_f + G.
 
 The energy identity dE = W - D - E_pto + G holds exactly for every reading, so its
 residual measures the integration error (docs/theory.md section 4).
@@ -65,6 +71,7 @@ from .derived import (
     pto_power,
     pto_spring,
 )
+from .losses import LossParams, friction_torque, loss_params
 from .memory import memory_steady_amplitudes, memory_terms, radiation_transfer
 
 COUPLING_SIGN = {"conservative": -1.0, "published": 1.0, "literal": -1.0}
@@ -137,6 +144,20 @@ class SystemParams(eqx.Module):
     roll: bool = eqx.field(static=True, default=False)
     # 'constant' | 'state-space' (static): the pitch radiation model (simulation.radiation)
     radiation: str = eqx.field(static=True, default="constant")
+    # -- losses (docs/theory.md section 14; physics/losses.py): the defaults are ideal
+    friction_viscous: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # b_f [N m s]
+    friction_coulomb: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # tau_f [N m]
+    friction_width: jax.Array = eqx.field(converter=_as_leaf, default=0.01)  # w [rad/s]
+    pto_efficiency: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # eta [-]
+    gear_ratio: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # N [-]
+    torque_constant: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # k_t [N m/A]
+    winding_resistance: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # R [ohm]
+    bearing_torque: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # tau_c [N m]
+    bearing_viscous: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # c_v [N m s]
+    windage: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # k_w [N m s^2]
+    motor_efficiency: jax.Array = eqx.field(converter=_as_leaf, default=1.0)  # eta_m [-]
+    friction: bool = eqx.field(static=True, default=False)  # friction work slot (static)
+    reactive_loss: bool = eqx.field(static=True, default=False)  # |P_drive| sum (static)
     sea: str = eqx.field(static=True, default="regular")
     sea_grid: tuple = eqx.field(static=True, default=())
     sea_period: str = eqx.field(static=True, default="peak")
@@ -199,6 +220,8 @@ class ModelParams(eqx.Module):
     radiation_b: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n,)
     radiation_c: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n,)
     radiation_order: int = eqx.field(static=True, default=0)  # n
+    # the losses (docs/theory.md section 14; the defaults: none)
+    loss: LossParams = LossParams()
 
 
 def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
@@ -257,6 +280,7 @@ def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
         coupling_sign=p.coupling_sign,
         **roll,
         **memory,
+        loss=loss_params(p),
         restoring_law=p.restoring_law,
         first_order=p.first_order,
         roll=p.roll,
@@ -406,6 +430,13 @@ def vector_field(t, y, p: ModelParams):
         beta_ddot = (_precession_drive(y, p, sb) - p.pto_damping * beta_dot
                      - restoring_torque(beta, p.restoring_coefficient, p.restoring_law)
                      ) / p.gimbal_inertia
+    friction = []
+    if p.loss.friction:  # static: the lossless arithmetic above is untouched
+        if p.first_order:
+            raise ValueError("gimbal friction needs the second-order precession (J > 0)")
+        torque = friction_torque(beta_dot, p.loss)
+        beta_ddot = beta_ddot - torque / p.gimbal_inertia
+        friction = [torque * beta_dot]
     memory = []
     if p.radiation_order:  # static: the constant model's arithmetic is untouched below
         force, memory = memory_terms(y, p, phi_dot, memory_slots(p).start)
@@ -425,7 +456,7 @@ def vector_field(t, y, p: ModelParams):
         radiated = radiated + p.roll_damping * theta_dot**2
         roll = [theta_dot, theta_ddot]
     return jnp.stack([phi_dot, phi_ddot, beta_dot, beta_ddot, m * phi_dot, radiated, power,
-                      power**2, coupling_work, *roll, *memory])
+                      power**2, coupling_work, *roll, *memory, *friction])
 
 
 def roll_moment(y, p: ModelParams):
@@ -457,6 +488,8 @@ def damping_rate(p: ModelParams):
     Zero for the first-order form (no beta_dot is integrated)."""
     if p.first_order:
         return jnp.zeros_like(p.pto_damping)
+    if p.loss.friction:  # the viscous friction is linear in beta_dot too: exact with B_g
+        return (p.pto_damping + p.loss.friction_viscous) / p.gimbal_inertia
     return p.pto_damping / p.gimbal_inertia
 
 
@@ -464,9 +497,22 @@ def n_states(p: SystemParams | ModelParams | None = None) -> int:
     """The number of state components of ``p``'s model: :data:`N_STATE` (9), or 11 with
     free roll (``p.roll``, static), plus the memory states of a :class:`ModelParams` with
     radiation with memory (``p.radiation_order``, static; a :class:`SystemParams` does
-    not know their number, the table's fit does: not counted); 9 for None."""
+    not know their number, the table's fit does: not counted), plus one, the last, for the
+    friction work with gimbal friction (``p.friction``, static); 9 for None."""
     n = N_STATE + (2 if p is not None and p.roll else 0)
+    n = n + (1 if p is not None and _has_friction(p) else 0)
     return n + (p.radiation_order if isinstance(p, ModelParams) else 0)
+
+
+def _has_friction(p) -> bool:
+    return p.loss.friction if isinstance(p, ModelParams) else p.friction
+
+
+def friction_slot(p: ModelParams) -> int:
+    """The slot of the friction work E_f [J], the last (only with ``p.loss.friction``)."""
+    if not p.loss.friction:
+        raise ValueError("no friction slot: the model has no gimbal friction")
+    return n_states(p) - 1
 
 
 def memory_slots(p: ModelParams) -> slice:
@@ -522,6 +568,8 @@ def linear_steady_amplitudes(p: ModelParams):
     a12 = -1j * cx(w) * cx(p.momentum)
     a21 = -1j * cx(w) * cx(p.coupling_sign) * cx(p.momentum)
     a22 = cx(c - w**2 * p.gimbal_inertia) + 1j * cx(w) * cx(p.pto_damping)
+    if p.loss.friction:  # the viscous part only: the Coulomb friction is not linear
+        a22 = a22 + 1j * cx(w) * cx(p.loss.friction_viscous)
     det = a11 * a22 - a12 * a21
     f = cx(p.excitation) * jnp.exp(1j * cx(p.phase))
     det = jnp.where(det == 0, jnp.nan, det)
@@ -585,4 +633,8 @@ WINDOW_EXTREMA = {
 WINDOW_SUMS = {
     "roll_moment_sq": lambda t, y, mp: roll_moment(y, mp) ** 2,  # [N^2 m^2]
     "drive_power_sq": lambda t, y, mp: drive_power(t, y, mp) ** 2,  # [W^2]
+    # |P_drive|: the spin motor's loss on the reactive exchange (docs/theory.md, "Losses")
+    # [W]; taken only with ``reactive_loss`` (static), so the lossless program is unchanged
+    "drive_power_abs": lambda t, y, mp: (jnp.abs(drive_power(t, y, mp)) if mp.loss.reactive_loss
+                                         else jnp.zeros_like(y[..., 0])),
 }

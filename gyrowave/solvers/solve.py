@@ -35,6 +35,7 @@ from ..physics.model import (
     WINDOW_EXTREMA,
     WINDOW_SUMS,
     ModelParams,
+    friction_slot,
     initial_state,
     mechanical_energy,
     observed,
@@ -233,7 +234,7 @@ def summarize_window(ys, ts, mp: ModelParams, first=0) -> dict:
     return dict(y_start=ys[first], y_end=ys[-1], **extrema, **sums)
 
 
-def _sampled_rms(window: dict, key: str, mp: ModelParams, s: SolverSettings):
+def _sampled_mean(window: dict, key: str, mp: ModelParams, s: SolverSettings):
     # Trapezoidal rule over the output samples of the window: the sum of every sample
     # less half of each end sample, times dt, plus the piece from the window's start t_w
     # (exact state y_start) to its first output sample, over the span T - t_w.
@@ -242,7 +243,33 @@ def _sampled_rms(window: dict, key: str, mp: ModelParams, s: SolverSettings):
     q0 = quantity(t0, window["y_first"], mp)
     total = (window[key] - 0.5 * (q0 + quantity(t1, window["y_end"], mp))) * s.dt
     total = total + 0.5 * (quantity(t_w, window["y_start"], mp) + q0) * (t0 - t_w)
-    return jnp.sqrt(jnp.maximum(total, 0.0) / (t1 - t_w))
+    return total / (t1 - t_w)
+
+
+def _sampled_rms(window: dict, key: str, mp: ModelParams, s: SolverSettings):
+    return jnp.sqrt(jnp.maximum(_sampled_mean(window, key, mp, s), 0.0))
+
+
+def loss_metrics(mean_power, drive_power_abs, friction_power, mp: ModelParams) -> dict:
+    """The losses and net power of one result (docs/theory.md, "Losses and net power") [W]:
+    ``mean_power`` the gross (mechanical) PTO power, ``drive_power_abs`` the window mean of
+    |P_drive|, ``friction_power`` the mean gimbal friction dissipation.
+
+    Generator: the copper loss R I^2, I = tau_pto / (N k_t), tau_pto = B_g beta_dot, has
+    the mean R / (N k_t)^2 B_g^2 mean(beta_dot^2) = ``copper_coefficient`` B_g mean_power
+    (exact, from the PTO power's own quadrature); electrical = eta mean_power - copper
+    loss. Spin motor: (tau_c + c_v omega + k_w omega^2) omega / eta_m to hold the spin
+    omega, plus (1 - eta_m) mean |P_drive| on the reactive exchange with the gimbal.
+    net = electrical - spin motor. All losses off: electrical = mean_power and net =
+    mean_power - 0 exactly."""
+    lp = mp.loss
+    copper = lp.copper_coefficient * mp.pto_damping * mean_power
+    electrical = lp.pto_efficiency * mean_power - copper
+    w = lp.spin_rate
+    holding = (lp.bearing_torque + lp.bearing_viscous * w + lp.windage * w**2) * w
+    spin = holding / lp.motor_efficiency + (1.0 - lp.motor_efficiency) * drive_power_abs
+    return dict(electrical_power=electrical, copper_loss=copper, spin_motor_power=spin,
+                net_power=electrical - spin, friction_power=friction_power)
 
 
 def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
@@ -267,13 +294,18 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
     d = y1 - y0
     wave_work, radiated, absorbed, power_sq, coupling_work = d[4], d[5], d[6], d[7], d[8]
     e_start, e_end = mechanical_energy(y0, mp), mechanical_energy(y1, mp)
+    if mp.loss.friction:  # static: the friction work E_f is dissipated like the PTO's
+        friction_work = d[friction_slot(mp)]
+        absorbed_all = absorbed + friction_work
+    else:
+        friction_work, absorbed_all = jnp.zeros_like(absorbed), absorbed
     # Energy balance: dE = W - D - E_pto for the conservative coupling; anything else is
     # energy created (or lost) by the coupling terms. Normalised by the energy dissipated.
-    imbalance = (e_end - e_start) - wave_work + radiated + absorbed
+    imbalance = (e_end - e_start) - wave_work + radiated + absorbed_all
     # With the coupling's own work G the identity is exact for every reading: what is left
     # is integration error (the accuracy audit of every trajectory), relative to the energy
     # in play (dissipated, or held: without damping nothing is dissipated).
-    dissipated = radiated + absorbed
+    dissipated = radiated + absorbed_all
     in_play = dissipated + jnp.maximum(e_start, e_end)
     # the two halves' mean powers, m whole periods each
     e_mid = window["y_mid"][6]
@@ -281,8 +313,9 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
              - (e_mid - y0[6]) / (window["t_m"] - window["t_w"]))
     if mp.sea:  # halves of whole repeat periods only (m >= 2)
         drift = jnp.where(window["periods"] >= 2, drift, jnp.nan)
+    mean_power = absorbed / span
     return dict(
-        mean_power=absorbed / span,
+        mean_power=mean_power,
         rms_power=jnp.sqrt(jnp.maximum(power_sq, 0.0) / span),
         peak_power=window["peak_power"],
         power_bound=mp.sea_power_bound if mp.sea else power_bound(mp),
@@ -305,6 +338,8 @@ def statistics(window: dict, mp: ModelParams, s: SolverSettings) -> dict:
                                     jnp.nan),
         window_periods=window["periods"] * jnp.ones_like(absorbed),
         **sea_statistics(absorbed / span, mp),
+        **loss_metrics(mean_power, _sampled_mean(window, "drive_power_abs", mp, s),
+                       friction_work / span, mp),
     )
 
 
@@ -347,7 +382,10 @@ METRICS = ("mean_power", "rms_power", "peak_power", "power_bound", "energy_resid
            "energy_created", "integration_error", "wave_work", "precession_min", "precession_max",
            "pitch_amplitude", "roll_amplitude", "roll_moment_rms", "drive_power_rms",
            "transient_share", "power_drift", "power_drift_share", "window_periods",
-           *SEA_METRICS)
+           *SEA_METRICS,
+           # losses and net power (docs/theory.md, "Losses and net power")
+           "electrical_power", "copper_loss", "spin_motor_power", "net_power",
+           "friction_power")
 METRIC_UNITS = {"mean_power": "W", "rms_power": "W", "peak_power": "W", "power_bound": "W",
                 "energy_residual": "1", "energy_created": "J", "integration_error": "1",
                 "wave_work": "J",
@@ -355,6 +393,8 @@ METRIC_UNITS = {"mean_power": "W", "rms_power": "W", "peak_power": "W", "power_b
                 "roll_amplitude": "rad",
                 "roll_moment_rms": "N m", "drive_power_rms": "W", "transient_share": "1",
                 "power_drift": "W", "power_drift_share": "1", "window_periods": "1",
+                "electrical_power": "W", "copper_loss": "W", "spin_motor_power": "W",
+                "net_power": "W", "friction_power": "W",
                 "hm0_record": "m", "hm0_target": "m", "energy_flux": "W/m",
                 "capture_width": "m", "bound_share": "1", "deepest_trough": "m",
                 "status": "1"}
@@ -366,7 +406,13 @@ MAY_BE_NONFINITE = ("power_bound", "transient_share", "power_drift_share", "powe
 
 # The quadrature slot (gyrowave.physics.model; the quadratures are slots 4 to N_STATE - 1) each
 # differentiable window mean is made of.
-QUADRATURE_SLOT = {"mean_power": 6, "rms_power": 7}
+QUADRATURE_SLOT = {"mean_power": 6, "rms_power": 7,
+                   # the losses are functions of mean_power (generator) and of the spin and
+                   # the window's mean |P_drive| (spin motor): NEEDS_SUMS
+                   "electrical_power": 6, "net_power": 6}
+# Differentiated metrics that read the window's running sums (mean |P_drive|): with one of
+# them every output stays differentiable (no passive slot, no stopped sums).
+NEEDS_SUMS = ("net_power",)
 
 
 def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
@@ -409,6 +455,8 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
         t_w, t_m, periods = window_times(mp.omega, s.duration, s.average_from)
     i_w = first_window_sample(t_w, s)
     i0 = s.window_start  # static: no cell's window starts earlier
+    if differentiated is not None and set(differentiated) & set(NEEDS_SUMS):
+        differentiated = None
     if s.fixed_step:
         passive = None if differentiated is None else tuple(
             sorted(set(range(4, N_STATE)) - {QUADRATURE_SLOT[k] for k in differentiated}))

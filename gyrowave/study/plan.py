@@ -22,7 +22,14 @@ import numpy as np
 from .. import __version__
 from ..config import Config, ConfigError
 from ..cpus import available_cpus
-from ..edge import check_cells, check_wave, choose_step, solver_settings, system_params
+from ..edge import (
+    check_cells,
+    check_wave,
+    choose_step,
+    solver_settings,
+    system_params,
+    with_friction,
+)
 from ..hydro.table import COLUMNS, HydroTable, for_radiation, load_table
 from ..physics.derived import pto_power
 from ..physics.model import SystemParams, n_states
@@ -166,6 +173,7 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
     check_wave(cfg, table, {k: spec.values(k) for k in spec.keys})
     settings = solver_settings(cfg)
     base = system_params(cfg, spec.keys)  # a Te or Tp axis: which the sea reads
+    base = with_friction(base, {k: spec.values(k) for k in spec.keys})
     samples = samples_per_lane(spec, settings)
     per_lane = samples * bytes_per_sample(base)
     cap = int(spec.memory_mb * 2**20 // per_lane)
