@@ -48,8 +48,8 @@ from .physics.model import (
     ModelParams,
     SystemParams,
     resolve,
-    steady_radiation,
 )
+from .physics.steady import steady_radiation
 from .solvers import resolution
 from .solvers.solve import SolverSettings
 
@@ -371,7 +371,7 @@ def check_cells(cells: SystemParams, table: HydroTable, settings: SolverSettings
 
 def check_steady_start(cells: SystemParams, mp: ModelParams) -> None:
     """Refuse ``simulation.start = 'steady'`` where the linear steady state of pitch and
-    precession (:func:`gyrowave.physics.model.linear_steady_amplitudes`) does not exist:
+    precession (:func:`gyrowave.physics.steady.linear_steady_amplitudes`) does not exist:
     the 2x2 system is singular (undamped, at a resonance of the coupled pair). ``mp``: the
     cells' :func:`resolved` coefficients."""
     shape = _shape(cells)

@@ -28,15 +28,13 @@ from gyrowave.hydro.table import (
 )
 from gyrowave.physics.model import (
     initial_state,
-    linear_steady_amplitudes,
     mechanical_energy,
     memory_slots,
     n_states,
     resolve,
-    steady_radiation,
-    steady_start_state,
     vector_field,
 )
+from gyrowave.physics.steady import linear_steady_amplitudes, steady_radiation, steady_start_state
 from gyrowave.solvers import expint
 from gyrowave.solvers.batch import broadcast_params, solve_batch
 

@@ -15,12 +15,12 @@ from gyrowave import edge, sea
 from gyrowave.config import ConfigError, all_keys, load_config
 from gyrowave.hydro.table import load_table
 from gyrowave.physics.model import (
-    linear_steady_amplitudes,
     resolve,
     sea_omega,
     wave_moment,
     with_samples,
 )
+from gyrowave.physics.steady import linear_steady_amplitudes
 from gyrowave.solvers.batch import broadcast_params, solve_batch
 from gyrowave.solvers.solve import SEA_METRICS, sea_window
 from gyrowave.solvers.status import STATUS_OUTSIDE_MODEL

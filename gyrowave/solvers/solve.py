@@ -40,10 +40,10 @@ from ..physics.model import (
     mechanical_energy,
     observed,
     sea_omega,
-    steady_start_state,
     vector_field,
     with_samples,
 )
+from ..physics.steady import steady_start_state
 from ..sea import SEA_METRICS, window_periods
 from . import expint, resolution
 
@@ -436,7 +436,7 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
     step, in place of ``s.substeps`` (may be traced: one compiled program for every step).
 
     The statistics window is each lane's own (:func:`window_times`, from its omega);
-    ``s.start`` 'steady' starts from :func:`gyrowave.physics.model.steady_start_state` with the
+    ``s.start`` 'steady' starts from :func:`gyrowave.physics.steady.steady_start_state` with the
     forcing at full amplitude from t = 0 (the ramp is not applied: the state already
     holds the full response), 'rest' from rest with the ramp.
     """
