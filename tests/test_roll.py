@@ -58,8 +58,9 @@ def _random_states(n, seed=0):
     return y
 
 
-class _Roll:  # initial_state only reads .roll
+class _Roll:  # initial_state reads only .roll and .friction (the state's size)
     roll = True
+    friction = False
 
 
 def test_couplings_are_those_of_eq8(roll_table):
