@@ -506,4 +506,4 @@ def test_sea_state_record_entry_point(tmp_path, table):
                             seed=-3, **keys)
     with pytest.raises(ConfigError, match="outside the hydrodynamic table"):
         rc.sea_state_record("bretschneider", significant_height=0.1, peak_period=2.0,
-                            omega_min=0.2, omega_max=9.0, components=50, table=table)
+                            omega_min=0.2, omega_max=17.0, components=50, table=table)
