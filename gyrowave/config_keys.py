@@ -142,7 +142,8 @@ class WaveConfig:
     # wave.spectrum is not "regular", and then the regular keys above are not read ----
     spectrum: str = key("regular", "", "'regular' (one wave: wave.omega, wave.amplitude) or "
                          "an irregular sea: 'jonswap', 'bretschneider' (Pierson-Moskowitz "
-                         "with Hs and Tp) or 'file' (a CSV of S(omega): wave.spectrum_file); "
+                         "with Hs and Tp) or 'file' (a CSV of S(omega) or of a measured elevation "
+                         "eta(t): wave.spectrum_file); "
                          "an irregular sea reads none of wave.omega, wave.amplitude, "
                          "wave.height, wave.period (giving one is refused) and needs "
                          "simulation.radiation = 'state-space'",
@@ -174,9 +175,16 @@ class WaveConfig:
     omega_max: float = key(8.0, "rad/s", "highest component frequency (inside the "
                             "hydrodynamic table: 0.2 to 8 rad/s for the shipped one)",
                             lo=0.0, lo_open=True)
-    spectrum_file: str | None = key(None, "", "CSV of S(omega) for wave.spectrum = 'file': "
-                                     "header 'omega [rad/s],S [m^2 s/rad]' or 'f [Hz],S "
-                                     "[m^2/Hz]' (linear between rows; no extrapolation)")
+    spectrum_file: str | None = key(None, "", "CSV for wave.spectrum = 'file', its header "
+                                     "saying what it holds: S(omega), 'omega [rad/s],S "
+                                     "[m^2 s/rad]' or 'f [Hz],S [m^2/Hz]' (linear between "
+                                     "rows; no extrapolation; phases from wave.seed), or a "
+                                     "measured elevation, 't [s],eta [m]' (uniformly "
+                                     "sampled; repeated with period N dt, a whole even "
+                                     "number of simulation.dt; its FFT's components in "
+                                     "wave.omega_min..wave.omega_max, below pi / dt, and "
+                                     "their phases; no wave.components, no wave.seed): "
+                                     "docs/file-formats.md")
 
 
 @dataclass(frozen=True)

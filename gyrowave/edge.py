@@ -164,12 +164,39 @@ def sea_structure(cfg: Config, axes: tuple[str, ...] = ()) -> dict:
     out = dict(sea=w.spectrum, sea_grid=(grid.repeat_period, grid.k_first, grid.k_last),
                sea_period="energy" if energy else "peak",
                sea_clearance=cfg.hydro.submergence - cfg.auv.diameter / 2)
-    if w.spectrum == "file":
+    if w.spectrum == "file" and sea.file_kind(w.spectrum_file) == "elevation":
+        out.update(elevation_structure(cfg))
+    elif w.spectrum == "file":
         w_file, s_file = records.read_spectrum_csv(w.spectrum_file)
         s = records.file_spectrum(w_file, s_file, grid.omega, source=str(w.spectrum_file))
         out["sea_density"] = tuple(float(x) for x in np.asarray(s))
         out["significant_height"] = 4 * float(np.sqrt(np.trapezoid(s_file, w_file)))
     return out
+
+
+def elevation_structure(cfg: Config) -> dict:
+    """:func:`sea_structure`'s fields of a measured elevation (wave.spectrum_file of header
+    't [s],eta [m]', :mod:`gyrowave.waves.elevation`): the grid of the file's length, the
+    densities S_k = a_k^2 / (2 d_omega) and the phases of its FFT's components in
+    wave.omega_min..wave.omega_max, and its 4 sqrt(m0) as the Hm0 target. ConfigError where
+    the run cannot hold simulation.average_from plus one repeat period."""
+    from .waves import elevation  # JAX; only for an irregular sea
+
+    w, s = cfg.wave, cfg.simulation
+    t, eta = elevation.read_elevation_csv(w.spectrum_file)
+    rec = elevation.elevation_record(t, eta, w.omega_min, w.omega_max, s.dt,
+                                     source=str(w.spectrum_file))
+    t_r = rec.grid.repeat_period
+    if sea.window_periods(t_r, s.duration, s.average_from) < 1:
+        raise ConfigError(f"simulation.duration = {s.duration:g} s cannot hold the statistics "
+                          f"window of one repeat period T_r = {t_r:g} s (the length of "
+                          f"{w.spectrum_file}) after simulation.average_from = "
+                          f"{s.average_from:g} s; accepted: simulation.duration >= "
+                          f"{s.average_from + t_r:g} s, or a shorter record")
+    return dict(sea_grid=(t_r, rec.grid.k_first, rec.grid.k_last),
+                sea_density=tuple(float(x) for x in rec.density),
+                sea_phases=tuple(float(x) for x in rec.phase),
+                significant_height=rec.file_significant_height)
 
 
 def check_structure(cells: SystemParams) -> None:

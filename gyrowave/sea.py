@@ -14,7 +14,9 @@ halves start on output samples, and the exprk4 stage grid (h / 2) holds T_r whol
 
 from __future__ import annotations
 
+import csv
 import math
+from pathlib import Path
 
 #: The spectra that make a sea irregular (``wave.spectrum`` other than "regular").
 IRREGULAR = ("jonswap", "bretschneider", "file")
@@ -27,6 +29,23 @@ SEA_METRICS = ("hm0_record", "hm0_target", "energy_flux", "capture_width", "boun
                "deepest_trough")
 #: The keys a regular wave reads (none is read for an irregular sea).
 REGULAR_KEYS = ("omega", "amplitude", "height", "period")
+#: The header of a measured-elevation CSV for wave.spectrum = "file" (gyrowave.waves.elevation).
+ELEVATION_HEADER = ("t [s]", "eta [m]")
+
+
+def file_kind(path: str | Path) -> str:
+    """What a wave.spectrum_file holds, from its header (its first row that is not a '#'
+    comment): 'elevation' for :data:`ELEVATION_HEADER` (``t [s],eta [m]``), else
+    'spectrum' (a CSV of S(omega), whose reader checks its header and says what it accepts;
+    also where the file cannot be read or is empty: that reader says so)."""
+    try:
+        lines = Path(path).read_text().splitlines()
+    except (OSError, UnicodeDecodeError):
+        return "spectrum"
+    rows = [ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#")]
+    if rows and tuple(h.strip() for h in next(csv.reader(rows[:1]))) == ELEVATION_HEADER:
+        return "elevation"
+    return "spectrum"
 
 
 def is_irregular(wave) -> bool:
@@ -75,7 +94,10 @@ def check_sea_keys(wave, simulation, defaults) -> str | None:
     spectra; the file spectrum none of Hs, Tp, Te, gamma), gamma for JONSWAP only, the
     state-space radiation model (``simulation.radiation``),
     omega_min < omega_max, simulation.ramp <= simulation.average_from, the start at rest,
-    and a duration that holds simulation.average_from plus one repeat period.
+    and a duration that holds simulation.average_from plus one repeat period. A measured
+    elevation file (:func:`file_kind`) takes neither wave.components nor wave.seed, and its
+    repeat period (the file's length) is checked where it is read
+    (:func:`gyrowave.waves.elevation.elevation_record`).
     """
     if not is_irregular(wave):
         given = _differs(wave, defaults, SEA_KEYS)
@@ -116,7 +138,14 @@ def check_sea_keys(wave, simulation, defaults) -> str | None:
             return (f"wave.spectrum = 'file' takes its spectrum from wave.spectrum_file; "
                     f"{', '.join('wave.' + k for k in extra)} must not be given")
         if wave.spectrum_file is None:
-            return "wave.spectrum = 'file' needs wave.spectrum_file (a CSV of S(omega))"
+            return ("wave.spectrum = 'file' needs wave.spectrum_file (a CSV of S(omega), or "
+                    "of a measured elevation eta(t))")
+        if file_kind(wave.spectrum_file) == "elevation":
+            fixed = _differs(wave, defaults, ("components", "seed"))
+            if fixed:
+                return (f"{', '.join('wave.' + g for g in fixed)}: the measured elevation "
+                        f"{wave.spectrum_file} sets its record's components (its FFT over "
+                        "its length) and their phases; remove them")
     if not wave.omega_min < wave.omega_max:
         return (f"wave.omega_min = {wave.omega_min:g} rad/s must be < wave.omega_max = "
                 f"{wave.omega_max:g} rad/s")
@@ -127,6 +156,8 @@ def check_sea_keys(wave, simulation, defaults) -> str | None:
     if simulation.start != "rest":
         return ("simulation.start = 'steady' is the regular wave's linear steady state; an "
                 "irregular sea starts at rest (simulation.start = 'rest')")
+    if wave.spectrum == "file" and file_kind(wave.spectrum_file) == "elevation":
+        return None  # its repeat period is the file's length: checked where it is read
     t_r = repeat_period(wave.components, wave.omega_min, wave.omega_max, simulation.dt)
     earliest = simulation.average_from
     if window_periods(t_r, simulation.duration, earliest) < 1:

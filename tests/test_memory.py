@@ -38,7 +38,9 @@ from gyrowave.physics.steady import linear_steady_amplitudes, steady_radiation, 
 from gyrowave.solvers import expint
 from gyrowave.solvers.batch import broadcast_params, solve_batch
 
-OMEGAS = np.array([1.0, 2.5, 4.76, 7.0])  # [rad/s], across the shipped table's range
+# [rad/s]: the wave band of the table's use (0.88-5.7 rad/s, periods 1.1-7.1 s) end to end,
+# its worst points for the fit (1.5, 4: the largest power errors of the order-4 fit) and 7
+OMEGAS = np.array([0.88, 1.5, 2.5, 4.0, 4.76, 5.7, 7.0])
 AMPLITUDE = 0.01  # [m]: the linear regime (the sin(beta) terms off by < 1e-3 in power)
 
 
@@ -107,12 +109,6 @@ def test_regular_wave_differs_from_the_constant_model_by_the_fit_error_only(regu
     np.testing.assert_allclose(ratio, predicted, rtol=5e-5)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the order-4 fit of the shipped table (0.2-16 rad/s; R^2 0.9955 on A, 0.9968 on B; "
-    "orders 5-11 are not passive) has A_fit - A = +0.31 kg m^2 at 1 rad/s, +0.19 at 2.5 and "
-    "+0.24 at 4.76: the linear steady states' mean powers differ by -1.01 %, -0.62 % and "
-    "-0.56 % there (0.00 % at 7), which the solves reproduce (the test above); a fit whose "
-    "added mass is closer at low frequency is what meets the issue's 0.5 %"))
 def test_regular_wave_within_half_a_percent_of_the_constant_model(regular):
     """The issue's proof: the state-space model reaches the constant-coefficient steady
     state at each frequency within 0.5 % in mean power."""
@@ -121,15 +117,17 @@ def test_regular_wave_within_half_a_percent_of_the_constant_model(regular):
 
 
 def test_energy_audit_closes_and_the_radiated_energy_is_the_fits_damping(regular):
-    """The audit closes with memory as without (|integration_error| < 1e-4); over the
-    whole-period window the memory stores nothing net, so the radiated energy D (the
-    integral of c.x phi_dot; from the identity, D = W - E_pto - Delta E) is what
-    B_fit(omega) dissipates: mean B_fit omega^2 |Phi|^2 / 2. At 1 rad/s that is B_fit =
-    0.128 N m s where the table has 5e-6: the memory model radiates there, the constant
-    one does not."""
+    """The audit closes with memory as without (|integration_error| < 1e-4); over a
+    settled whole-period window (|transient_share| < 1e-4: from 4 rad/s up; below, the
+    lightly damped pitch has not settled at 200 s, 4 % of the harvest still in transit at
+    0.88 rad/s) the memory stores nothing net, so the radiated energy D (the integral of
+    c.x phi_dot; from the identity, D = W - E_pto - Delta E) is what B_fit(omega)
+    dissipates: mean B_fit omega^2 |Phi|^2 / 2."""
     for mode in ("constant", "state-space"):
         assert np.all(np.abs(regular[mode]["res"]["integration_error"]) < 1e-4)
     res, mps = regular["state-space"]["res"], regular["state-space"]["mps"]
+    settled = np.abs(res["transient_share"]) < 1e-4
+    assert np.array_equal(settled, OMEGAS >= 4.0)
     span = 200.0 - np.array([_window_start(w) for w in OMEGAS])
     radiated = res["wave_work"] / span - res["mean_power"] * (1 + res["transient_share"])
     expected = []
@@ -139,7 +137,7 @@ def test_energy_audit_closes_and_the_radiated_energy_is_the_fits_damping(regular
         expected.append(0.5 * float(b) * float(mp.omega) ** 2 * abs(complex(phi)) ** 2)
     # 2e-3: the sin(beta) terms move this amplitude's response off the linear state by
     # up to 1.4e-3 in D (at 4.76 rad/s; 7.5e-4 in mean power, in both models alike)
-    np.testing.assert_allclose(radiated, expected, rtol=2e-3)
+    np.testing.assert_allclose(radiated[settled], np.array(expected)[settled], rtol=2e-3)
 
 
 def _window_start(omega, duration=200.0, average_from=100.0):

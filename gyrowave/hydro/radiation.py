@@ -71,10 +71,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy import linalg, signal, special
+from scipy import linalg, optimize, signal, special
 
 __all__ = [
     "MAX_ORDER",
+    "R2_TARGET",
     "RadiationFit",
     "RadiationFitError",
     "fit_radiation",
@@ -86,6 +87,10 @@ __all__ = [
 
 #: Highest order :func:`fit_radiation` tries by default (the cap).
 MAX_ORDER = 12
+
+#: The R^2 on both A and B that :func:`fit_radiation` requires by default (module docstring:
+#: 0.99 let an order-4 fit through whose power was 1.2 % off in the wave band).
+R2_TARGET = 0.999
 
 #: The shipped table's provenance, where its A_inf is (key ``infinite_frequency``).
 _TABLE_JSON = Path(__file__).resolve().parents[1] / "data" / "hydro_default.json"
@@ -239,21 +244,44 @@ def _check_inputs(omega, added_mass, damping, a_inf):
     return omega, added_mass, damping, float(a_inf)
 
 
-def _refit_numerator(s, k, den, n_num):
-    """Least-squares ``N`` (degree ``n_num - 1``) of ``s N(s) / D(s) ~ k`` for a fixed D."""
+def _refit_numerator(s, k, den, n_num, weight, s_grid):
+    """Weighted least-squares ``N`` (degree ``n_num - 1``, ascending coefficients) of
+    ``s N(s) / D(s) ~ k`` for a fixed ``D``, with ``Re K >= 0`` at ``s_grid`` (passivity).
+
+    With ``D`` fixed, ``K`` is linear in ``N``, so this is a least-squares problem under
+    linear inequality constraints. With ``M = Q R`` (the weighted columns) and
+    ``z = R c - Q^T r`` it is least-distance programming, ``min |z|`` subject to
+    ``E z >= f`` (``E = G R^-1``, ``f = -E Q^T r``, ``G`` the rows of ``Re K`` at the grid),
+    solved exactly by non-negative least squares (Lawson and Hanson 1974, ch. 23): the
+    unconstrained solution where it is passive already, else the closest passive one."""
     d = np.polyval(den, s)
-    cols = [s ** (j + 1) / d for j in range(n_num)]
-    m = np.stack(cols, axis=1)
+    m = np.stack([weight * s ** (j + 1) / d for j in range(n_num)], axis=1)
     mat = np.concatenate([m.real, m.imag])
-    rhs = np.concatenate([k.real, k.imag])
-    coef, *_ = np.linalg.lstsq(mat, rhs, rcond=None)
-    return coef  # ascending: N(s) = sum coef[j] s^j
+    rhs = np.concatenate([(weight * k).real, (weight * k).imag])
+    q, r = np.linalg.qr(mat)
+    qr = q.T @ rhs
+    dg = np.polyval(den, s_grid)
+    g = np.stack([(s_grid ** (j + 1) / dg).real for j in range(n_num)], axis=1)
+    e = linalg.solve_triangular(r, g.T, trans="T").T
+    f = -e @ qr
+    if np.all(f <= 0):  # the unconstrained minimum (z = 0) is passive
+        return linalg.solve_triangular(r, qr)
+    ee = np.concatenate([e.T, f[None, :]])
+    target = np.zeros(n_num + 1)
+    target[-1] = 1.0
+    u, _ = optimize.nnls(ee, target, maxiter=50 * ee.shape[1])
+    res = ee @ u - target
+    if abs(res[-1]) < 1e-14:  # pragma: no cover - the constraints admit N = 0 (K = 0)
+        raise RadiationFitError("the passivity constraints of the numerator are inconsistent")
+    z = -res[:n_num] / res[-1]
+    return linalg.solve_triangular(r, z + qr)
 
 
-def _fit_order(s, k, n, iterations):
-    """SK fit in scaled variables; returns (numerator of s N, monic denominator), descending."""
+def _fit_order(s, k, n, iterations, user_weight, s_grid):
+    """SK fit in scaled variables, each frequency weighted by ``user_weight`` (the module
+    docstring's 1 / omega); returns (numerator of s N, monic denominator), descending."""
     n_num = n - 1  # N has degree n - 2: n - 1 coefficients
-    weight = np.ones(s.size)
+    weight = user_weight
     den = None
     for _ in range(iterations):
         # Unknowns: N's coefficients (ascending, n_num), D's d_0..d_{n-1}; D monic.
@@ -272,7 +300,7 @@ def _fit_order(s, k, n, iterations):
             den = new_den
             break
         den = new_den
-        weight = 1.0 / np.abs(np.polyval(den, s))
+        weight = user_weight / np.abs(np.polyval(den, s))
     # Stability: reflect the roots in the closed right half-plane, then refit N.
     roots = np.roots(den)
     unstable = roots.real >= 0
@@ -280,7 +308,7 @@ def _fit_order(s, k, n, iterations):
         roots = np.where(unstable, -np.abs(roots.real) + 1j * roots.imag, roots)
         roots = np.where(roots.real == 0, -1e-6 + 1j * roots.imag, roots)
         den = np.real_if_close(np.poly(roots), tol=1e6).real
-    num_asc = _refit_numerator(s, k, den, n_num)
+    num_asc = _refit_numerator(s, k, den, n_num, user_weight, s_grid)
     num = np.concatenate([num_asc[::-1], [0.0]])  # s N(s), descending, zero constant term
     return num, den
 
@@ -319,7 +347,7 @@ def _realise(num, den):
                                 f"minimal or not stable: {exc})") from exc
 
 
-def fit_radiation(omega, added_mass, damping, a_inf, *, r2_target=0.99, min_order=2,
+def fit_radiation(omega, added_mass, damping, a_inf, *, r2_target=R2_TARGET, min_order=2,
                   max_order=MAX_ORDER, iterations=50, passivity_tol=1e-9) -> RadiationFit:
     """Fit ``K(jw) = B(w) + jw (A(w) - A_inf)`` by ``s N(s) / D(s)`` (module docstring).
 
@@ -362,10 +390,12 @@ def fit_radiation(omega, added_mass, damping, a_inf, *, r2_target=0.99, min_orde
     k_scale = float(np.abs(k).max())
     s = 1j * omega / w_scale
     grid = passivity_grid(omega)
+    s_grid = 1j * grid / w_scale
+    weight = w_scale / omega  # fit K / (j omega): A - A_inf and B / omega alike (docstring)
     b_max = float(np.abs(damping).max())
     history = []
     for n in range(int(min_order), int(max_order) + 1):
-        num_t, den_t = _fit_order(s, k / k_scale, n, int(iterations))
+        num_t, den_t = _fit_order(s, k / k_scale, n, int(iterations), weight, s_grid)
         num, den = _unscale(num_t, den_t, w_scale, k_scale)
         try:
             a_r, b_r, c_r = _realise(num, den)

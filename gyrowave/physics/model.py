@@ -160,6 +160,7 @@ class SystemParams(eqx.Module):
     sea_grid: tuple = eqx.field(static=True, default=())
     sea_period: str = eqx.field(static=True, default="peak")
     sea_density: tuple = eqx.field(static=True, default=())
+    sea_phases: tuple = eqx.field(static=True, default=())  # a measured elevation's [rad]
 
 
 def _optional_leaf(x):
@@ -318,7 +319,8 @@ def sea_fields(p: SystemParams, table: HydroTable) -> dict:
     """The :class:`ModelParams` fields of ``p``'s irregular sea (traceable; one cell): its
     spectrum on the record's grid ``p.sea_grid`` = (T_r [s], k_first, k_last), amplitudes
     a_k = sqrt(2 S_k d_omega), phases of (``p.seed``, k) (:func:`gyrowave.waves.records.
-    phases`, cell 0: common random phases across every other axis), the table's X5 and
+    phases`, cell 0: common random phases across every other axis; a measured elevation's
+    own, ``p.sea_phases``), the table's X5 and
     B55 at omega_k, the absorption limit summed over the components."""
     from ..waves import records, spectra  # JAX; only for an irregular sea
 
@@ -333,6 +335,9 @@ def sea_fields(p: SystemParams, table: HydroTable) -> dict:
              else spectra.bretschneider(omega, p.significant_height, tp))
         hs = p.significant_height
     rec = records.record(grid, s, jnp.asarray(p.seed, jnp.int64), 0)
+    if p.sea_phases:  # a measured elevation: the file's phases, not the seed's
+        rec = records.Record(rec.amplitude, jnp.asarray(p.sea_phases), grid.repeat_period,
+                             grid.k_first)
     _, b55, amp, ph = table.at(omega)
     force = rec.amplitude * amp
     return dict(sea_amplitude=force, sea_phase=rec.phase + ph,
