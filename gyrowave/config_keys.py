@@ -240,7 +240,7 @@ class SimulationConfig:
                           "mass A55 [kg m^2] and damping B55 [N m s] of the table at the "
                           "wave frequency: regular waves only) or 'state-space' (the Cummins "
                           "equation: I55 + A_inf [kg m^2] and the fluid's memory, a "
-                          "state-space fit of the table's A55 and B55 with R^2 >= 0.99, its "
+                          "state-space fit of the table's A55 and B55 with R^2 >= 0.999, its "
                           "states appended to the state; roll keeps constant coefficients; "
                           "docs/theory.md section 12)", choices=("constant", "state-space"))
 

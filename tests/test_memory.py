@@ -76,7 +76,7 @@ def regular(table):
 def test_state_space_lanes_carry_the_memory_states(ss_table):
     mp = resolve(system_params(_cfg()), ss_table)
     fit = radiation_fit(ss_table)
-    assert mp.radiation_order == fit.order >= 2  # 4 for the shipped table
+    assert mp.radiation_order == fit.order >= 2  # 8 for the shipped table
     assert n_states(mp) == 9 + fit.order
     assert memory_slots(mp) == slice(9, 9 + fit.order)
     assert float(mp.inertia) == pytest.approx(15.8106 + rad.default_a_inf()["a_inf_kg_m2"])
@@ -230,13 +230,14 @@ def test_free_decay_matches_the_convolution_with_the_fits_kernel(decays, ss_tabl
 
 def test_free_decay_matches_the_convolution_with_the_tables_kernel(decays, table):
     """With K(t) = (2/pi) int B cos(w t) dw from the table's own B (and the fit's B beyond
-    8 rad/s, where the table stops at 58 % of its peak) the decays differ by the fit's
-    error only. At C55 = 900 N m/rad (decay near 5 rad/s) the fit's B is within 1.8 N m s
-    there (4 % of B55), which moves the decay rate by about as much: within 5 % of phi0
-    (measured 2.7 %). At the default C55 nothing is damped and the fit's added mass,
-    0.34 kg m^2 above the table's at 0.5 rad/s, shifts the natural frequency omega_n by
-    dA / 2M: a phase drift of omega_n T dA / 2M over T = 30 s (7.3 % of phi0; measured
-    6.4 %), the bound asserted with 25 % to spare."""
+    16 rad/s, where the table's is 1.5e-4 of its peak) the decays differ by the fit's error
+    only. At C55 = 900 N m/rad (decay near 5 rad/s) the fit's B is within 0.15 N m s there
+    (0.4 % of B55), which moves the decay rate by about as much: within 5 % of phi0
+    (measured 0.20 %; 2.7 % with the former order-4 fit). At the default C55 nothing is
+    damped and the fit's added mass, 0.028 kg m^2 above the table's at 0.49 rad/s, shifts
+    the natural frequency omega_n by dA / 2M: a phase drift of omega_n T dA / 2M over
+    T = 30 s (0.52 % of phi0; measured 0.40 %; the former fit: 7.3 % and 6.4 %), the bound
+    asserted with 25 % to spare, or 1 % where that is smaller."""
     fit = radiation_fit(with_radiation_memory(table))
     w, b = np.asarray(table.omega), np.asarray(table.radiation_damping)
     w_tail = np.geomspace(w[-1], 400.0, 400)[1:]  # 1 % apart: B_fit is smooth there
@@ -307,7 +308,7 @@ def test_constant_model_ignores_and_drops_a_memory(ss_table):
 
 def test_a_fast_memory_pole_is_refused_or_resolved(ss_table):
     """The step policy resolves the memory's fastest pole as it does the wave (omega h <=
-    1.1): the shipped fit's 8.35 rad/s needs nothing (omega h = 0.14 at 1/60 s); a fit
+    1.1): the shipped fit's 10.3 rad/s needs nothing (omega h = 0.17 at 1/60 s); a fit
     with a pole at 200 rad/s is refused at an explicit simulation.substeps = 3 and gets 10
     substeps when automatic."""
     fast = dataclasses.replace(ss_table, memory=RadiationMemory(

@@ -75,23 +75,29 @@ def test_recovers_a_known_rational_kernel(synthetic):
                                atol=1e-9 * np.abs(_synthetic_impulse(t)).max())
 
 
-def test_realisation_is_balanced(synthetic):
+def test_realisation_is_real_modal(synthetic):
+    """A is block diagonal, one [[sigma, w], [-w, sigma]] block per pole pair (by modulus),
+    zero outside the blocks the solve's products skip; each block's b and c have equal
+    norms; and it realises the fitted kernel (its Hankel singular values, which do not
+    depend on the realisation, are the companion form's)."""
     w, a, b = synthetic
     fit = rad.fit_radiation(w, a, b, A_INF, r2_target=1 - 1e-12)
+    assert fit.blocks == (2, 2)
+    poles = _synthetic_poles()
+    for i, p in enumerate(sorted(poles[poles.imag > 0], key=abs)):
+        blk = fit.A[2 * i:2 * i + 2, 2 * i:2 * i + 2]
+        np.testing.assert_allclose(blk, [[p.real, p.imag], [-p.imag, p.real]], rtol=1e-9)
+        assert np.linalg.norm(fit.B[2 * i:2 * i + 2]) == pytest.approx(
+            np.linalg.norm(fit.C[0, 2 * i:2 * i + 2]), rel=1e-12)
+    assert np.all(fit.A[:2, 2:] == 0) and np.all(fit.A[2:, :2] == 0)
     wc = linalg.solve_continuous_lyapunov(fit.A, -fit.B @ fit.B.T)
     wo = linalg.solve_continuous_lyapunov(fit.A.T, -fit.C.T @ fit.C)
-    hsv = np.diag(wc)
-    np.testing.assert_allclose(wc, np.diag(hsv), atol=1e-9 * hsv.max())
-    np.testing.assert_allclose(wo, wc, atol=1e-9 * hsv.max())
-    assert np.all(np.diff(hsv) <= 0) and np.all(hsv > 0)
-    # The diagonal is the kernel's Hankel singular values, which do not depend on the
-    # realisation: sqrt(eig(Wc Wo)) of scipy's companion form of the same s N / D.
+    hsv = np.sort(np.sqrt(np.linalg.eigvals(wc @ wo).real))[::-1]
     a_c, b_c, c_c, _ = signal.tf2ss(fit.numerator, fit.denominator)
     wc_c = linalg.solve_continuous_lyapunov(a_c, -b_c @ b_c.T)
     wo_c = linalg.solve_continuous_lyapunov(a_c.T, -c_c.T @ c_c)
     hsv_c = np.sort(np.sqrt(np.linalg.eigvals(wc_c @ wo_c).real))[::-1]
     np.testing.assert_allclose(hsv, hsv_c, rtol=1e-8)
-    # and it is a realisation of that kernel (a similarity of the companion form)
     np.testing.assert_allclose(fit.transfer(w), np.polyval(fit.numerator, 1j * w)
                                / np.polyval(fit.denominator, 1j * w), rtol=1e-10)
 
@@ -173,11 +179,27 @@ def test_impossible_target_raises_naming_order_and_r2():
 
 
 def test_non_passive_fit_is_refused():
-    # The shipped table at order 5 reaches R^2 >= 0.99 but has Re K < 0 near 2 rad/s.
+    # The shipped table at order 5, its numerator fitted without the passivity constraint,
+    # has Re K < 0 (by 0.26 N m s near 1.5 rad/s): refused.
     w, a, b = _shipped_table()
     with pytest.raises(rad.RadiationFitError, match=r"order 5: .*NOT passive"):
         rad.fit_radiation(w, a, b, rad.default_a_inf()["a_inf_kg_m2"], min_order=5,
-                          max_order=5)
+                          max_order=5, r2_target=0.99, enforce_passivity=False)
+
+
+def test_passivity_is_enforced_and_holds_off_the_enforcement_grid():
+    """The same order with the constraint: passive on a denser, different grid than the
+    one it was enforced on, at a small cost in R^2 (the closest passive numerator)."""
+    w, a, b = _shipped_table()
+    a_inf = rad.default_a_inf()["a_inf_kg_m2"]
+    free = rad.fit_radiation(w, a, b, a_inf, min_order=5, max_order=5, r2_target=1e-9,
+                             passivity_tol=np.inf, enforce_passivity=False)
+    held = rad.fit_radiation(w, a, b, a_inf, min_order=5, max_order=5, r2_target=0.99)
+    np.testing.assert_allclose(held.poles, free.poles, rtol=1e-12)  # only N moves
+    wt = np.geomspace(1e-3, 1e4, 30001)
+    assert free.damping(wt).min() < -0.2
+    assert held.damping(wt).min() >= -1e-9 * b.max()
+    assert 0 < free.r2_damping - held.r2_damping < 3e-3
 
 
 def test_bad_input_is_refused():
@@ -204,9 +226,9 @@ def test_radiation_module_imports_no_jax():
 def test_a_inf_agrees_with_the_trend_of_the_table():
     # Independent of Capytaine's omega = inf solve: the A_inf that the table's A(w) and B(w)
     # prefer under the fit's structure (A -> A_inf like 1/w^2) is the one maximising R^2 at
-    # a near-exact order (8: R^2 = 1 - 5.6e-5). With the table to 16 rad/s it agrees with
-    # the shipped one (Richardson-extrapolated, +-0.033 %) to 0.05 % (measured: 20.4253 kg
-    # m^2, 0.016 % below; orders 6 and 10 give 20.4326 and 20.4226). Before the extension
+    # a near-exact order (8: R^2 = 1 - 9.8e-5). With the table to 16 rad/s it agrees with
+    # the shipped one (Richardson-extrapolated, +-0.033 %) to 0.05 % (measured: 20.4346 kg
+    # m^2, 0.03 % above; orders 6 and 10 give 20.4782 and 20.4187). Before the extension
     # (0.2-8 rad/s, A_inf from one coarse mesh) it was 1 %.
     from scipy.optimize import minimize_scalar
 

@@ -30,18 +30,25 @@ degree ``n`` (the order) and ``N`` of degree ``n - 2``:
 * strictly proper, relative degree 1 (``K(s) ~ c / s`` as ``s -> inf``, so ``K(t = 0)``
   is finite and ``A(w) -> A_inf``);
 * the coefficients by iterative linear least squares: Levy's linearisation
-  ``min sum |s N(s) - K D(s)|^2`` first, then Sanathanan-Koerner iterations weighting each
-  frequency by ``1 / |D_prev(jw)|`` so that the minimised residual tends to the output
-  error ``sum |s N / D - K|^2``; frequencies are scaled by the table's highest one and
-  ``K`` by its largest modulus for conditioning;
+  ``min sum |W (s N(s) - K D(s))|^2`` first, then Sanathanan-Koerner iterations weighting
+  each frequency by ``W / |D_prev(jw)|`` so that the minimised residual tends to the
+  weighted output error ``sum W^2 |s N / D - K|^2``; frequencies are scaled by the table's
+  highest one and ``K`` by its largest modulus for conditioning;
+* the weight ``W = w_max / w``: the fit is of ``K / (jw) = A - A_inf - j B / w``, so an
+  added-mass error counts the same at every frequency (unweighted, it counts as
+  ``w dA``, and the low frequencies, where the power is sensitive to A, were fitted
+  loosely: the order-4 fit's regular-wave power was 1 % off at 1 rad/s);
 * stability: the roots of ``D`` with a non-negative real part are reflected into the left
-  half-plane (``p -> -conj(p)``, and a root on the axis moved to ``-1e-6`` of the scale),
-  then the numerator is refitted by linear least squares with ``D`` fixed (the exact output
-  error minimum for those poles);
-* the order is raised from ``min_order`` (2) until R^2 >= ``r2_target`` (0.99) on both A and
-  B over the table's frequencies and the fit is passive, or up to ``max_order`` (default
-  :data:`MAX_ORDER` = 12); beyond it a :class:`RadiationFitError` names every order tried
-  with its R^2 and its passivity.
+  half-plane (``p -> -conj(p)``, and a root on the axis moved to ``-1e-6`` of the scale);
+* passivity enforced: with ``D`` fixed the numerator is refitted by weighted least squares
+  under ``Re K(jw_g) >= 0`` at every point of :func:`passivity_grid` (linear in N: a
+  least-distance programme solved exactly by non-negative least squares,
+  :func:`_refit_numerator`), the unconstrained minimum where it is passive already
+  (``enforce_passivity=False``: unconstrained, a non-passive order refused);
+* the order is raised from ``min_order`` (2) until R^2 >= ``r2_target`` (:data:`R2_TARGET`
+  = 0.999) on both A and B over the table's frequencies and the fit is passive, or up to
+  ``max_order`` (default :data:`MAX_ORDER` = 12); beyond it a :class:`RadiationFitError`
+  names every order tried with its R^2 and its passivity.
 
 R^2 of a column ``y`` (A or B at the table's frequencies) against its fit ``f``:
 ``1 - sum (y - f)^2 / sum (y - mean y)^2``.
@@ -55,10 +62,12 @@ The realisation (:class:`RadiationFit`): ``x' = A_r x + B_r phi'``, radiation mo
 ``mu = C_r x`` (no feed-through: strictly proper), from the controllable companion form of
 ``s N / D`` (``scipy.signal.tf2ss``), balanced by the square-root method (Laub; the
 controllability and observability Gramians from two Lyapunov equations, equal and diagonal
-in the new coordinates, the Hankel singular values on the diagonal). The companion form's
-entries grow like the powers of the poles; the balanced one's do not, which matters to the
-later time integration. ``K(jw) = C_r (jw I - A_r)^{-1} B_r`` and
-``K(t) = C_r exp(A_r t) B_r``.
+in the new coordinates, the Hankel singular values on the diagonal), then in real modal
+form (:func:`_modal`: ``A_r`` block diagonal, one ``[[sigma, w], [-w, sigma]]`` block per
+pole pair, each block's ``B_r`` and ``C_r`` of equal norms; ``RadiationFit.blocks``). The
+companion form's entries grow like the powers of the poles; the modal one's are the poles,
+and the solve's ``A_r x`` skips the zeros outside the blocks (2n products, not n^2).
+``K(jw) = C_r (jw I - A_r)^{-1} B_r`` and ``K(t) = C_r exp(A_r t) B_r``.
 
 Units: omega [rad/s], A and A_inf [kg m^2], B [N m s], K(jw) [N m s], K(t) [N m]
 (moment per rad/s of pitch rate per second), t [s].
@@ -147,8 +156,8 @@ class RadiationFit:
     a_inf : float
         Infinite-frequency added mass used by the fit [kg m^2].
     A, B, C : numpy.ndarray
-        Balanced realisation, shapes (n, n), (n, 1), (1, n): ``x' = A x + B phi'``,
-        ``mu = C x`` [N m].
+        Realisation in real modal form (module docstring), shapes (n, n), (n, 1), (1, n):
+        ``x' = A x + B phi'``, ``mu = C x`` [N m].
     poles : numpy.ndarray
         Eigenvalues of ``A`` [rad/s], all with negative real parts.
     r2_added_mass, r2_damping : float
@@ -159,6 +168,9 @@ class RadiationFit:
         The fitted frequencies [rad/s].
     history : tuple
         ``(order, r2_added_mass, r2_damping, min_real_part, passive)`` of every order tried.
+    blocks : tuple
+        Sizes of the diagonal blocks of ``A`` (the real modal form: 2 per pole pair, 1 per
+        real pole; ``A`` is zero outside them), or () where ``A`` is the dense balanced form.
     """
 
     order: int
@@ -175,6 +187,7 @@ class RadiationFit:
     min_real_part_omega: float
     omega: np.ndarray = field(repr=False)
     history: tuple = ()
+    blocks: tuple = ()
 
     def transfer(self, omega) -> np.ndarray:
         """``K(jw) = C (jw I - A)^{-1} B`` [N m s] from the realisation, at ``omega`` [rad/s]."""
@@ -264,7 +277,7 @@ def _refit_numerator(s, k, den, n_num, weight, s_grid):
     g = np.stack([(s_grid ** (j + 1) / dg).real for j in range(n_num)], axis=1)
     e = linalg.solve_triangular(r, g.T, trans="T").T
     f = -e @ qr
-    if np.all(f <= 0):  # the unconstrained minimum (z = 0) is passive
+    if s_grid.size == 0 or np.all(f <= 0):  # no constraint, or z = 0 (unconstrained) passive
         return linalg.solve_triangular(r, qr)
     ee = np.concatenate([e.T, f[None, :]])
     target = np.zeros(n_num + 1)
@@ -336,19 +349,61 @@ def _balance(a, b, c):
     return t_inv @ a @ t, t_inv @ b, c @ t
 
 
+def _modal(a, b, c):
+    """Real modal form of a stable (a, b, c) with distinct poles: ``a`` block diagonal, a
+    2 x 2 block ``[[sigma, w], [-w, sigma]]`` per pole pair ``sigma +- j w`` (ordered by
+    modulus) and a 1 x 1 block per real pole, each block's states scaled so that its rows
+    of ``b`` and columns of ``c`` have equal norms. Returns (a, b, c, block sizes), or
+    None where the eigenvectors are ill-conditioned (cond > 1e8: keep the balanced form)."""
+    lam, v = linalg.eig(a)
+    scale = np.abs(lam).max()
+    real = np.abs(lam.imag) <= 1e-12 * scale
+    pairs = np.flatnonzero(~real & (lam.imag > 0))
+    cols, blocks = [], []
+    for i in pairs[np.argsort(np.abs(lam[pairs]))]:
+        cols += [v[:, i].real, v[:, i].imag]
+        blocks.append(2)
+    for i in np.flatnonzero(real)[np.argsort(np.abs(lam[real]))]:
+        cols.append(v[:, i].real)
+        blocks.append(1)
+    t = np.column_stack(cols)
+    if sum(blocks) != a.shape[0] or np.linalg.cond(t) > 1e8:
+        return None
+    t_inv = np.linalg.inv(t)
+    am, bm, cm = t_inv @ a @ t, t_inv @ b, c @ t
+    mask = np.zeros_like(am, dtype=bool)
+    lo = 0
+    for size in blocks:
+        hi = lo + size
+        d = np.sqrt(np.linalg.norm(bm[lo:hi]) / np.linalg.norm(cm[:, lo:hi]))
+        bm[lo:hi] /= d
+        cm[:, lo:hi] *= d
+        mask[lo:hi, lo:hi] = True
+        lo = hi
+    if np.abs(am[~mask]).max(initial=0.0) > 1e-9 * scale:  # pragma: no cover - distinct poles
+        return None
+    am[~mask] = 0.0
+    return am, bm, cm, tuple(blocks)
+
+
 def _realise(num, den):
+    """(a, b, c, blocks): the controllable companion form of ``num / den``, balanced, then
+    in real modal form (:func:`_modal`; ``blocks`` = () where it stays balanced)."""
     a, b, c, d = signal.tf2ss(num, den)
     if np.any(np.abs(d) > 0):  # pragma: no cover - s N / D is strictly proper by construction
         raise RadiationFitError("the fitted kernel is not strictly proper")
     try:
-        return _balance(a, b, c)
+        a, b, c = _balance(a, b, c)
     except linalg.LinAlgError as exc:
         raise RadiationFitError(f"the order-{den.size - 1} fit cannot be balanced (not "
                                 f"minimal or not stable: {exc})") from exc
+    modal = _modal(a, b, c)
+    return (a, b, c, ()) if modal is None else modal
 
 
 def fit_radiation(omega, added_mass, damping, a_inf, *, r2_target=R2_TARGET, min_order=2,
-                  max_order=MAX_ORDER, iterations=50, passivity_tol=1e-9) -> RadiationFit:
+                  max_order=MAX_ORDER, iterations=50, passivity_tol=1e-9,
+                  enforce_passivity=True) -> RadiationFit:
     """Fit ``K(jw) = B(w) + jw (A(w) - A_inf)`` by ``s N(s) / D(s)`` (module docstring).
 
     Parameters
@@ -360,13 +415,16 @@ def fit_radiation(omega, added_mass, damping, a_inf, *, r2_target=R2_TARGET, min
     a_inf : float
         Infinite-frequency added mass A_inf [kg m^2].
     r2_target : float
-        R^2 both A and B must reach (default 0.99), in (0, 1].
+        R^2 both A and B must reach (default :data:`R2_TARGET`, 0.999), in (0, 1].
     min_order, max_order : int
         First and last order tried (2 and :data:`MAX_ORDER`).
     iterations : int
         Maximum Sanathanan-Koerner iterations per order.
     passivity_tol : float
         ``min Re K >= -passivity_tol * max |B|`` on :func:`passivity_grid` is passive.
+    enforce_passivity : bool
+        Fit each order's numerator under ``Re K >= 0`` on :func:`passivity_grid` (the
+        default; module docstring); False: unconstrained, a non-passive order is refused.
 
     Returns
     -------
@@ -390,7 +448,7 @@ def fit_radiation(omega, added_mass, damping, a_inf, *, r2_target=R2_TARGET, min
     k_scale = float(np.abs(k).max())
     s = 1j * omega / w_scale
     grid = passivity_grid(omega)
-    s_grid = 1j * grid / w_scale
+    s_grid = 1j * grid / w_scale if enforce_passivity else np.zeros(0, complex)
     weight = w_scale / omega  # fit K / (j omega): A - A_inf and B / omega alike (docstring)
     b_max = float(np.abs(damping).max())
     history = []
@@ -398,7 +456,7 @@ def fit_radiation(omega, added_mass, damping, a_inf, *, r2_target=R2_TARGET, min
         num_t, den_t = _fit_order(s, k / k_scale, n, int(iterations), weight, s_grid)
         num, den = _unscale(num_t, den_t, w_scale, k_scale)
         try:
-            a_r, b_r, c_r = _realise(num, den)
+            a_r, b_r, c_r, blocks = _realise(num, den)
         except RadiationFitError as exc:
             history.append((n, float("nan"), float("nan"), float("nan"), False, str(exc)))
             continue
@@ -416,7 +474,7 @@ def fit_radiation(omega, added_mass, damping, a_inf, *, r2_target=R2_TARGET, min
                 order=n, numerator=num, denominator=den, a_inf=a_inf, A=a_r, B=b_r, C=c_r,
                 poles=poles, r2_added_mass=r2a, r2_damping=r2b,
                 min_real_part=float(re_grid[i_min]), min_real_part_omega=float(grid[i_min]),
-                omega=omega, history=tuple(h[:5] for h in history))
+                omega=omega, history=tuple(h[:5] for h in history), blocks=blocks)
     lines = []
     for h in history:
         if isinstance(h[5], str):
@@ -526,7 +584,8 @@ def fit_record(fit: RadiationFit) -> dict:
     stores it beside the table (``TABLE.radiation.json``)."""
     return {**fit.summary(), "history": [list(h) for h in fit.history],
             "realisation": {"A": fit.A.tolist(), "B": fit.B.ravel().tolist(),
-                            "C": fit.C.ravel().tolist(), "numerator": fit.numerator.tolist(),
+                            "C": fit.C.ravel().tolist(), "blocks": list(fit.blocks),
+                            "numerator": fit.numerator.tolist(),
                             "denominator": fit.denominator.tolist(),
                             "note": "x' = A x + B phi', radiation moment C x [N m]; K(s) = "
                                     "numerator(s) / denominator(s) [N m s], s in rad/s, "

@@ -123,7 +123,7 @@ GEOMETRY_KEYS = {"length": "auv.length", "diameter": "auv.diameter",
 
 class RadiationMemory(eqx.Module):
     """The fluid's memory in pitch: the state-space realisation of the table's radiation
-    kernel (:class:`gyrowave.hydro.radiation.RadiationFit`, balanced), as the solve
+    kernel (:class:`gyrowave.hydro.radiation.RadiationFit`, real modal form), as the solve
     integrates it. Memory states ``x`` (n,): ``x' = a x + b phi'``, radiation moment
     ``c . x`` [N m]; ``K(jw) = c (jw I - a)^-1 b`` [N m s]. The order n is the shape of
     ``a`` (static under jit).
@@ -132,13 +132,14 @@ class RadiationMemory(eqx.Module):
     ----------
     a : (n, n) [1/s];  b : (n,) [units of x per rad/s of pitch rate];
     c : (n,) [N m per unit of x];  a_inf : A_inf [kg m^2], the infinite-frequency pitch
-    added mass the fit used (:func:`radiation_a_inf`)
+    added mass the fit used (:func:`radiation_a_inf`);  blocks : ``a``'s diagonal blocks
     """
 
     a: jnp.ndarray
     b: jnp.ndarray
     c: jnp.ndarray
     a_inf: jnp.ndarray
+    blocks: tuple = eqx.field(static=True, default=())  # a's diagonal blocks; (): dense
 
     @property
     def order(self) -> int:
@@ -551,7 +552,7 @@ _FITS: dict = {}  # radiation_fit's cache (RadiationFit), by table content
 
 def radiation_fit(table: HydroTable):
     """The state-space fit (:func:`gyrowave.hydro.radiation.fit_radiation`, its defaults:
-    R^2 >= 0.99 on A55 and B55, stable, passive) of ``table``'s pitch A55 and B55 with
+    R^2 >= 0.999 on A55 and B55, stable, passive) of ``table``'s pitch A55 and B55 with
     :func:`radiation_a_inf`, computed once per table content (cached by the SHA-256 of the
     frequencies, both columns and A_inf). A poor fit is a ConfigError that names
     ``simulation.radiation`` and carries the fit's own account (every order's R^2)."""
@@ -584,7 +585,7 @@ def with_radiation_memory(table: HydroTable) -> HydroTable:
     memory = RadiationMemory(a=np.asarray(fit.A, dtype=np.float64),
                              b=np.asarray(fit.B, dtype=np.float64)[:, 0],
                              c=np.asarray(fit.C, dtype=np.float64)[0],
-                             a_inf=np.asarray(fit.a_inf, dtype=np.float64))
+                             a_inf=np.asarray(fit.a_inf, dtype=np.float64), blocks=fit.blocks)
     return dataclasses.replace(table, memory=memory)
 
 

@@ -21,17 +21,29 @@ def memory_terms(y, p, phi_dot, start: int):
 
     The products are written out over the (static, small) order: elementwise arithmetic
     that XLA fuses with the rest of the step (a batched matrix product does not fuse and
-    made a cell 5x as costly)."""
+    made a cell 5x as costly), and only within the diagonal blocks of A
+    (``p.radiation_blocks``, static: the fit's real modal form, 2 x 2 per pole pair), so
+    that A x costs 2n products, not n^2."""
     n = p.radiation_order
     x = [y[start + j] for j in range(n)]
     a, b, c = p.radiation_a, p.radiation_b, p.radiation_c
     force = c[0] * x[0]
+    for j in range(1, n):
+        force = force + c[j] * x[j]
     rates = [b[i] * phi_dot for i in range(n)]
-    for j in range(n):
-        if j:
-            force = force + c[j] * x[j]
-        rates = [r + a[i, j] * x[j] for i, r in enumerate(rates)]
+    for lo, hi in _blocks(p):  # a x, within a's diagonal blocks (zero outside them)
+        for j in range(lo, hi):
+            for i in range(lo, hi):
+                rates[i] = rates[i] + a[i, j] * x[j]
     return force, rates
+
+
+def _blocks(p):
+    """(first, end) of each diagonal block of ``p.radiation_a`` (static): its
+    ``radiation_blocks`` (the fit's modal form), or one block of the whole order (dense)."""
+    sizes = p.radiation_blocks or (p.radiation_order,)
+    ends = [sum(sizes[:i + 1]) for i in range(len(sizes))]
+    return list(zip([0, *ends[:-1]], ends))
 
 
 def radiation_transfer(p, omega, xp=jnp):

@@ -219,6 +219,8 @@ class ModelParams(eqx.Module):
     radiation_b: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n,)
     radiation_c: jax.Array = eqx.field(converter=_as_leaf, default=0.0)  # (n,)
     radiation_order: int = eqx.field(static=True, default=0)  # n
+    radiation_blocks: tuple = eqx.field(static=True, default=())  # radiation_a's diagonal
+    # blocks (zero outside them: their products are skipped); (): dense
     # the losses (docs/theory.md section 14; the defaults: none)
     loss: LossParams = LossParams()
 
@@ -246,7 +248,7 @@ def resolve(p: SystemParams, table: HydroTable | None, xp=jnp) -> ModelParams:
         mem = table.radiation_memory()  # raises ConfigError if the table carries none
         a55 = mem.a_inf  # the inertia's added mass: A_inf; the rest is the memory's
         memory = dict(radiation_a=mem.a, radiation_b=mem.b, radiation_c=mem.c,
-                      radiation_order=mem.order)
+                      radiation_order=mem.order, radiation_blocks=mem.blocks)
     elif p.radiation not in ("constant", "state-space"):
         raise ValueError(f"radiation {p.radiation!r}; accepted: 'constant', 'state-space'")
     roll = {}
