@@ -173,3 +173,10 @@ def test_elevation_rules_of_the_band_the_run_and_the_keys(tmp_path):
     with pytest.raises(ConfigError, match=r"wrong\.csv, line 2: header is time,eta; "
                                           r"expected omega \[rad/s\]"):
         edge.system_params(_file_cfg(wrong, "wave.components=10"))
+
+
+def test_the_spectrum_entry_point_refuses_an_elevation_file(tmp_path):
+    good = _write(tmp_path / "eta.csv", *_good())
+    with pytest.raises(ConfigError, match=r"eta\.csv is a measured elevation.*elevation_record"):
+        records.sea_state_record("file", spectrum_file=good, omega_min=0.2, omega_max=8.0,
+                                 components=40)

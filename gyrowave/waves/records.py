@@ -44,6 +44,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..config import ConfigError
+from ..sea import file_kind
 from . import spectra
 
 #: Seeds are unsigned 32-bit integers (jax.random.PRNGKey takes them exactly).
@@ -394,6 +395,10 @@ def sea_state_record(spectrum: str, *, omega_min: float, omega_max: float,
         if spectrum_file is None:
             raise ConfigError("wave.spectrum = 'file' needs wave.spectrum_file (a CSV of "
                               "S(omega))")
+        if file_kind(spectrum_file) == "elevation":
+            raise ConfigError(f"{spectrum_file} is a measured elevation (header t [s],eta [m]): "
+                              "its record is gyrowave.waves.elevation.elevation_record's (the "
+                              "grid of the file's length, the file's phases), not a spectrum's")
         w_file, s_file = read_spectrum_csv(spectrum_file)
         s = file_spectrum(w_file, s_file, grid.omega, source=str(spectrum_file))
         return grid, record(grid, s, seed, cell)
