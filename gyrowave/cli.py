@@ -13,9 +13,11 @@
     gyrowave mission [CONFIG] [--set ...] [--from FILE.h5] [--out MISSION.json] [--overwrite]
     gyrowave plot FIGURE [INPUT.h5 ...] [--set ...] --out FIG.png|.svg|.pdf
                   (tune: TUNE.h5 [CUBE.h5]; schedule: TUNE.h5 of tune --per;
-                  power-matrix: PM.h5 of power-matrix --out)
+                  power-matrix: PM.h5 of power-matrix --out; ceiling: CEILING.h5)
     gyrowave summary FILE.h5 [--per AXIS] [--csv OUT.csv]
     gyrowave power-matrix CUBE.h5 [--scatter SITE.csv] [--select KEY=VALUE ...] [--out PM.h5]
+    gyrowave ceiling [CONFIG] [--set ...] [--omega W ...] [--amplitude A ...]
+                     [--gimbal-range RAD] --out CEILING.h5 [--overwrite]
 
 Bad input (a :class:`~gyrowave.config.ConfigError`) or a file-system error prints one line
 ``gyrowave: error: ...`` naming the key or the path and what is accepted, and exits with
@@ -23,6 +25,8 @@ status 2 (no traceback). Anything else is a bug in gyrowave: it prints the trace
 ``gyrowave: internal error ... please report it`` and exits with status 70.
 """
 
+# long: the one entry point, every command's parser and handler beside it (the ceiling's
+# command took it past 600 lines; each handler is a few lines calling its module)
 from __future__ import annotations
 
 import argparse
@@ -170,6 +174,18 @@ def _cmd_mission(args) -> int:
     return EXIT_OK
 
 
+def _cmd_ceiling(args) -> int:
+    from .study.ceiling import DEFAULT_AMPLITUDES, DEFAULT_OMEGAS, ceiling
+
+    _check_output(args.out, args.overwrite, example="ceiling.h5")
+    result = ceiling(args.config, args.overrides, omegas=args.omega or DEFAULT_OMEGAS,
+                     amplitudes=args.amplitude or DEFAULT_AMPLITUDES,
+                     gimbal_range=args.gimbal_range, progress=None)
+    result.to_hdf5(args.out)
+    print("\n".join([*result.lines(), f"ceiling ({result.wall_time:.0f} s) -> {args.out}"]))
+    return EXIT_OK
+
+
 def _cmd_demo(args) -> int:
     from .demo import run_demo
 
@@ -306,6 +322,9 @@ def _cmd_plot(args) -> int:
                              or args.metric):
         raise ConfigError(f"plot {args.figure}: expected one power matrix (PM.h5 from "
                           "`gyrowave power-matrix --out`) and no --config, --set or --metric")
+    if kind == "ceiling" and (len(inputs) != 1 or args.config or args.overrides):
+        raise ConfigError(f"plot {args.figure}: expected one ceiling record (CEILING.h5 "
+                          "from `gyrowave ceiling --out`) and no --config or --set")
     if kind in ("tune", "schedule") and args.config is not None:
         raise ConfigError(f"plot {args.figure}: --config has no use (the case is the "
                           "record's; --set changes a computed map)")
@@ -320,7 +339,7 @@ def _cmd_plot(args) -> int:
     elif kind == "tune":
         fig = fn(inputs[0], inputs[1] if len(inputs) == 2 else None, args.overrides,
                  args.metric)
-    elif kind in ("schedule", "matrix"):
+    elif kind in ("schedule", "matrix", "ceiling"):
         fig = fn(inputs[0])
     elif kind == "runs":
         fig = fn(inputs or None, args.config, args.overrides)
@@ -493,6 +512,22 @@ def _add_hydro(sub) -> None:
     p.set_defaults(func=_cmd_hydro_export)
 
 
+def _add_ceiling(sub) -> None:
+    """The ``gyrowave ceiling`` subcommand (gyrowave.study.ceiling) and its arguments."""
+    p = sub.add_parser("ceiling", help="the share of the absorption limit that tuning B_g, "
+                       "the spin and the PTO spring reaches, against the wave amplitude")
+    _config_args(p)
+    p.add_argument("--omega", type=float, action="append", metavar="W",
+                   help="a wave frequency [rad/s] (repeatable; default 4.0, 4.76, 5.7)")
+    p.add_argument("--amplitude", type=float, action="append", metavar="A",
+                   help="a wave amplitude [m] (repeatable; default twelve from 0.0001 to 0.15)")
+    p.add_argument("--gimbal-range", type=float, default=1.5, metavar="RAD",
+                   help="the precession's largest excursion from upright [rad] (default 1.5)")
+    p.add_argument("--out", required=True, help="ceiling record to write (HDF5)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.set_defaults(func=_cmd_ceiling)
+
+
 def _add_plot(sub) -> None:
     """The ``gyrowave plot`` subcommand and its arguments."""
     from .plots import FIGURES
@@ -503,7 +538,8 @@ def _add_plot(sub) -> None:
                        "coupling reads cubes of two or more readings (none: computed); tune "
                        "reads a tune record and optionally a cube for its map (none: "
                        "computed); schedule reads a schedule record (tune --per); "
-                       "power-matrix reads a PM.h5 (power-matrix --out); the "
+                       "power-matrix reads a PM.h5 (power-matrix --out); ceiling a "
+                       "CEILING.h5 (ceiling --out); the "
                        "others are computed from the config and --set.")
     p.add_argument("figure", choices=list(FIGURES), metavar="FIGURE",
                    help="one of: " + ", ".join(FIGURES))
@@ -557,6 +593,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_plot(sub)
     _add_summary(sub)
     _add_power_matrix(sub)
+    _add_ceiling(sub)
     return parser
 
 

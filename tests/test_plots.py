@@ -614,6 +614,31 @@ def _power_matrices(tmp_path):
     return out
 
 
+def _ceiling_record():
+    """A ceiling record of the documented curve's shape (3 frequencies x 12 amplitudes),
+    its values made up (the layout is what is tested; tests/test_ceiling.py the numbers)."""
+    from gyrowave.config import load_config
+    from gyrowave.study import ceiling as ce
+
+    amps = np.asarray(ce.DEFAULT_AMPLITUDES)
+    fall = np.minimum(1.0, (0.002 / amps) ** 0.6)
+    share = np.stack([fall * f for f in (0.6, 1.0, 1.0)])
+    words = np.where(share >= ce.LINEAR_SHARE, "none", "precession amplitude").astype(object)
+    words[:, -1] = ["gimbal range", "spin bound, gimbal range", "hull angle"]
+    shape = share.shape
+    data = {"share": share, "linear_share": np.minimum(1.0, share * 1.1),
+            "precession_excursion": np.minimum(1.5, 0.25 * amps / 0.001 + 0 * share),
+            "flywheel.spin_rpm": np.minimum(40000, 5000 * (amps / 0.001) ** 0.4 + 0 * share),
+            "pto.damping": 0.005 * (amps / 0.001) ** 0.8 + 0 * share,
+            "pto.restoring_coefficient": np.full(shape, 0.05), "saturated_by": words,
+            "trustworthy": np.ones(shape, bool), "limits_met": np.ones(shape, bool),
+            "outside_model": np.zeros(shape, bool)}
+    data["limits_met"][1, 3] = False
+    return ce.CeilingResult(omegas=np.asarray(ce.DEFAULT_OMEGAS), amplitudes=amps, data=data,
+                            config=load_config(), tuned=dict(ce.DEFAULT_BOUNDS),
+                            gimbal_range=ce.GIMBAL_RANGE)
+
+
 def _eight_spins(cube3):
     """cube3 on the paper grid's eight spins (nearest values repeated): its panel count."""
     ds = gyrowave.open_cube(cube3)
@@ -658,6 +683,8 @@ def _figures(name, request):
         return [plots.schedule(get("tune_records")["schedule"])]
     if name == "power-matrix":
         return [plots.power_matrix(p) for p in _power_matrices(get("tmp_path"))]
+    if name == "ceiling":
+        return [plots.ceiling(_ceiling_record())]
     raise AssertionError(f"no layout case for the figure {name!r}: add one")
 
 

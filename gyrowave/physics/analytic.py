@@ -1,4 +1,5 @@
-"""Closed-form oracles for the pitch equation without the gyroscope (paper eqs. 12-13).
+"""Closed-form oracles: the pitch equation without the gyroscope (paper eqs. 12-13), and
+the linear gyroscopic absorber (:func:`gyro_linear_response`, :func:`impedance_match`).
 
 With the flywheel at rest (h = 0) the pitch equation is linear with constant coefficients:
 
@@ -78,3 +79,39 @@ def r_squared(observed, predicted) -> float:
     ss_res = np.sum((observed - predicted) ** 2)
     ss_tot = np.sum((observed - np.mean(observed)) ** 2)
     return float(1.0 - ss_res / ss_tot)
+
+
+# ---- the linear gyroscopic absorber (docs/theory.md section 5, "How small small waves are")
+# sin(beta) ~ 1 and C_g ~ K (beta - pi/2) about upright: the pitch impedance
+# Z_i = B55 + i (omega M - C55 / omega) [N m s], the gimbal's Z_g = B_g + i (omega J -
+# K / omega) [N m s], the gyroscope a transformer of ratio h: the gimbal loads the pitch
+# with h^2 / Z_g, so phi_dot = F5 / (Z_i + h^2 / Z_g) and beta_dot = h phi_dot / Z_g.
+
+
+def gyro_linear_response(omega, m, c55, b55, f5, j, k, h, b_g):
+    """The linear steady state of the gyroscopic absorber, numpy arrays broadcast.
+
+    ``omega`` [rad/s], ``m`` = I55 + A55 [kg m^2], ``c55`` [N m/rad], ``b55`` [N m s],
+    ``f5`` the excitation amplitude [N m], ``j`` = I_g + I_zz [kg m^2], ``k`` the PTO
+    spring [N m/rad], ``h`` = I_yy psi_dot [N m s], ``b_g`` [N m s]. Returns a dict: mean
+    PTO power ``power`` = B_g |beta_dot|^2 / 2 [W], ``precession`` |beta_dot| / omega and
+    ``pitch`` |phi_dot| / omega amplitudes [rad], and ``limit`` |F5|^2 / (8 B55) [W].
+    """
+    omega = np.asarray(omega, dtype=float)
+    zi = b55 + 1j * (omega * m - c55 / omega)
+    zg = b_g + 1j * (omega * j - k / omega)
+    phi_dot = f5 / (zi + h * h / zg)
+    beta_dot = h * phi_dot / zg
+    return {"power": 0.5 * b_g * np.abs(beta_dot) ** 2, "precession": np.abs(beta_dot) / omega,
+            "pitch": np.abs(phi_dot) / omega, "limit": f5 * f5 / (8.0 * b55)}
+
+
+def impedance_match(omega, m, c55, b55, j, k):
+    """(h [N m s], B_g [N m s]) at which the linear absorber takes the absorption limit:
+    h^2 / Z_g = conj(Z_i), i.e. h^2 = |Z_i|^2 (omega J - K / omega) / Im Z_i and B_g =
+    h^2 B55 / |Z_i|^2 (arguments as :func:`gyro_linear_response`). NaN where no spin
+    matches (Im Z_i <= 0, below the pitch resonance, or K >= omega^2 J)."""
+    zi = b55 + 1j * (np.asarray(omega, dtype=float) * m - c55 / omega)
+    h2 = np.abs(zi) ** 2 * (omega * j - k / omega) / zi.imag
+    h2 = np.where((zi.imag > 0) & (h2 > 0), h2, np.nan)
+    return np.sqrt(h2), h2 * b55 / np.abs(zi) ** 2

@@ -14,6 +14,7 @@ coupling           the coupling readings side by side           cubes        (ne
 tune               a tune record's path on the power map        tune record  (new)
 schedule           optimal keys and power against --per axis    tune record  (new)
 power_matrix       a power matrix and its site's scatter        PM.h5        (new)
+ceiling            share of the limit against wave amplitude   CEILING.h5   (new)
 =================  ===========================================  ===========  ==========
 
 ``gyrowave plot NAME [INPUT ...] [--set KEY=VALUE ...] --out FIG.png`` draws the same
@@ -24,6 +25,7 @@ PDF. Computed figures accept ``config`` and ``overrides`` like :func:`gyrowave.s
 
 from __future__ import annotations
 
+from .ceiling import ceiling
 from .convergence import convergence
 from .dynamics import low_frequency, precession, response
 from .hydro import hydro
@@ -36,7 +38,8 @@ from .verification import verification
 # CLI name -> (function, inputs): "none" computed, "cube" exactly one cube, "runs" one or
 # more run files or none (computed), "cubes" two or more cubes or none (computed), "tune"
 # one tune record and optionally a cube (the background), "schedule" one schedule record,
-# "matrix" one power matrix (PM.h5 of gyrowave power-matrix)
+# "matrix" one power matrix (PM.h5 of gyrowave power-matrix), "ceiling" one ceiling record
+# (CEILING.h5 of gyrowave ceiling)
 FIGURES = {
     "hydro": (hydro, "none"),
     "verification": (verification, "none"),
@@ -49,11 +52,12 @@ FIGURES = {
     "tune": (tune, "tune"),
     "schedule": (schedule, "schedule"),
     "power-matrix": (power_matrix, "matrix"),
+    "ceiling": (ceiling, "ceiling"),
 }
 
-__all__ = ["FIGURES", "convergence", "coupling", "coupling_cubes", "hydro", "low_frequency",
-           "power_map", "power_maps", "power_matrix", "precession", "response", "save", "schedule",
-           "time_series", "tune", "verification"]
+__all__ = ["FIGURES", "ceiling", "convergence", "coupling", "coupling_cubes", "hydro",
+           "low_frequency", "power_map", "power_maps", "power_matrix", "precession", "response",
+           "save", "schedule", "time_series", "tune", "verification"]
 
 
 def power_maps(cube_path, out, metric: str = "mean_power", **axes):
