@@ -10,14 +10,11 @@ solve's).
 
 from __future__ import annotations
 
-import math
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
 import gyrowave
+from gyrowave.cli import main
 from gyrowave.config import ConfigError, load_config
 from gyrowave.physics.analytic import gyro_linear_response, impedance_match
 from gyrowave.study import ceiling as ce
@@ -118,28 +115,36 @@ def test_a_tuned_point_is_the_plain_solves(linear_end, tmp_path):
     assert np.array_equal(back.data["share"], d["share"])
     assert list(back.data["saturated_by"].ravel()) == list(d["saturated_by"].ravel())
     png = tmp_path / "ceiling.png"
-    out = subprocess.run([sys.executable, "-m", "gyrowave.cli", "plot", "ceiling", str(path),
-                          "--out", str(png)], capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
+    assert main(["plot", "ceiling", str(path), "--out", str(png)]) == 0
     assert png.stat().st_size > 10_000
 
 
-def test_the_command_refuses_bad_input():
-    out = subprocess.run([sys.executable, "-m", "gyrowave.cli", "ceiling", "--gimbal-range",
-                          "3", "--out", "x.h5"], capture_output=True, text=True)
-    assert out.returncode == 2 and "gimbal_range" in out.stderr, out.stderr
+def test_the_command_refuses_bad_input(tmp_path, capsys):
+    assert main(["ceiling", "--gimbal-range", "3", "--out", str(tmp_path / "x.h5")]) == 2
+    assert "gimbal_range" in capsys.readouterr().err
+    assert not (tmp_path / "x.h5").exists()
+
+
+# docs/theory.md section 5, "The device's ceiling" (120 s runs): the share [%] at 0.1 m
+DOCUMENTED_AT_0_1_M = {4.0: "11.2", 4.76: "28.3", 5.7: "45.6"}
+DOC_RUNS = ["simulation.duration=120", "simulation.average_from=60", "simulation.ramp=20"]
 
 
 @pytest.mark.slow
-def test_the_whole_curve(table, tmp_path):
-    """The curve as docs/theory.md quotes it (Table I's 200 s runs; minutes): never above
-    the limit beyond the ripple, falling with the wave amplitude once saturated, and what
-    saturates it at 0.1 m (the paper's waves)."""
-    r = ce.ceiling(None, [], amplitudes=ce.DEFAULT_AMPLITUDES, table=table)
-    share = r.data["share"]
+@pytest.mark.grid  # 36 points x 4 starts, 7 to 11 min on 2 cores: run with -m grid
+def test_the_whole_curve(table):
+    """The curve docs/theory.md quotes: never above the limit beyond
+    the ripple, the whole limit at 0.1 mm, inside the model everywhere, the documented shares
+    in the paper's 0.1 m waves and what saturates them there (the precession, not the spin
+    bound or the hull angle)."""
+    r = ce.ceiling(None, DOC_RUNS, table=table)
+    share, d = r.data["share"], r.data
     assert np.all(share <= 1.005)
-    assert np.all(np.diff(share, axis=1)[:, 3:] < 0.01)
-    assert not np.any(r.data["outside_model"])
+    assert np.all(share[:, 0] >= 0.9999)
+    assert not np.any(d["outside_model"]) and np.all(d["limits_met"])
     j = list(r.amplitudes).index(0.1)
-    assert all(s != "none" for s in r.data["saturated_by"][:, j])
-    assert math.isfinite(float(share[1, j]))
+    for i, w in enumerate(r.omegas):
+        text = DOCUMENTED_AT_0_1_M[float(w)]
+        assert 100 * share[i, j] == pytest.approx(float(text), abs=0.05 + 1e-9), w
+        assert d["saturated_by"][i, j] in ("precession amplitude", "gimbal range")
+    assert not np.any(d["spin_at_bound"]) and not np.any(d["hull_active"])

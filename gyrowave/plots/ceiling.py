@@ -35,8 +35,8 @@ def ceiling(record):
     saturates it (legend), beside the share linear theory reaches under the same limits
     (dashed); (b) the precession's largest excursion from upright [rad], the gimbal's
     range dotted; (c) the tuned spin [rpm], its bound dotted; (d) the tuned B_g [N m s]
-    and the PTO spring c [N m] (open). A point that misses a limit or lies outside the
-    model (not a result) is crossed.
+    and the PTO spring c [N m] (open; c = 0, its lower bound, is not drawn on the log
+    axis). A point that misses a limit or lies outside the model (not a result) is crossed.
     """
     from ..study.ceiling import DAMPING, SPIN, SPRING, read
 
@@ -71,8 +71,8 @@ def ceiling(record):
         a_prec.plot(amps, d["precession_excursion"][i], color=c, marker="o", ms=3)
         a_spin.plot(amps, d[SPIN][i], color=c, marker="o", ms=3)
         a_bg.plot(amps, d[DAMPING][i], color=c, marker="o", ms=3)
-        a_bg.plot(amps, np.maximum(d[SPRING][i], 1e-4), color=c, marker="o", ms=3, mfc="white",
-                  ls=":")
+        spring = np.where(d[SPRING][i] > 0, d[SPRING][i], np.nan)  # 0: not on a log axis
+        a_bg.plot(amps, spring, color=c, marker="o", ms=3, mfc="white", ls=":")
     handles.append(Line2D([], [], color="0.4", ls="--", lw=0.9,
                           label="linear theory, same limits"))
     a_prec.axhline(rec.gimbal_range, color="0.3", ls=":", lw=1)
