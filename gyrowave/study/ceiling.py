@@ -21,7 +21,8 @@ CEILING.h5 (h5py; ``xarray.open_dataset(path, engine="h5netcdf")`` opens it): di
 scales ``wave.omega`` [rad/s] and ``wave.amplitude`` [m]; over them ``share`` [-],
 ``mean_power``, ``power_bound`` [W], the tuned keys (named by their config keys, units in
 ``units``), ``precession_excursion`` (the largest |beta - pi/2| of the window) [rad],
-``pitch_amplitude`` [rad], ``linear_share`` [-], ``spin_at_bound``, ``range_active``,
+``pitch_amplitude`` [rad], ``linear_share`` [-], ``spin_at_bound`` (upper),
+``damping_at_bound``, ``spring_at_bound`` (either bound), ``range_active``,
 ``hull_active``, ``trustworthy``, ``outside_model`` (0/1), ``saturated_by`` and
 ``stop_reason`` (text); attributes ``config`` (TOML), ``tuned`` (JSON bounds),
 ``gimbal_range`` [rad], ``max_hull_angle`` [deg], ``wall_time`` [s], ``gyrowave_version``,
@@ -286,6 +287,14 @@ def best_lanes(run, lims, shape) -> np.ndarray:
     return np.arange(shape[0]) * shape[1] + best
 
 
+def _on_bound(t, x) -> np.ndarray:
+    """Where the tuned values ``x`` of ``t`` lie on (within BOUND_MARGIN of) a bound."""
+    from ..tuning.spec import BOUND_MARGIN
+
+    u = t.unit_coordinate(x)
+    return (u <= BOUND_MARGIN) | (u >= 1 - BOUND_MARGIN)
+
+
 def _tabulate(run, tuned, lims, shape, linear_share, gimbal_range, hull) -> dict:
     """The per-point arrays of a ceiling (points,) from the tuner's run over its lanes."""
     lane = best_lanes(run, lims, shape)
@@ -305,6 +314,8 @@ def _tabulate(run, tuned, lims, shape, linear_share, gimbal_range, hull) -> dict
             "precession_excursion": excursion, "pitch_amplitude": lv["pitch_amplitude"],
             "linear_share": linear_share,
             "spin_at_bound": x[:, [t.key for t in tuned].index(SPIN)] >= spin_hi,
+            **{f"{name}_at_bound": _on_bound(t, x[:, j]) for j, t in enumerate(tuned)
+               for name in [{DAMPING: "damping", SPRING: "spring"}.get(t.key)] if name},
             "range_active": excursion >= ACTIVE * gimbal_range,
             "hull_active": lv["pitch_amplitude"] >= ACTIVE * hull,
             "trustworthy": np.asarray(run.trustworthy)[lane],
@@ -320,8 +331,8 @@ def _tabulate(run, tuned, lims, shape, linear_share, gimbal_range, hull) -> dict
 
 
 TEXT = ("saturated_by", "stop_reason")
-FLAGS = ("spin_at_bound", "range_active", "hull_active", "trustworthy", "outside_model",
-         "limits_met")
+FLAGS = ("spin_at_bound", "damping_at_bound", "spring_at_bound", "range_active",
+         "hull_active", "trustworthy", "outside_model", "limits_met")
 UNITS = {"share": "1", "mean_power": "W", "power_bound": "W", DAMPING: "N m s",
          SPIN: "rpm", SPRING: "N m", "precession_excursion": "rad", "pitch_amplitude": "rad",
          "linear_share": "1", "start": "1"}
