@@ -9,15 +9,67 @@ import os
 import jax
 import pytest
 
-# CLI entry points enable JAX's persistent compilation cache; keep tests off the user's.
-os.environ.setdefault("GYROWAVE_CACHE_DIR", "off")
+# One persistent compilation cache for the whole run, created fresh by the process that
+# starts it (pytest-xdist's controller, or the only process) and inherited by its workers and
+# by every subprocess a test starts (the CLI, notebook kernels): a program one worker compiled
+# is read by the others, and nothing a user's earlier run left behind is used. Removed when the
+# run ends. GYROWAVE_CACHE_DIR set by the caller (``off``, or a directory) wins.
+if "GYROWAVE_CACHE_DIR" not in os.environ:
+    import atexit
+    import shutil
+    import tempfile
+
+    _suite_cache = tempfile.mkdtemp(prefix="gyrowave-suite-cache-")
+    os.environ["GYROWAVE_CACHE_DIR"] = _suite_cache
+    atexit.register(shutil.rmtree, _suite_cache, True)
 # The suite's error mode, stated once: equinox's checks compile to NaN (a failed cell), the
-# CLI's mode (gyrowave.cli.main sets it), whichever test module imports equinox first.
+# CLI's mode (gyrowave.cli.main sets it), whichever test module imports equinox first. It is
+# also what lets JAX store the programs (host callbacks are not cached).
 os.environ.setdefault("EQX_ON_ERROR", "nan")
 
 jax.config.update("jax_enable_x64", True)
 # Strict dtype promotion (diffrax's, optimistix's habit): mixed dtypes need an explicit cast.
 jax.config.update("jax_numpy_dtype_promotion", "strict")
+
+
+def _enable_suite_cache() -> None:
+    from gyrowave.compile_cache import enable_compile_cache
+
+    enable_compile_cache()  # tests that call lower-level functions than the API's share it too
+
+
+_enable_suite_cache()
+
+
+# XLA's CPU backend maps about three memory regions per compiled program, and a process may
+# hold at most vm.max_map_count of them (65 530 on Linux by default): a process that compiles
+# the whole suite's programs (tens of thousands, most of them one jax.numpy operation each)
+# ran out and crashed inside XLA's compiler (a segmentation fault in CI, 2026-12-18, at 85 %
+# of the suite). Past MAP_GUARD regions, the test's teardown drops JAX's compiled programs
+# (jax.clear_caches: the next test that needs one compiles it again, which the guard prints).
+MAP_GUARD = 40_000
+
+
+def mapped_regions() -> int:
+    """The number of memory regions this process maps (lines of /proc/self/maps); 0 where
+    the system has no /proc."""
+    try:
+        with open("/proc/self/maps", "rb") as f:
+            return sum(1 for _ in f)
+    except OSError:
+        return 0
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_runtest_teardown(item):
+    regions = mapped_regions()
+    if regions > MAP_GUARD:
+        import gc
+
+        jax.clear_caches()
+        gc.collect()
+        print(f"\n[conftest] {regions} memory regions mapped after {item.nodeid} "
+              f"(guard {MAP_GUARD}): JAX's compiled programs dropped, {mapped_regions()} left")
 
 
 @pytest.fixture(scope="session")

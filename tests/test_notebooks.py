@@ -14,7 +14,8 @@ def _execute(path: Path) -> nbformat.NotebookNode:
     from nbclient import NotebookClient
 
     nb = nbformat.read(path, as_version=4)
-    env = {"GYROWAVE_QUICK": "1", "GYROWAVE_CACHE_DIR": "off",
+    # the suite's compilation cache (GYROWAVE_CACHE_DIR, tests/conftest.py) is inherited
+    env = {"GYROWAVE_QUICK": "1",
            # the kernel imports this checkout's gyrowave, not an installed copy
            "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     old = {k: os.environ.get(k) for k in env}

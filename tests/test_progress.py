@@ -126,7 +126,7 @@ def test_a_notebook_sweep_shows_the_widget_or_the_documented_text_bar(tmp_path):
                 nbformat.v4.new_code_cell(sweep),
                 nbformat.v4.new_code_cell("import sys\nsys.modules['ipywidgets'] = None\n"
                                           + sweep)]
-    env = {"GYROWAVE_CACHE_DIR": "off", progress_mod.ENV: "",
+    env = {progress_mod.ENV: "",  # the suite's compilation cache is inherited
            "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     old = {k: os.environ.get(k) for k in env}
     os.environ.update(env)
