@@ -235,6 +235,14 @@ class SimulationConfig:
                           "state-space fit of the table's A55 and B55 with R^2 >= 0.99, its "
                           "states appended to the state; roll keeps constant coefficients; "
                           "docs/theory.md section 12)", choices=("constant", "state-space"))
+    lyapunov: bool = key(False, "", "the chaos indicator: carry a tangent vector through "
+                          "the exprk4 solve (forward-mode, renormalised every output step) "
+                          "and add the metrics lyapunov [1/s] (the finite-time Lyapunov "
+                          "exponent over the statistics window), regime (0 linear, 1 "
+                          "nonlinear periodic, 2 chaotic) and the precession's spectral "
+                          "shares precession_nonlinear_share and precession_aperiodic_share "
+                          "to a run, a cube and the summary; exprk4 and regular waves only; "
+                          "costs COSTX the solve's time (docs/theory.md section 15)")
 
 
 @dataclass(frozen=True)

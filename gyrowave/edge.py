@@ -225,6 +225,17 @@ def solver_settings(cfg: Config) -> SolverSettings:
     (:func:`gyrowave.physics.derived.roll_frequencies` without the added masses;
     :func:`gyrowave.solvers.resolution.roll_substeps`): 25 at 40 000 rpm, dt 0.05 s."""
     settings = SolverSettings.from_config(cfg)
+    if settings.lyapunov:  # the chaos indicator (gyrowave.solvers.chaos)
+        if settings.solver != "exprk4":
+            raise ConfigError(
+                f"simulation.lyapunov = true with simulation.solver = '{settings.solver}': the "
+                "tangent is carried by the exprk4 solve only; accepted: simulation.solver = "
+                "'exprk4', or simulation.lyapunov = false")
+        if cfg.wave.spectrum != "regular":
+            raise ConfigError(
+                f"simulation.lyapunov = true with wave.spectrum = '{cfg.wave.spectrum}': the "
+                "regime's criteria are on the regular wave's harmonics; accepted: "
+                "wave.spectrum = 'regular', or simulation.lyapunov = false")
     if cfg.auv.roll and not cfg.simulation.substeps:
         bound = quantities.roll_frequencies(resolve(system_params(cfg), None, np), np)
         settings = dataclasses.replace(settings, substeps=max(

@@ -176,9 +176,10 @@ def _share(mean, bound) -> float:
 
 def _metric_order(names) -> list[str]:
     from .solvers.solve import METRICS
+    from .solvers.status import CHAOS_METRICS
 
     names = list(names)
-    known = [m for m in (*LEAD, *METRICS) if m in names]
+    known = [m for m in (*LEAD, *METRICS, *CHAOS_METRICS) if m in names]
     return list(dict.fromkeys(known + [n for n in names if n not in known]))
 
 
@@ -199,7 +200,7 @@ def run_summary(attrs: Mapping, name: str) -> Summary:
         if m in attrs and not (m in SEA_METRICS and np.isnan(float(attrs[m]))):
             cols.append(m)  # (a regular wave's sea metrics, NaN, are left out)
             units.append(_text(attrs[f"units_{m}"]))
-            row.append(float(attrs[m]))
+            row.append(_regime_word(attrs[m]) if m == "regime" else float(attrs[m]))
     if "mean_power" in attrs and "power_bound" in attrs:
         cols.append(SHARE)
         units.append("1")
@@ -266,7 +267,8 @@ def _cube_summary(data: dict, attrs: Mapping, name: str, per: str | None,
         local = np.unravel_index(int(np.nanargmax(sub)), sub.shape)
         idx = tuple(int(s.start or 0) + int(i) for s, i in zip(sel, local))
         row += [float(axes[k][idx[j]]) for j, k in enumerate(keys) if k != per]
-        row += [_scalar(data[m][0][idx]) for m in metrics]
+        row += [_regime_word(data[m][0][idx]) if m == "regime" else _scalar(data[m][0][idx])
+                for m in metrics]
         if "power_bound" in data:
             row.append(_share(data["mean_power"][0][idx], data["power_bound"][0][idx]))
         row.append(texts.get(int(status[idx]), str(int(status[idx]))))
@@ -282,10 +284,25 @@ def _cube_summary(data: dict, attrs: Mapping, name: str, per: str | None,
     title = (f"{name}: a sweep cube of {status.size} cells over {' x '.join(keys)} "
              f"({n_ok} ok); {what}")
     notes = []
+    if "regime" in data:  # the chaos indicator (simulation.lyapunov)
+        notes.append(f"regime (docs/theory.md section 15): {_regime_counts(data['regime'][0])}")
     if any(r[-1] for r in rows):
         notes.append("grid edge: the best cell lies on the edge of the swept range of that "
                      "axis; the optimum may lie beyond it (extend the axis)")
     return Summary(title, cols, units, rows, notes)
+
+
+def _regime_word(code) -> str:
+    from .solvers.status import REGIME_TEXT, regime_code
+
+    code = regime_code(float(np.asarray(code).item()))
+    return REGIME_TEXT.get(code, str(code))
+
+
+def _regime_counts(regime) -> str:
+    regime = np.asarray(regime, dtype=float)  # xarray may mask the fill value as NaN
+    words = [_regime_word(v) for v in regime.ravel()]
+    return ", ".join(f"{words.count(w)} {w}" for w in dict.fromkeys(sorted(words)))
 
 
 def _counts(status: np.ndarray, texts: dict[int, str]) -> str:

@@ -31,7 +31,6 @@ def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
     from ..hydro.table import load_table
     from ..physics.derived import pto_power
     from ..solvers.batch import LANE_MULTIPLE, broadcast_params, solve_batch
-    from ..solvers.solve import METRICS
 
     values = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in (values or {}).items()}
     for k, v in values.items():
@@ -55,7 +54,7 @@ def runs(cfg: Config, values: Mapping[str, np.ndarray] | None = None) -> dict:
     res = dict(t=np.asarray(settings.ts), pitch=ys[..., 0], pitch_rate=ys[..., 1],
                precession=ys[..., 2], precession_rate=ys[..., 3],
                power=pto_power(damping, ys[..., 3]), settings=settings, config=cfg)
-    for k in (*METRICS, "status", "num_steps"):
+    for k in (*settings.metrics, "status", "num_steps"):
         res[k] = np.asarray(out[k])
     return res
 

@@ -44,6 +44,7 @@ from ..physics.model import (
     observed,
     vector_field,
 )
+from . import chaos
 
 # phi_k(z) = sum_j z^j / (j + k)!; Taylor terms used below |z| = 1 (truncation < 1e-25).
 _TAYLOR_TERMS = 25
@@ -159,7 +160,7 @@ def _window_identity(s0, mp: ModelParams, window_start) -> dict:
 
 def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_start,
               keep_series: bool = False, passive: tuple[int, ...] | None = None,
-              marks: tuple = (), y_init=None):
+              marks: tuple = (), y_init=None, lyapunov: bool = False):
     """One trajectory on the output grid t_i = i dt, i < n_out, reduced over its window.
 
     Returns ``(window, ys)``: ``window`` is the :func:`gyrowave.solvers.solve.summarize_window` of
@@ -182,7 +183,11 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     (no longer than the loop's, so as accurate), so the quadratures there are integrals to
     the time itself, not to an output sample; returned as ``window["marks"]`` (len(marks),
     n_state), observed. ``y_init``: the state at t = 0 (default
-    :func:`gyrowave.physics.model.initial_state`, at rest).
+    :func:`gyrowave.physics.model.initial_state`, at rest). ``lyapunov`` (static): carry
+    a tangent vector and the precession's spectral sums too
+    (:func:`gyrowave.solvers.chaos.advance`, over the window from the first mark, t_w, on),
+    returned as ``window["chaos"]``; False
+    leaves the program as it was.
     """
     # Strict dtype promotion: the casts standard promotion would insert, written once
     # (substeps and window_start may be per-lane int32; the output index i is int64).
@@ -205,9 +210,13 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     mark_step = [jnp.clip(jnp.floor(t / dt), 0, n_out - 1).astype(jnp.int32) for t in marks]
 
     def advance(carry, i):  # from output time i to i + 1; one loop, so one compiled step
-        y, y_start, acc, snaps = carry
-        y = jax.lax.fori_loop(0, substeps, lambda k, y: step(
-            y, jnp.asarray(i * substeps_i + jnp.asarray(k, int), float) * h), y)
+        y, y_start, acc, snaps, tangent = carry
+        if tangent is None:
+            y = jax.lax.fori_loop(0, substeps, lambda k, y: step(
+                y, jnp.asarray(i * substeps_i + jnp.asarray(k, int), float) * h), y)
+        else:  # the tangent too, by jvp of the same step (simulation.lyapunov)
+            y, tangent = chaos.advance(step, y, tangent, mp, i, dt, h, substeps,
+                                       window_start, marks[0] if marks else 0.0)
         snaps = tuple(tuple(jnp.where(i + 1 == jnp.asarray(j, int), a, b) for a, b in zip(y, snap))
                       for j, snap in zip(mark_step, snaps))
         sample = observed(jnp.stack(y), mp)
@@ -220,15 +229,18 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
         if passive is not None:  # nobody differentiates the running extrema and sums
             acc = jax.lax.stop_gradient(acc)
         y_start = jnp.where(i + 1 == window_start, sample, y_start)
-        return (y, y_start, acc, snaps), (sample if keep_series else None)
+        return (y, y_start, acc, snaps, tangent), (sample if keep_series else None)
 
     state0 = initial_state(mp) if y_init is None else y_init
     s0 = observed(state0, mp)
     y0 = tuple(state0[m] for m in range(n_state))
     acc0 = _window_identity(s0, mp, window_start)
-    (y, y_start, acc, snaps), ys = jax.lax.scan(
-        advance, (y0, s0, acc0, tuple(y0 for _ in marks)), jnp.arange(n_out - 1))
+    tangent0 = chaos.initial(y0, mp) if lyapunov else None
+    (y, y_start, acc, snaps, tangent), ys = jax.lax.scan(
+        advance, (y0, s0, acc0, tuple(y0 for _ in marks), tangent0), jnp.arange(n_out - 1))
     window = dict(y_start=y_start, y_end=observed(jnp.stack(y), mp), **acc)
+    if lyapunov:
+        window["chaos"] = tangent
     if marks:  # the exact state at each mark: the rest of the way from its output step
         at = []
         for t, j, snap in zip(marks, mark_step, snaps):

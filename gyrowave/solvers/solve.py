@@ -45,7 +45,7 @@ from ..physics.model import (
 )
 from ..physics.steady import steady_start_state
 from ..sea import SEA_METRICS, window_periods
-from . import expint, resolution
+from . import chaos, expint, resolution
 
 # Status codes stored with every result (their one home, JAX-free: gyrowave.solvers.status)
 from .status import (  # noqa: E402
@@ -88,6 +88,9 @@ class SolverSettings:
     max_hull_angle: float = 10.0
     check_model: bool = True
     start: str = "rest"  # 'rest' or 'steady' (simulation.start)
+    # the chaos indicator (simulation.lyapunov; exprk4 only): the metrics of
+    # gyrowave.solvers.chaos.CHAOS_METRICS besides METRICS
+    lyapunov: bool = False
 
     @property
     def fixed_step(self) -> bool:
@@ -105,7 +108,8 @@ class SolverSettings:
         substeps = s.substeps or resolution.default_substeps(s.dt, s.coupling)
         return cls(duration=s.duration, dt=s.dt, average_from=s.average_from,
                    solver=s.solver, rtol=s.rtol, atol=s.atol, max_steps=s.max_steps,
-                   substeps=substeps, max_hull_angle=s.max_hull_angle, start=s.start)
+                   substeps=substeps, max_hull_angle=s.max_hull_angle, start=s.start,
+                   lyapunov=s.lyapunov)
 
     @property
     def n_out(self) -> int:
@@ -125,9 +129,17 @@ class SolverSettings:
 
     def as_attrs(self) -> dict:
         """Settings as flat attributes for result files (a flag as 0 or 1: netCDF has no
-        booleans)."""
+        booleans); ``lyapunov`` only when on (the files of a run without it are as they
+        were before it existed)."""
         return {f"solver_{k}": int(v) if isinstance(v, bool) else v
-                for k, v in dataclasses.asdict(self).items()}
+                for k, v in dataclasses.asdict(self).items()
+                if not (k == "lyapunov" and not v)}
+
+    @property
+    def metrics(self) -> tuple[str, ...]:
+        """The metrics a solve with these settings returns: :data:`METRICS`, and with
+        ``lyapunov`` :data:`gyrowave.solvers.chaos.CHAOS_METRICS` after them."""
+        return METRICS + (chaos.CHAOS_METRICS if self.lyapunov else ())
 
 
 def outside_model(stats, max_hull_angle: float):
@@ -462,7 +474,8 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
             sorted(set(range(4, N_STATE)) - {QUADRATURE_SLOT[k] for k in differentiated}))
         substeps = s.substeps if substeps is None else substeps
         window, ys = expint.integrate(mp, s.dt, substeps, s.n_out, i_w, full_series, passive,
-                                      marks=(t_w, t_m), y_init=y_init)
+                                      marks=(t_w, t_m), y_init=y_init,
+                                      lyapunov=s.lyapunov)
         window["y_first"] = window["y_start"]
         window["y_start"], window["y_mid"] = window["marks"][0], window["marks"][1]
         num_steps = jnp.asarray((s.n_out - 1) * substeps)
@@ -481,6 +494,12 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
     stats = statistics(window, mp, s)
     finite = finite & jnp.all(
         jnp.stack([jnp.isfinite(v) for k, v in stats.items() if k not in MAY_BE_NONFINITE]))
+    if s.lyapunov:  # static: the chaos indicator's metrics (exprk4 only),
+        # after the finiteness check: they never fail a trajectory
+        if not s.fixed_step:
+            raise ValueError("simulation.lyapunov needs the exprk4 solver")
+        stats.update(chaos.metrics(window["chaos"], stats["precession_min"],
+                                   stats["precession_max"], s.dt))
     status = (jnp.where(finite, STATUS_OK, STATUS_NON_FINITE) if s.fixed_step
               else _status(sol, finite))
     status = jnp.where((status == STATUS_OK) & (jnp.abs(stats["integration_error"]) > AUDIT_LIMIT),

@@ -78,7 +78,13 @@ from .. import __version__
 from ..config import STATED, Config, ConfigError, config_from_toml, key_info
 from ..edge import SEA_FIELDS
 from ..solvers.solve import METRIC_UNITS, METRICS, SolverSettings
-from ..solvers.status import STATUS_TEXT
+from ..solvers.status import (
+    CHAOS_METRICS,
+    CHAOS_UNITS,
+    REGIME_CODES_JSON,
+    REGIME_UNDEFINED,
+    STATUS_TEXT,
+)
 from .files import (  # noqa: F401  (the cube's readers and its lock, as before)
     IN_USE,
     CubeInUse,
@@ -252,14 +258,18 @@ def create(path: str | Path, cfg: Config, spec: SweepSpec, settings: SolverSetti
             d.attrs["units"] = key_info(key)["unit"]
             scales.append(d)
         shape = spec.shape
-        for name in (*METRICS, *INT_OUTPUTS):
-            dtype = INT_OUTPUTS.get(name, np.float64)
-            fill = NOT_COMPUTED if name in INT_OUTPUTS else np.nan
+        for name in (*settings.metrics, *INT_OUTPUTS):
+            dtype = INT_OUTPUTS.get(name, np.int8 if name == "regime" else np.float64)
+            fill = (NOT_COMPUTED if name in INT_OUTPUTS else
+                    REGIME_UNDEFINED if name == "regime" else np.nan)
             d = _dataset(f, name, shape, dtype, fill, early)
-            d.attrs["units"] = METRIC_UNITS.get(name, "1")
+            d.attrs["units"] = METRIC_UNITS.get(name, CHAOS_UNITS.get(name, "1"))
             for i, s in enumerate(scales):
                 d.dims[i].attach_scale(s)
         f["status"].attrs["codes"] = STATUS_CODES_JSON
+        if settings.lyapunov:  # the chaos indicator's regime codes, as the status's
+            f["regime"].attrs["codes"] = REGIME_CODES_JSON
+            f.attrs["regime_codes"] = REGIME_CODES_JSON
         g = f.create_group(BOOKKEEPING)
         g.attrs["description"] = ("internal state of the sweep engine (not results): "
                                   "which chunks are committed")
@@ -443,10 +453,13 @@ class CubeWriter:
                 full = np.concatenate([np.repeat(coords, n_t, axis=0),
                                        np.tile(np.arange(n_t), len(cells))[:, None]], axis=1)
                 _write_points(d, full, values.reshape(-1))
-        for name in (*METRICS, *INT_OUTPUTS):
+        for name in (*METRICS, *chaos_names(results), *INT_OUTPUTS):
             if name == "status":
                 self.file.flush()
-            _write_cells(self.file[name], cells, np.asarray(results[name]))
+            values = np.asarray(results[name])
+            if name == "regime":  # stored as its integer code (NaN: undefined)
+                values = np.where(np.isfinite(values), values, REGIME_UNDEFINED).astype(np.int8)
+            _write_cells(self.file[name], cells, values)
         self.file.flush()
         self.file[CHUNK_DONE][chunk] = 1
         self.file.flush()
@@ -505,6 +518,12 @@ def commit_seconds(results: dict[str, np.ndarray], repeat: int = 3) -> float:
         return (time.perf_counter() - t0) / repeat
 
 
+def chaos_names(where) -> tuple[str, ...]:
+    """The chaos indicator's metrics (:data:`gyrowave.solvers.status.CHAOS_METRICS`) that
+    ``where`` (a result mapping, an open cube) holds: all or none (simulation.lyapunov)."""
+    return tuple(name for name in CHAOS_METRICS if name in where)
+
+
 def blocks(path: str | Path, names: tuple[str, ...]):
     """Yield ``{name: values}`` over the cube's HDF5 chunks (bounded memory at any size)."""
     with open_h5(path) as f:
@@ -522,11 +541,11 @@ def read(path: str | Path) -> dict:
         axes = {k: f[k][()] for k, _ in spec["axes"]}
         # status first (while a sweep writes: a cell with a status has all its metrics)
         data = {"status": f["status"][()]}
-        data.update({name: f[name][()] for name in (*METRICS, *INT_OUTPUTS)
+        data.update({name: f[name][()] for name in (*METRICS, *chaos_names(f), *INT_OUTPUTS)
                      if name != "status"})
         pending = data["status"] == NOT_COMPUTED
-        for name in METRICS:  # cells committed after the status was read: not yet
-            data[name][pending] = np.nan
+        for name in (*METRICS, *chaos_names(f)):  # committed after the status was read
+            data[name][pending] = REGIME_UNDEFINED if name == "regime" else np.nan
         data["num_steps"][pending] = NOT_COMPUTED
         attrs = dict(f.attrs)
     return dict(axes=axes, data=data, attrs=attrs)

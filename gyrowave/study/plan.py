@@ -327,7 +327,8 @@ def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, 
         est["calibration_chunks"] = chunks
         n = len(plan.cells(chunks[0]))
         est["commit_s"] = cube.commit_seconds(
-            {k: np.asarray(results[0][k])[:n] for k in (*METRICS, *cube.INT_OUTPUTS)})
+            {k: np.asarray(results[0][k])[:n] for k in (*METRICS, *cube.chaos_names(results[0]),
+                                                    *cube.INT_OUTPUTS)})
         est["wall_s"] = (planning_s + est["compile_s"]
                          + -(-todo_chunks // threads) * est["round_s"]
                          + todo_chunks * est["commit_s"])

@@ -31,6 +31,10 @@ from ..physics.derived import pto_power
 from ..solvers.batch import broadcast_params, solve_batch
 from ..solvers.solve import METRIC_UNITS, METRICS, SolverSettings, not_settled, outside_reason
 from ..solvers.status import (
+    CHAOS_METRICS,
+    CHAOS_UNITS,
+    REGIME_CODES_JSON,
+    REGIME_TEXT,
     STATUS_INACCURATE,
     STATUS_MAX_STEPS,
     STATUS_NON_FINITE,
@@ -38,6 +42,8 @@ from ..solvers.status import (
     STATUS_OUTSIDE_MODEL,
     STATUS_SOLVER_FAILED,
     STATUS_TEXT,
+    regime_code,
+    regime_text,
 )
 
 SERIES = {"t": "s", "pitch": "rad", "pitch_rate": "rad/s", "precession": "rad",
@@ -160,7 +166,7 @@ class RunResult:
         return (f"{head}: {outside}mean power {s['mean_power']:.4g} W (rms {s['rms_power']:.4g} W, "
                 f"peak {s['peak_power']:.4g} W){loss_text(s)}, absorption limit "
                 f"{s['power_bound']:.4g} W, energy residual {s['energy_residual']:.2e}"
-                f"{transient}" + (f"; note: {note}" if note else ""))
+                f"{regime_text(s)}{transient}" + (f"; note: {note}" if note else ""))
 
     def attributes(self) -> dict[str, Any]:
         """The run file's attributes (see module docstring), but ``created``."""
@@ -169,6 +175,11 @@ class RunResult:
         a["precession_note"] = precession_note(self.summary)
         for k, u in METRIC_UNITS.items():
             a[f"units_{k}"] = u
+        if "regime" in self.summary:  # the chaos indicator (simulation.lyapunov)
+            a.update({f"units_{k}": CHAOS_UNITS[k] for k in CHAOS_METRICS})
+            a["regime"] = regime_code(float(self.summary["regime"]))
+            a["regime_text"] = REGIME_TEXT[a["regime"]]
+            a["regime_codes"] = REGIME_CODES_JSON
         a["config"] = self.config.to_toml()
         a["gyrowave_version"] = self.version
         a["hydro_source"] = self.hydro_source
@@ -197,7 +208,8 @@ class RunResult:
         if "config" not in attrs:
             raise ConfigError(f"{path}: not a gyrowave run file (no 'config' attribute)")
         cfg = config_from_toml(attrs["config"])
-        summary = {k: attrs[k] for k in (*METRICS, "status", "num_steps") if k in attrs}
+        summary = {k: attrs[k] for k in (*METRICS, *CHAOS_METRICS, "status", "num_steps")
+                   if k in attrs}
         return cls(cfg, series, summary, edge.solver_settings(cfg),
                    str(attrs.get("hydro_source", "")), str(attrs.get("gyrowave_version", "")))
 
@@ -232,7 +244,7 @@ def simulate(config: Config | str | Path | None = None,
     beta_dot = ys[:, 3]
     series = dict(t=settings.ts, pitch=ys[:, 0], pitch_rate=ys[:, 1], precession=ys[:, 2],
                   precession_rate=beta_dot, power=pto_power(cfg.pto.damping, beta_dot))
-    summary = {k: float(out[k]) for k in METRICS}
+    summary = {k: float(out[k]) for k in settings.metrics}
     summary["status"] = int(out["status"])
     summary["num_steps"] = int(out["num_steps"])
     return RunResult(cfg, series, summary, settings, table.source)

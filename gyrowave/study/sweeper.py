@@ -140,7 +140,8 @@ def run_sweep(cfg: Config, spec: SweepSpec, out: str | Path, *, resume: bool = F
             nonlocal first_chunk_s
             cells = plan.cells(i)
             n = len(cells)
-            trimmed = {k: np.asarray(result[k])[:n] for k in (*METRICS, *cube.INT_OUTPUTS)}
+            trimmed = {k: np.asarray(result[k])[:n] for k in (*METRICS, *cube.chaos_names(result),
+                                                            *cube.INT_OUTPUTS)}
             series = None
             if "series" in result:
                 series = {k: v[:n] for k, v in result["series"].items()}
