@@ -312,9 +312,14 @@ def _cmd_plot(args) -> int:
     if kind == "schedule" and (args.overrides or args.metric):
         raise ConfigError(f"plot {args.figure}: draws the record as it is; takes no --set "
                           "or --metric")
+    if kind == "regimes" and (not inputs or args.config or args.overrides):
+        raise ConfigError(f"plot {args.figure}: expected one or more cubes swept with "
+                          "simulation.lyapunov = true (a row each) and no --config or --set")
     enable_compile_cache()
     if kind == "none":
         fig = fn(args.config, args.overrides)
+    elif kind == "regimes":
+        fig = fn(inputs)
     elif kind == "cube":
         fig = fn(inputs[0], args.metric or "mean_power")
     elif kind == "tune":

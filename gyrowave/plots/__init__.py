@@ -14,6 +14,7 @@ coupling           the coupling readings side by side           cubes        (ne
 tune               a tune record's path on the power map        tune record  (new)
 schedule           optimal keys and power against --per axis    tune record  (new)
 power_matrix       a power matrix and its site's scatter        PM.h5        (new)
+regimes            linear / nonlinear / chaotic cells           cubes        (new)
 =================  ===========================================  ===========  ==========
 
 ``gyrowave plot NAME [INPUT ...] [--set KEY=VALUE ...] --out FIG.png`` draws the same
@@ -29,6 +30,7 @@ from .dynamics import low_frequency, precession, response
 from .hydro import hydro
 from .maps import coupling, coupling_cubes, power_map
 from .power_matrix import power_matrix
+from .regimes import regimes
 from .style import save
 from .tuning import schedule, tune
 from .verification import verification
@@ -36,7 +38,7 @@ from .verification import verification
 # CLI name -> (function, inputs): "none" computed, "cube" exactly one cube, "runs" one or
 # more run files or none (computed), "cubes" two or more cubes or none (computed), "tune"
 # one tune record and optionally a cube (the background), "schedule" one schedule record,
-# "matrix" one power matrix (PM.h5 of gyrowave power-matrix)
+# "matrix" one power matrix (PM.h5 of gyrowave power-matrix), "regimes" one or more cubes
 FIGURES = {
     "hydro": (hydro, "none"),
     "verification": (verification, "none"),
@@ -49,10 +51,12 @@ FIGURES = {
     "tune": (tune, "tune"),
     "schedule": (schedule, "schedule"),
     "power-matrix": (power_matrix, "matrix"),
+    "regimes": (regimes, "regimes"),  # one or more cubes swept with simulation.lyapunov
 }
 
 __all__ = ["FIGURES", "convergence", "coupling", "coupling_cubes", "hydro", "low_frequency",
-           "power_map", "power_maps", "power_matrix", "precession", "response", "save", "schedule",
+           "power_map", "power_maps", "power_matrix", "precession", "regimes", "response", "save",
+           "schedule",
            "time_series", "tune", "verification"]
 
 

@@ -36,8 +36,12 @@ from .status import REGIME_CHAOTIC, REGIME_LINEAR, REGIME_NONLINEAR
 # The harmonics k omega, k = 1 .. HARMONICS, of the precession's spectrum.
 HARMONICS = 8
 # The criteria of :func:`regime` (docs/theory.md section 15 has the measurements behind
-# them): chaotic above this exponent [1/s] ...
+# them): chaotic above this exponent [1/s] (near-linear cells of the roll grid stay within
+# +-0.02 over the 100 s window) with more than this share of the precession's variance off
+# the wave's harmonics [-] (every cell inside the model stays below 0.04; the cells whose
+# mean power changes by > 1 % between 26 and 52 substeps have 0.17 or more) ...
 CHAOTIC_EXPONENT = 0.02
+CHAOTIC_APERIODIC = 0.05
 # ... linear where the precession's half-range stays within this [rad] (sin beta within
 # 0.5 % of 1: the small-angle premise of the linear steady state) and no more than this
 # share of its variance lies at the harmonics 2 omega and above [-].
@@ -133,18 +137,21 @@ def metrics(carry: dict, precession_min, precession_max, dt: float) -> dict:
     safe = jnp.where(var > 0, var, 1.0)
     nonlinear = jnp.where(var > 0, jnp.clip(jnp.sum(power[1:]) / safe, 0.0, 1.0), 0.0)
     aperiodic = jnp.where(var > 0, jnp.clip(1.0 - jnp.sum(power) / safe, 0.0, 1.0), 0.0)
-    code = regime(lam, 0.5 * (precession_max - precession_min), nonlinear)
+    code = regime(lam, aperiodic, 0.5 * (precession_max - precession_min), nonlinear)
     return dict(lyapunov=lam, regime=code, precession_nonlinear_share=nonlinear,
                 precession_aperiodic_share=aperiodic)
 
 
-def regime(lyapunov, half_range, nonlinear_share, xp=jnp):
+def regime(lyapunov, aperiodic_share, half_range, nonlinear_share, xp=jnp):
     """The regime code [-] (float; NaN where the exponent is): chaotic (2) where
-    ``lyapunov`` [1/s] exceeds :data:`CHAOTIC_EXPONENT`; else linear (0) where the
-    precession's ``half_range`` [rad] is within :data:`LINEAR_HALF_RANGE` and its
+    ``lyapunov`` [1/s] exceeds :data:`CHAOTIC_EXPONENT` and the precession's
+    ``aperiodic_share`` [-] (its variance off the wave's harmonics) exceeds
+    :data:`CHAOTIC_APERIODIC`: a positive exponent and a broadband spectrum; else linear
+    (0) where the precession's ``half_range`` [rad] is within :data:`LINEAR_HALF_RANGE` and its
     ``nonlinear_share`` [-] (the variance at harmonics 2 omega and above) within
     :data:`LINEAR_SHARE`; else nonlinear periodic (1)."""
     linear = (half_range <= LINEAR_HALF_RANGE) & (nonlinear_share <= LINEAR_SHARE)
-    code = xp.where(lyapunov > CHAOTIC_EXPONENT, float(REGIME_CHAOTIC),
+    chaotic = (lyapunov > CHAOTIC_EXPONENT) & (aperiodic_share > CHAOTIC_APERIODIC)
+    code = xp.where(chaotic, float(REGIME_CHAOTIC),
                     xp.where(linear, float(REGIME_LINEAR), float(REGIME_NONLINEAR)))
     return xp.where(xp.isnan(lyapunov), xp.nan, code)

@@ -150,8 +150,10 @@ class Problem(eqx.Module):
 
 def unchecked(settings):
     """The tuner's lanes: the settings without the model's validity status (an iteration
-    may pass outside the model on its way; the result is checked, ``outside_model``)."""
-    return dataclasses.replace(settings, check_model=False)
+    may pass outside the model on its way; the result is checked, ``outside_model``), and
+    without the chaos indicator (its starts and results are checked apart,
+    :mod:`gyrowave.tuning.chaos_check`)."""
+    return dataclasses.replace(settings, check_model=False, lyapunov=False)
 
 
 @eqx.filter_jit

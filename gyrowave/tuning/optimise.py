@@ -497,12 +497,16 @@ def terminate(s: State, ts: TuneSettings, pool=None) -> Run:
 
 
 def optimise(problem: Problem, y0: np.ndarray, args, ts: TuneSettings, progress=None,
-             pool=None) -> Run:
+             pool=None, frozen: dict[int, str] | None = None) -> Run:
     """Maximise ``problem``'s objective from every lane's start ``y0`` (lanes, k): BFGS
     rounds of the augmented Lagrangian (one without limits), ``ts.iterations`` each.
     ``progress(steps, lanes_active, aux)`` is called every iteration; ``pool``: a
-    :func:`gyrowave.tuning.lane.lane_pool` for the lanes' evaluations."""
+    :func:`gyrowave.tuning.lane.lane_pool` for the lanes' evaluations. ``frozen``: lane ->
+    reason, the lanes that take no step (a chaotic start: stop 'chaotic start',
+    untrustworthy, evaluated at the start only)."""
     s = init(problem, y0, args, ts)
+    for i, why in (frozen or {}).items():
+        s.lane_stop[i], s.trustworthy[i], s.reasons[i] = "chaotic start", False, why
     rounds = ts.limit_rounds if problem.limits else 1
     for rnd in range(rounds):
         loss, aux = start_round(s, rnd, pool)

@@ -102,6 +102,8 @@ def write(result, path: str | Path) -> None:
                         "limits_met": result.limits_met.astype(np.int8),
                         **({"outside_model": np.asarray(result.outside_model, np.int8)}
                            if result.outside_model is not None else {}),
+                        **({"chaotic": np.asarray(result.chaotic, np.int8)}
+                           if result.chaotic is not None else {}),
                         "iterations": np.asarray(result.iterations, dtype=np.int64),
                         **({"cube_best": result.cube_best}
                            if result.cube_best is not None else {}),
@@ -136,6 +138,8 @@ def write(result, path: str | Path) -> None:
         a["limits_met"] = bool(np.all(result.limits_met))
         if result.outside_model is not None:  # any group's result outside the model
             a["outside_model"] = bool(np.any(result.outside_model))
+        if result.chaotic is not None:  # the chaos indicator's check (simulation.lyapunov)
+            a["chaotic"] = bool(np.any(result.chaotic))
         a["limits"] = json.dumps([str(lim) for lim in result.limits])
         a["tuned"] = json.dumps([[t.key, t.lo, t.hi, "log" if t.log else "linear"]
                                  for t in result.tuned])

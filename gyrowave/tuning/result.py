@@ -67,6 +67,9 @@ class TuneResult:
     # per group: the result lies outside the model (gyrowave.solvers.solve.outside_model: hull
     # angle above simulation.max_hull_angle, or precession leaving (0, pi)): not a result
     outside_model: np.ndarray | None = None
+    # per group: its result's start or the result lies in a cell the chaos indicator marks
+    # chaotic (simulation.lyapunov; gyrowave.tuning.chaos_check); None without the indicator
+    chaotic: np.ndarray | None = None
 
     @property
     def config(self) -> Config:
@@ -98,7 +101,7 @@ class TuneResult:
             return None if v is None else kind(np.asarray(v).ravel()[0])
         kinds = {"limits_met": bool, "converged": bool, "trustworthy": bool,
                  "iterations": int, "best_start": int, "from_cube": bool, "best_seen": int,
-                 "outside_model": bool}
+                 "outside_model": bool, "chaotic": bool}
         return dataclasses.replace(
             self, values={k: first(v, float) for k, v in self.values.items()},
             limit_values={k: first(v, float) for k, v in self.limit_values.items()},
@@ -196,6 +199,10 @@ class TuneResult:
             n = int(np.sum(self.outside_model))
             bad.append("OUTSIDE THE MODEL" + (f" ({n} of {len(self.outside_model)})"
                                               if self.per is not None else ""))
+        if self.chaotic is not None and np.any(self.chaotic):
+            n = int(np.sum(self.chaotic))
+            bad.append("CHAOTIC" + (f" ({n} of {len(self.chaotic)})"
+                                    if self.per is not None else ""))
         flag = f" [{'; '.join(bad)}]" if bad else ""
         if self.per is None:
             # the absorption limit bounds the mean power, not the rms: the share is the mean's
@@ -232,4 +239,4 @@ class TuneResult:
 # TuneResult's per-group fields besides values, limit_values, stop_reason and reason
 GROUPED = ("objective", "mean_power", "power_bound", "limits_met", "converged",
             "trustworthy", "iterations", "best_start", "cube_best", "from_cube", "best_seen",
-            "outside_model")
+            "outside_model", "chaotic")

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 STOP_REASONS = ("converged", "iteration limit", "bound", "stalled", "untrustworthy gradient",
-                "failed")
+                "failed",
+                # a lane whose start the chaos indicator marks chaotic takes no step
+                # (simulation.lyapunov; gyrowave.tuning.chaos_check)
+                "chaotic start")
 # the stop reason of a result that is the best feasible point a lane evaluated (and of one
 # that is the cube's best feasible cell), not its final iterate
 BEST_SEEN = "best feasible point seen"

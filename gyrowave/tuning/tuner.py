@@ -23,6 +23,7 @@ from .. import edge
 from ..config import Config, ConfigError, assemble, load_config
 from ..edge import CONFIG_FIELDS, system_params
 from ..spelling import python_names
+from . import chaos_check
 from .lane import Problem, evaluate, lane_pool, power_scale, unchecked
 from .optimise import MU_START, Run, optimise
 from .result import TuneResult
@@ -105,6 +106,7 @@ def tune(config: Config | str | Path | None = None,
                           "objective is the mean over seeds of mean_power; use "
                           "--objective mean_power, or --set wave.seed=VALUE (one seed)")
     sps, solver_settings, step_note = _lanes(cfg, table, tuned, starts, plan)
+    chaotic, frozen = chaos_check.check_starts(sps, table, solver_settings)
     scale = power_scale(sps, table)
     if seeds is not None:  # (lanes x seeds) -> lanes of seeds
         scale = scale.reshape(-1, len(seeds)).mean(axis=1)
@@ -122,7 +124,7 @@ def tune(config: Config | str | Path | None = None,
                                       * ts.iterations, len(y0))
         try:
             with lane_pool(len(y0)) as pool:  # the lanes' threads, shut down with the run
-                run = optimise(problem, y0, args, ts, hook, pool)
+                run = optimise(problem, y0, args, ts, hook, pool, frozen=frozen)
         finally:
             close()
     per_axis = plan.per if plan is not None else None
@@ -135,6 +137,10 @@ def tune(config: Config | str | Path | None = None,
     result.step_note = step_note
     if plan is not None:
         keep_best_cell(result, plan)
+    if chaotic is not None:  # each group's start and result, judged by the indicator
+        chaos_check.check_results(result, chaotic, starts.shape[1], cfg, per_axis,
+                                  plan.per_values if plan is not None else None, table,
+                                  solver_settings)
     return result if per_axis is not None else result.as_point()
 
 
