@@ -242,7 +242,8 @@ class SimulationConfig:
                           "nonlinear periodic, 2 chaotic) and the precession's spectral "
                           "shares precession_nonlinear_share and precession_aperiodic_share "
                           "to a run, a cube and the summary; exprk4 and regular waves only; "
-                          "costs COSTX the solve's time (docs/theory.md section 15)")
+                          "costs 1.6x the solve's time: the paper grid 17 s -> 28 s on 2 cores "
+                          "(docs/theory.md section 15, benchmarks/README.md)")
 
 
 @dataclass(frozen=True)

@@ -169,7 +169,8 @@ def test_indicator_needs_exprk4_and_a_regular_wave():
     from gyrowave.config import ConfigError
 
     for over in ({"simulation.solver": "tsit5"},
-                 {"wave.spectrum": "jonswap", "simulation.radiation": "state-space"}):
+                 {"wave.spectrum": "jonswap", "simulation.radiation": "state-space",
+                  "wave.significant_height": 0.2, "wave.peak_period": 1.5, "wave.gamma": 3.3}):
         with pytest.raises(ConfigError, match="simulation.lyapunov"):
             edge.solver_settings(load_config(overrides={"simulation.lyapunov": True, **over}))
 

@@ -44,11 +44,13 @@ def check_starts(sps, table, settings) -> tuple[np.ndarray | None, dict | None]:
                      for i in np.flatnonzero(chaotic)}
 
 
-def check_results(result, chaotic: np.ndarray, n_starts: int, cfg, per_axis, per_values,
+def check_results(result, chaotic: np.ndarray, n_starts: int, cfg, per_axis, plan,
                   table, settings) -> None:
     """Judge each group's result by the indicator and :func:`mark_results` (``chaotic``:
-    the starts' verdicts, ``n_starts`` per group)."""
+    the starts' verdicts, ``n_starts`` per group; ``plan`` a cube's, or None)."""
     import jax
+
+    per_values = plan.per_values if plan is not None else None
 
     lanes = np.arange(len(result.best_start)) * n_starts + result.best_start
     with jax.enable_x64(True):

@@ -138,9 +138,8 @@ def tune(config: Config | str | Path | None = None,
     if plan is not None:
         keep_best_cell(result, plan)
     if chaotic is not None:  # each group's start and result, judged by the indicator
-        chaos_check.check_results(result, chaotic, starts.shape[1], cfg, per_axis,
-                                  plan.per_values if plan is not None else None, table,
-                                  solver_settings)
+        chaos_check.check_results(result, chaotic, starts.shape[1], cfg, per_axis, plan,
+                                  table, solver_settings)
     return result if per_axis is not None else result.as_point()
 
 
