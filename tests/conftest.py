@@ -96,3 +96,16 @@ def tune_records(tmp_path_factory, cube3):
     tune(None, tune=TUNE_BOUNDS, source=cube3, per="wave.omega",
          settings=settings).to_hdf5(d / "schedule.h5")
     return {"point": d / "point.h5", "schedule": d / "schedule.h5"}
+
+
+@pytest.fixture(scope="session")
+def regime_cube(tmp_path_factory):
+    """A cube with the chaos indicator (simulation.lyapunov): ω 3, 4.76 rad/s x B_g 0.3,
+    3 N m s x 20 000, 40 000 rpm, short runs (its regime metric and map)."""
+    import gyrowave
+
+    out = tmp_path_factory.mktemp("regime") / "regime.h5"
+    gyrowave.sweep(axes={"wave.omega": [3.0, 4.76], "pto.damping": [0.3, 3.0],
+                         "flywheel.spin_rpm": [20000.0, 40000.0]}, out=out,
+                   overrides={**SHORT_RUN, "simulation.lyapunov": True}, progress=False)
+    return out

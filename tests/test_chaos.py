@@ -133,7 +133,7 @@ def test_regime_criteria():
     assert np.isnan(code[5])
 
 
-def test_cube_carries_regime_and_the_map_draws_it(tmp_path):
+def test_cube_carries_regime_and_the_map_draws_it(regime_cube, tmp_path):
     """A cube swept with simulation.lyapunov holds lyapunov [1/s] and regime (int8, its
     codes as attributes like the status's), the summary counts the regimes, and
     `gyrowave plot regimes` draws the map; a cube without the indicator is refused."""
@@ -146,16 +146,14 @@ def test_cube_carries_regime_and_the_map_draws_it(tmp_path):
     from gyrowave.plots import regimes
     from gyrowave.solvers.status import REGIME_TEXT
 
-    out = tmp_path / "cube.h5"
-    gyrowave.sweep(axes={"wave.omega": [3.0, 4.76], "pto.damping": [0.3, 3.0]}, out=out,
-                   overrides={**SHORT_RUN, "simulation.lyapunov": True}, progress=False)
+    out = regime_cube
     with h5py.File(out) as f:
         assert f["regime"].dtype == np.int8 and f["lyapunov"].attrs["units"] == "1/s"
         codes = json.loads(f["regime"].attrs["codes"])
         assert codes == {str(k): v for k, v in REGIME_TEXT.items()}
         assert set(np.unique(f["regime"][()])) <= {0, 1, 2}
     assert any("regime" in n for n in gyrowave.summary(out).notes)
-    assert len(regimes([out]).axes) == 1
+    assert len(regimes([out]).axes) == 2  # the two spin planes
     plain = tmp_path / "plain.h5"
     gyrowave.sweep(axes={"wave.omega": [3.0, 4.76], "pto.damping": [0.3, 3.0]}, out=plain,
                    overrides=SHORT_RUN, progress=False)

@@ -658,6 +658,8 @@ def _figures(name, request):
         return [plots.schedule(get("tune_records")["schedule"])]
     if name == "power-matrix":
         return [plots.power_matrix(p) for p in _power_matrices(get("tmp_path"))]
+    if name == "regimes":  # as the paper grid's: the 1-DOF and the roll rows
+        return [plots.regimes([get("regime_cube"), get("regime_cube")])]
     raise AssertionError(f"no layout case for the figure {name!r}: add one")
 
 
