@@ -3,7 +3,7 @@
 ``gyrowave plot regimes CUBE.h5 [CUBE2.h5 ...]``: one row per cube (a cube swept with
 ``simulation.lyapunov = true``: its ``regime`` metric, docs/theory.md section 15), one panel
 per spin plane (at most :data:`PANELS`, evenly chosen), wave frequency across, PTO damping
-up, categorical colours; cells outside the model crossed as on the power map.
+up, categorical colours; the cells outside the model outlined.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import style
-from .maps import CELL_MARKS, as_dataset, draw_cells, map_axes, mark_cells
+from .maps import as_dataset, draw_cells, map_axes
 
 PANELS = 4
 COLOURS = {0: "#9ecae1", 1: "#3182bd", 2: "#e6550d"}  # linear, nonlinear periodic, chaotic
@@ -25,10 +25,27 @@ def _title(ds) -> str:
     return "roll" if roll else "1-DOF"
 
 
+def _outline(ax, xs, ys, mask) -> None:
+    """Outline the region of ``mask`` (len(ys), len(xs)) along the cells' edges (a hatch
+    aliases away on cells this small)."""
+    from matplotlib.collections import LineCollection
+
+    xe = style.cell_edges(xs, ax.get_xscale() == "log")
+    ye = style.cell_edges(ys, ax.get_yscale() == "log")
+    m = np.pad(np.asarray(mask, bool), 1)
+    segs = [[(xe[i], ye[j]), (xe[i], ye[j + 1])]
+            for j, i in zip(*np.nonzero(m[1:-1, 1:] != m[1:-1, :-1]))]
+    segs += [[(xe[i], ye[j]), (xe[i + 1], ye[j])]
+             for j, i in zip(*np.nonzero(m[1:, 1:-1] != m[:-1, 1:-1]))]
+    if segs:
+        ax.add_collection(LineCollection(segs, colors="k", linewidths=0.8), autolim=False)
+
+
 def regimes(cubes, metric: str = "regime"):
     """The figure: a row of spin-plane panels per cube of ``cubes`` (paths or Datasets).
     Raises ConfigError for a cube without the ``regime`` metric."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     from ..config import ConfigError
@@ -56,7 +73,7 @@ def regimes(cubes, metric: str = "regime"):
             xs, ys = np.asarray(ds[x]), np.asarray(ds[y])
             draw_cells(ax, xs, ys, code, cmap=cmap, norm=norm)
             out = np.asarray(sel["status"].transpose(y, x)) == STATUS_OUTSIDE_MODEL
-            mark_cells(ax, xs, ys, out, **CELL_MARKS["outside_model"])
+            _outline(ax, xs, ys, out)
             n_chaos = int(np.sum(code == 2))
             head = f"{_title(ds)}, {float(ds[panels][k]) / 1000:g}k rpm" if panels else _title(ds)
             ax.set_title(f"{head}: {n_chaos} chaotic", fontsize=8)
@@ -65,7 +82,7 @@ def regimes(cubes, metric: str = "regime"):
             if c == 0:
                 ax.set_ylabel(f"{y} [{ds[y].attrs.get('units', '')}]")
     handles = [Patch(color=COLOURS[k], label=REGIME_TEXT[k]) for k in sorted(COLOURS)]
-    handles.append(Patch(facecolor="none", edgecolor="0.3", hatch="xxxx",
-                         label="outside the model"))
+    handles.append(Line2D([], [], color="k", linewidth=0.8,
+                          label="outside the model (outlined)"))
     fig.legend(handles=handles, loc="outside lower center", ncols=4, fontsize=8)
     return fig
