@@ -15,6 +15,7 @@ tune               a tune record's path on the power map        tune record  (ne
 schedule           optimal keys and power against --per axis    tune record  (new)
 power_matrix       a power matrix and its site's scatter        PM.h5        (new)
 regimes            linear / nonlinear / chaotic cells           cubes        (new)
+ceiling            share of the limit against wave amplitude   CEILING.h5   (new)
 =================  ===========================================  ===========  ==========
 
 ``gyrowave plot NAME [INPUT ...] [--set KEY=VALUE ...] --out FIG.png`` draws the same
@@ -25,6 +26,7 @@ PDF. Computed figures accept ``config`` and ``overrides`` like :func:`gyrowave.s
 
 from __future__ import annotations
 
+from .ceiling import ceiling
 from .convergence import convergence
 from .dynamics import low_frequency, precession, response
 from .hydro import hydro
@@ -38,7 +40,8 @@ from .verification import verification
 # CLI name -> (function, inputs): "none" computed, "cube" exactly one cube, "runs" one or
 # more run files or none (computed), "cubes" two or more cubes or none (computed), "tune"
 # one tune record and optionally a cube (the background), "schedule" one schedule record,
-# "matrix" one power matrix (PM.h5 of gyrowave power-matrix), "regimes" one or more cubes
+# "matrix" one power matrix (PM.h5 of gyrowave power-matrix), "ceiling" one ceiling record
+# (CEILING.h5 of gyrowave ceiling), "regimes" one or more cubes
 FIGURES = {
     "hydro": (hydro, "none"),
     "verification": (verification, "none"),
@@ -51,13 +54,13 @@ FIGURES = {
     "tune": (tune, "tune"),
     "schedule": (schedule, "schedule"),
     "power-matrix": (power_matrix, "matrix"),
+    "ceiling": (ceiling, "ceiling"),
     "regimes": (regimes, "regimes"),  # one or more cubes swept with simulation.lyapunov
 }
 
-__all__ = ["FIGURES", "convergence", "coupling", "coupling_cubes", "hydro", "low_frequency",
-           "power_map", "power_maps", "power_matrix", "precession", "regimes", "response", "save",
-           "schedule",
-           "time_series", "tune", "verification"]
+__all__ = ["FIGURES", "ceiling", "convergence", "coupling", "coupling_cubes", "hydro",
+           "low_frequency", "power_map", "power_maps", "power_matrix", "precession", "regimes",
+           "response", "save", "schedule", "time_series", "tune", "verification"]
 
 
 def power_maps(cube_path, out, metric: str = "mean_power", **axes):
