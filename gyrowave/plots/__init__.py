@@ -14,6 +14,7 @@ coupling           the coupling readings side by side           cubes        (ne
 tune               a tune record's path on the power map        tune record  (new)
 schedule           optimal keys and power against --per axis    tune record  (new)
 power_matrix       a power matrix and its site's scatter        PM.h5        (new)
+regimes            linear / nonlinear / chaotic cells           cubes        (new)
 ceiling            share of the limit against wave amplitude   CEILING.h5   (new)
 =================  ===========================================  ===========  ==========
 
@@ -31,6 +32,7 @@ from .dynamics import low_frequency, precession, response
 from .hydro import hydro
 from .maps import coupling, coupling_cubes, power_map
 from .power_matrix import power_matrix
+from .regimes import regimes
 from .style import save
 from .tuning import schedule, tune
 from .verification import verification
@@ -39,7 +41,7 @@ from .verification import verification
 # more run files or none (computed), "cubes" two or more cubes or none (computed), "tune"
 # one tune record and optionally a cube (the background), "schedule" one schedule record,
 # "matrix" one power matrix (PM.h5 of gyrowave power-matrix), "ceiling" one ceiling record
-# (CEILING.h5 of gyrowave ceiling)
+# (CEILING.h5 of gyrowave ceiling), "regimes" one or more cubes
 FIGURES = {
     "hydro": (hydro, "none"),
     "verification": (verification, "none"),
@@ -53,11 +55,12 @@ FIGURES = {
     "schedule": (schedule, "schedule"),
     "power-matrix": (power_matrix, "matrix"),
     "ceiling": (ceiling, "ceiling"),
+    "regimes": (regimes, "regimes"),  # one or more cubes swept with simulation.lyapunov
 }
 
 __all__ = ["FIGURES", "ceiling", "convergence", "coupling", "coupling_cubes", "hydro",
-           "low_frequency", "power_map", "power_maps", "power_matrix", "precession", "response",
-           "save", "schedule", "time_series", "tune", "verification"]
+           "low_frequency", "power_map", "power_maps", "power_matrix", "precession", "regimes",
+           "response", "save", "schedule", "time_series", "tune", "verification"]
 
 
 def power_maps(cube_path, out, metric: str = "mean_power", **axes):
