@@ -37,7 +37,7 @@ from .compile_cache import enable_compile_cache, set_error_mode  # noqa: E402  (
 from .config import ConfigError, load_config, read_toml  # noqa: E402
 
 EXIT_OK = 0  # the command ran and its results are results
-EXIT_FAILED = 1  # the command ran, but a result failed (simulate: status not ok)
+EXIT_FAILED = 1  # the command ran, but a result failed or lies outside the model (status not ok)
 EXIT_BAD_INPUT = 2  # ConfigError or a file-system error: one line, no traceback
 EXIT_INTERNAL = 70  # a bug in gyrowave (EX_SOFTWARE): traceback, please report
 
@@ -78,6 +78,11 @@ def _cmd_simulate(args) -> int:
     result = simulate(cfg)
     result.to_hdf5(args.out)
     print(f"{result.summary_line()} -> {args.out}")
+    reason = result.outside_reason()
+    if reason:  # computed and stored, marked status 5: not a result (exit 1)
+        print(f"gyrowave: warning: the run lies outside the model ({reason}); its metrics "
+              f"are stored in {args.out} marked status 5 (outside_reason), not a result",
+              file=sys.stderr)
     from .edge import solver_settings
 
     default = solver_settings(cfg).substeps

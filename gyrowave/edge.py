@@ -163,7 +163,7 @@ def sea_structure(cfg: Config, axes: tuple[str, ...] = ()) -> dict:
                                               and "wave.peak_period" not in axes)
     out = dict(sea=w.spectrum, sea_grid=(grid.repeat_period, grid.k_first, grid.k_last),
                sea_period="energy" if energy else "peak",
-               sea_clearance=cfg.hydro.submergence - cfg.auv.diameter / 2)
+               sea_clearance=hull_clearance(cfg))
     if w.spectrum == "file":
         w_file, s_file = records.read_spectrum_csv(w.spectrum_file)
         s = records.file_spectrum(w_file, s_file, grid.omega, source=str(w.spectrum_file))
@@ -458,33 +458,14 @@ def prepare(cfg: Config, table: HydroTable | None = None) -> Prepared:
     params = system_params(cfg)
     settings, note = choose_step(params, table, solver_settings(cfg), cfg)
     checked = check_cells(params, table, settings, cfg.simulation.coupling)
-    if params.sea != "regular":
-        check_trough(cfg, params, table)
+    # an irregular sea whose record's deepest trough uncovers the hull is computed and
+    # marked outside the model by the solve (status 5, like a sweep's cell; the run's
+    # summary and file give the trough's depth and the hull's clearance, hull_clearance)
     return Prepared(cfg, table, settings, params, checked, note)
 
 
-def check_trough(cfg: Config, params: SystemParams, table: HydroTable) -> float:
-    """Refuse one run's irregular sea whose record's deepest trough uncovers the hull
-    (:func:`gyrowave.waves.records.deepest_trough` against hydro.submergence -
-    auv.diameter / 2; the regular wave's amplitude rule, per record). Returns the trough's
-    depth [m]. A sweep marks such cells 'outside the model' instead."""
-    import jax
-
-    from .physics.model import sea_fields
-    from .waves import records
-
-    with jax.enable_x64(True):
-        f = sea_fields(params, table)
-        rec = records.Record(f["sea_wave_amplitude"], f["sea_wave_phase"],
-                             f["sea_repeat_period"], f["sea_k_first"])
-        depth = -float(records.deepest_trough(rec))
-    clearance = float(params.sea_clearance)
-    if depth >= clearance:
-        w = cfg.wave
-        raise ConfigError(
-            f"wave.spectrum = {w.spectrum!r} (wave.significant_height = "
-            f"{w.significant_height}, wave.seed = {w.seed}): the record's deepest trough, "
-            f"{depth:.4g} m below the mean surface, would uncover the hull (its top is "
-            f"hydro.submergence - auv.diameter/2 = {clearance:g} m deep); accepted: a "
-            "smaller wave.significant_height, or another wave.seed")
-    return depth
+def hull_clearance(cfg: Config) -> float:
+    """The depth of the hull's top below the mean surface, hydro.submergence -
+    auv.diameter / 2 [m]: a wave trough (a regular wave's amplitude, an irregular record's
+    deepest trough) must stay above it."""
+    return float(cfg.hydro.submergence - cfg.auv.diameter / 2)

@@ -241,6 +241,35 @@ def test_a_failed_run_says_what_to_change(tmp_path, table):
     assert "wave.amplitude" in line
 
 
+@pytest.mark.long  # 20-35 s: its own compile (the cheap check of the same: tests/test_sea.py)
+def test_a_sea_whose_trough_uncovers_the_hull_is_computed_and_marked(tmp_path, capsys):
+    """A single irregular run whose record's deepest trough reaches the hull's top (Hs 0.3
+    m, seed 0; the issue's sea with 40 components): computed, stored with status 5 and the
+    reason (the trough's depth and the clearance submergence - D/2), a warning, exit 1, as
+    a regular run beyond simulation.max_hull_angle and as a sweep's cell."""
+    out = tmp_path / "sea.h5"
+    sets = ["wave.spectrum=jonswap", "wave.significant_height=0.3", "wave.peak_period=2.5",
+            "wave.gamma=3.3", "wave.components=40", "simulation.duration=40",
+            "simulation.average_from=5", "simulation.ramp=5",
+            "simulation.radiation=state-space"]
+    assert main(["simulate", *(a for k in sets for a in ("--set", k)), "--out", str(out)]
+                ) == EXIT_FAILED
+    text = capsys.readouterr()
+    with h5py.File(out, "r") as f:
+        a = dict(f.attrs)
+    clearance = 0.3 - 0.243 / 2  # hydro.submergence - auv.diameter / 2, the defaults
+    assert a["status"] == STATUS_OUTSIDE_MODEL and a["status_text"] == "outside the model"
+    assert a["hull_clearance"] == pytest.approx(clearance, rel=1e-15)
+    assert a["deepest_trough"] >= clearance and np.isfinite(a["mean_power"])  # computed
+    assert a["mean_power"] > 0 and np.isfinite(a["net_power"])
+    reason = (f"deepest trough {a['deepest_trough']:.4g} m below the mean surface >= the hull "
+              f"top's depth hydro.submergence - auv.diameter/2 = {clearance:.4g} m")
+    assert a["outside_reason"].startswith(reason)
+    assert f"OUTSIDE THE MODEL ({reason}" in text.out and "not a result" in text.out
+    assert "gyrowave: warning: the run lies outside the model" in text.err
+    assert RunResult.from_hdf5(out).outside_reason() == a["outside_reason"]
+
+
 def test_a_locked_gimbal_is_reported(tmp_path):
     """pto.restoring_law = 'none': the gimbal drifts to beta = pi (docs/theory.md section 4)
     and absorbs nothing; the summary line and the run file say so. At pi it has left the

@@ -145,19 +145,33 @@ def test_linear_superposition_over_the_repeat_period(table):
     assert out["mean_power"][0] == pytest.approx(expected, rel=2e-3)
 
 
-def test_trough_refuses_a_run_and_marks_sweep_cells(table, batch):
-    with pytest.raises(ConfigError, match="deepest trough.*uncover the hull"):
-        edge.prepare(_cfg("wave.significant_height=0.3"), table)
+def test_trough_marks_a_run_and_sweep_cells(table, batch):
+    # one run is prepared (not refused): the solve marks it as it marks a sweep's cells
+    # (the single run's file and line: tests/test_edge.py)
+    edge.prepare(_cfg("wave.significant_height=0.3"), table)
     cells, settings = batch  # the same compiled 16 lanes, two of them too high a sea
     hs = np.asarray(cells.significant_height).copy()
     hs[[3, 9]] = 0.3
     out = solve_batch(dataclasses.replace(cells, significant_height=hs), table, settings)
     clearance = 0.3 - 0.243 / 2
     marked = out["deepest_trough"] >= clearance
-    # lane 3 is the refused run's sea (seed 0); lane 9's record (seed 2) happens to clear
+    # lane 3 is that run's sea (seed 0); lane 9's record (seed 2) happens to clear
     assert marked[3] and not np.any(marked[hs < 0.3])
     assert np.all(out["status"][marked] == STATUS_OUTSIDE_MODEL)
     assert np.all(out["status"][~marked] == 0)
+    # that lane as a run: its line and file say why (the trough and the clearance)
+    from gyrowave.study.run import RunResult
+
+    cfg = _cfg("wave.significant_height=0.3")
+    r = RunResult(cfg, {}, {k: float(v[3]) for k, v in out.items() if np.ndim(v) == 1},
+                  settings)
+    reason = (f"deepest trough {out['deepest_trough'][3]:.4g} m below the mean surface >= "
+              f"the hull top's depth hydro.submergence - auv.diameter/2 = {clearance:.4g} m")
+    assert r.outside_reason().startswith(reason)
+    assert f"OUTSIDE THE MODEL ({reason}" in r.summary_line()
+    attrs = r.attributes()
+    assert attrs["outside_reason"] == r.outside_reason()
+    assert attrs["hull_clearance"] == pytest.approx(clearance, rel=1e-15)
 
 
 @pytest.mark.parametrize("more, match", [

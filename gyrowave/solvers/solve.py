@@ -143,10 +143,17 @@ def outside_model(stats, max_hull_angle: float):
             | (stats["precession_min"] <= 0.0) | (stats["precession_max"] >= math.pi))
 
 
-def outside_reason(stats, max_hull_angle: float) -> str:
+def outside_reason(stats, max_hull_angle: float, clearance: float | None = None) -> str:
     """Why one result (floats of :func:`statistics`) lies outside the model, in words:
-    'pitch 31.2 deg > 10 deg', 'precession 3.21 rad >= pi' ('' inside)."""
+    'pitch 31.2 deg > 10 deg', 'precession 3.21 rad >= pi', and with the hull's
+    ``clearance`` [m] (hydro.submergence - auv.diameter / 2) for an irregular sea 'deepest
+    trough 0.1934 m >= the hull top's depth 0.1785 m' ('' inside)."""
     parts = []
+    trough = stats.get("deepest_trough")
+    if clearance is not None and trough is not None and trough >= clearance:
+        parts.append(f"deepest trough {trough:.4g} m below the mean surface >= the hull "
+                     f"top's depth hydro.submergence - auv.diameter/2 = {clearance:.4g} m: "
+                     "the trough would uncover the hull")
     for name in ("pitch", "roll"):
         v = stats.get(f"{name}_amplitude")
         if v is not None and math.degrees(v) > max_hull_angle:

@@ -8,7 +8,10 @@ A run file (HDF5) holds the time series ``t`` [s], ``pitch`` [rad], ``pitch_rate
 ``peak_power``, ``power_bound`` [W], ``energy_residual`` [-], ...), the resolved config as
 TOML text (``config``), the gyrowave version and the solver settings, and
 ``precession_note`` (what the gimbal did, when worth a word: locked at 0 or pi, or swung
-beyond (0, pi); '' otherwise).
+beyond (0, pi); '' otherwise). A run outside the model (status 5: its metrics computed and
+kept, not a result) adds ``outside_reason``, in words; an irregular sea's run adds
+``hull_clearance`` [m], the depth of the hull's top (hydro.submergence - auv.diameter / 2)
+that its record's ``deepest_trough`` [m] must stay above.
 """
 
 from __future__ import annotations
@@ -137,8 +140,7 @@ class RunResult:
         status = int(s["status"])
         outside = ""
         if status == STATUS_OUTSIDE_MODEL:  # its metrics, marked: not a result
-            outside = (f"OUTSIDE THE MODEL ({outside_reason(s, c.simulation.max_hull_angle)};"
-                       " not a result): ")
+            outside = f"OUTSIDE THE MODEL ({self.outside_reason()}; not a result): "
         elif not self.ok:
             hint = FAILURE_HINTS.get(status)
             return (f"{head}: FAILED ({STATUS_TEXT.get(status, status)})"
@@ -162,10 +164,26 @@ class RunResult:
                 f"{s['power_bound']:.4g} W, energy residual {s['energy_residual']:.2e}"
                 f"{transient}" + (f"; note: {note}" if note else ""))
 
+    def outside_reason(self) -> str:
+        """Why the run lies outside the model, in words ('' when it does not; status 5):
+        the hull angle, the precession's range, an irregular record's deepest trough against
+        the hull's clearance (:func:`gyrowave.solvers.solve.outside_reason`)."""
+        if int(self.summary["status"]) != STATUS_OUTSIDE_MODEL:
+            return ""
+        c = self.config
+        clearance = edge.hull_clearance(c) if math.isfinite(
+            self.summary.get("deepest_trough", math.nan)) else None
+        return outside_reason(self.summary, c.simulation.max_hull_angle, clearance)
+
     def attributes(self) -> dict[str, Any]:
         """The run file's attributes (see module docstring), but ``created``."""
         a: dict[str, Any] = dict(self.summary)
         a["status_text"] = STATUS_TEXT[int(self.summary["status"])]
+        if a["status_text"] == STATUS_TEXT[STATUS_OUTSIDE_MODEL]:  # why, in words
+            a["outside_reason"] = self.outside_reason()
+        if math.isfinite(self.summary.get("deepest_trough", math.nan)):  # an irregular sea
+            a["hull_clearance"] = edge.hull_clearance(self.config)
+            a["units_hull_clearance"] = "m"
         a["precession_note"] = precession_note(self.summary)
         for k, u in METRIC_UNITS.items():
             a[f"units_{k}"] = u
