@@ -46,6 +46,8 @@ from typing import Any
 from .config import Config, ConfigError, MissionConfig, load_mission
 
 NET_KIND = "net power (electrical less the spin motor's; losses as configured)"
+# the net power where the source's losses are all off: the gross power, exactly
+LOSSLESS_KIND = "net power = gross PTO mean power (every loss off in the source)"
 GROSS_KIND = "gross PTO mean power (the source holds no net power)"
 POWER_KIND = "harvested power as given (mission.harvested_power)"  # a given power
 RPM = 2 * math.pi / 60  # rad/s per rpm
@@ -182,10 +184,29 @@ class Mission:
         return "\n".join(lines)
 
 
-def _kind_of(names) -> tuple[str, str]:
-    """(metric, power kind) a source with the metrics ``names`` is budgeted on: net_power
-    where it has it, else mean_power."""
-    return ("net_power", NET_KIND) if "net_power" in names else ("mean_power", GROSS_KIND)
+def has_losses(cfg: Config) -> bool:
+    """True when ``cfg`` configures any loss (docs/theory.md, "Losses and net power"):
+    gimbal friction, a generator efficiency < 1 or winding resistance, a spin motor's
+    bearing or windage loss or efficiency < 1. False: net power = gross, exactly."""
+    p, f = cfg.pto, cfg.flywheel
+    return bool(p.friction_viscous > 0 or p.friction_coulomb > 0 or p.efficiency < 1
+                or p.winding_resistance > 0 or f.bearing_torque > 0 or f.bearing_viscous > 0
+                or f.windage > 0 or f.motor_efficiency < 1)
+
+
+def _power_kind(metric: str, lossy: bool) -> str:
+    """What a budget on ``metric`` is, in words (:data:`NET_KIND`, :data:`LOSSLESS_KIND`,
+    :data:`GROSS_KIND`); ``lossy``: the source's case has losses."""
+    if not lossy:
+        return LOSSLESS_KIND
+    return NET_KIND if metric == "net_power" else GROSS_KIND
+
+
+def _kind_of(names, cfg: Config) -> tuple[str, str]:
+    """(metric, power kind) a source with the metrics ``names`` and case ``cfg`` is budgeted
+    on: net_power where it has it, else mean_power."""
+    metric = "net_power" if "net_power" in names else "mean_power"
+    return metric, _power_kind(metric, has_losses(cfg))
 
 
 def _cell_power(path: Path) -> tuple[float, Config, dict[str, Any]]:
@@ -198,7 +219,7 @@ def _cell_power(path: Path) -> tuple[float, Config, dict[str, Any]]:
     from .study import cube
 
     c = cube.read(path)
-    metric, _ = _kind_of(c["data"])
+    metric = "net_power" if "net_power" in c["data"] else "mean_power"  # best by net power
     power = np.where(c["data"]["status"] == STATUS_OK, c["data"][metric], np.nan)
     if not np.any(np.isfinite(power)):
         raise ConfigError(f"--from {path}: the cube has no cell of status OK; no power to "
@@ -207,6 +228,7 @@ def _cell_power(path: Path) -> tuple[float, Config, dict[str, Any]]:
     at = {k: float(v[i]) for (k, v), i in zip(c["axes"].items(), idx)}
     cfg = config_from_toml(c["attrs"]["config"]).replace(**at)
     return float(power[idx]), cfg, {"cell": at, "power_metric": metric,
+                                    "gross_power": float(c["data"]["mean_power"][idx]),
                                     "cell_index": [int(i) for i in idx],
                                     "cells_ok": int(np.sum(np.isfinite(power))),
                                     "cells": int(power.size)}
@@ -244,20 +266,22 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
             raise ConfigError(f"--from {path}: the run's status is {a.get('status')} (not "
                               "OK): its mean power is not a result")
         cfg = config_from_toml(a["config"])
-        metric, pk = _kind_of(a)
+        metric, pk = _kind_of(a, cfg)
         p = float(a[metric])
-        src = dict(kind="run", file=str(path), description=f"run file {path}: "
-                   f"{metric.replace('_', ' ')} {p:.4g} W")
+        src = dict(kind="run", file=str(path), power_metric=metric,
+                   description=f"run file {path}: {metric.replace('_', ' ')} {p:.4g} W"
+                   + _gross_text(metric, a.get("mean_power"), p))
         return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m,
                        power_kind=pk)
     if kind == "cube":
         p, cfg, where = _cell_power(path)
         metric = where["power_metric"]
-        pk = NET_KIND if metric == "net_power" else GROSS_KIND
+        pk = _power_kind(metric, has_losses(cfg))
         cell = ", ".join(f"{k} = {v:g}" for k, v in where["cell"].items())
         src = dict(kind="cube", file=str(path), **where, units=_key_units(where["cell"]),
-                   description=f"cube {path}: best cell of status OK ({cell}): "
-                   f"{metric.replace('_', ' ')} {p:.4g} W")
+                   description=f"cube {path}: best cell of status OK by "
+                   f"{metric.replace('_', ' ')} ({cell}): {metric.replace('_', ' ')} "
+                   f"{p:.4g} W" + _gross_text(metric, where.get("gross_power"), p))
         return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m,
                        power_kind=pk)
     if kind == "tune":
@@ -269,13 +293,14 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
         tuned = [t[0] for t in json.loads(attrs["tuned"])]
         per = attrs.get("per") or None
         net = attrs.get("objective") == "net_power"  # the tuned value is the net power
-        pk = NET_KIND if net else GROSS_KIND
+        pk = _power_kind("net_power" if net else "mean_power", has_losses(cfg))
+        what = "net power" if net else "mean power"
         if per is None:
             p = float(attrs["objective_value"] if net else attrs["mean_power"])
             vals = {k: float(attrs[k]) for k in tuned}
             src = dict(kind="tune", file=str(path), tuned=vals, units=_key_units(vals),
                        trustworthy=bool(attrs["trustworthy"]),
-                       description=f"tune record {path}: tuned mean power {p:.4g} W ("
+                       description=f"tune record {path}: tuned {what} {p:.4g} W ("
                        + ", ".join(f"{k} = {v:.6g}" for k, v in vals.items()) + ")")
             return Mission(budget(m, p, *_spin(cfg, vals)), {**src, "config": cfg.to_toml()}, m,
                            power_kind=pk)
@@ -295,12 +320,81 @@ def _from_file(m: MissionConfig, path: Path) -> Mission:
                    at={per: float(axis[best]), **vals}, units=_key_units([per, *vals]),
                    trustworthy=bool(data["trustworthy"][best]),
                    description=f"schedule {path}: its best value, {per} = {axis[best]:g}: "
-                   f"tuned mean power {powers[best]:.4g} W ("
+                   f"tuned {what} {powers[best]:.4g} W ("
                    + ", ".join(f"{k} = {v:.6g}" for k, v in vals.items()) + ")")
         return Mission(budget(m, float(powers[best]), *_spin(cfg, vals)),
                        {**src, "config": cfg.to_toml()}, m, schedule=rows, power_kind=pk)
+    if kind == "hdf5" and _is_power_matrix(path):
+        return _from_power_matrix(m, path)
     raise InputFileError(f"--from {path}: is an HDF5 file of another kind; expected a run "
-                         "file, a sweep cube or a tune record written by gyrowave")
+                         "file, a sweep cube, a tune record or a power matrix written by "
+                         "gyrowave")
+
+
+def _gross_text(metric: str, gross, p: float) -> str:
+    """' (gross 5.24 W)' beside a net power that differs from the gross; '' otherwise."""
+    if metric != "net_power" or gross is None or float(gross) == p:
+        return ""
+    return f" (gross {float(gross):.4g} W)"
+
+
+def _is_power_matrix(path: Path) -> bool:
+    from .study.files import open_h5
+    from .study.power_matrix import POWER_MATRIX_MARK
+
+    with open_h5(path) as f:
+        return POWER_MATRIX_MARK in f.attrs
+
+
+def _from_power_matrix(m: MissionConfig, path: Path) -> Mission:
+    """A sea state's power from PM.h5 (``gyrowave power-matrix --out``): with a site, the
+    site's mean power (over its scatter; a lower bound where bins are uncovered), else the
+    matrix's largest bin (its mean over the ok seeds); net power where the matrix holds it.
+    The flywheel is the cube's config's."""
+    import numpy as np
+
+    from .config import config_from_toml
+    from .study.power_matrix import HEIGHT_KEY, read_power_matrix
+
+    pm = read_power_matrix(path)
+    if pm["kept"]:
+        raise ConfigError(f"--from {path}: the power matrix keeps the axes "
+                          f"{', '.join(pm['kept'])}; make one with `gyrowave power-matrix "
+                          "--select KEY=VALUE` for each, so that it is one sea-state table")
+    a, cfg = pm["attrs"], config_from_toml(pm["attrs"]["config"])
+    gross = pm["tables"]["mean_power"]
+    net = pm["losses"].get("net_power")  # with a site, its site_net_power beside it
+    metric = "net_power" if net is not None else "mean_power"
+    table = gross if net is None else net
+    pk = _power_kind(metric, has_losses(cfg))
+    what = metric.replace("_", " ")
+    if "site_mean_power" in a:  # the site's mean over its scatter
+        g = float(np.ravel(a["site_mean_power"])[0])
+        p = float(np.ravel(a["site_net_power"])[0]) if metric == "net_power" else g
+        bound = str(a.get("site_kind", "")) == "lower bound"
+        src = dict(kind="power-matrix", file=str(path), power_metric=metric, site=True,
+                   site_kind=str(a.get("site_kind", "")), cube=str(a.get("cube", "")),
+                   description=f"power matrix {path}: the site's {what} "
+                   f"{'>= ' if bound else ''}{p:.4g} W over its scatter"
+                   + (" (a lower bound: bins without a matrix value)" if bound else "")
+                   + _gross_text(metric, g, p))
+    else:  # the largest bin
+        if not np.any(np.isfinite(table)):
+            raise ConfigError(f"--from {path}: the power matrix has no bin with an ok seed")
+        i, j = np.unravel_index(int(np.nanargmax(table)), table.shape)
+        pk_key = pm["period_key"]
+        at = {HEIGHT_KEY: float(pm["axes"][HEIGHT_KEY][i]),
+              pk_key: float(pm["axes"][pk_key][j])}
+        p = float(table[i, j])
+        cfg = cfg.replace(**at)
+        where = ", ".join(f"{k} = {v:g}" for k, v in at.items())
+        src = dict(kind="power-matrix", file=str(path), power_metric=metric, site=False,
+                   sea_state=at, units=_key_units(at), seeds=int(pm["tables"]["count"][i, j]),
+                   description=f"power matrix {path}: its largest bin ({where}): {what} "
+                   f"{p:.4g} W, the mean over {int(pm['tables']['count'][i, j])} seed(s)"
+                   + _gross_text(metric, gross[i, j], p))
+    return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m,
+                   power_kind=pk)
 
 
 def mission(config: Config | str | Path | None = None, overrides=None,
@@ -373,4 +467,5 @@ def mission(config: Config | str | Path | None = None, overrides=None,
                    description=f"simulated, {where}: net power {p:.4g} W (gross "
                    f"{float(r.summary['mean_power']):.4g} W)")
     return Mission(budget(m, p, *_spin(cfg)), {**src, "config": cfg.to_toml()}, m,
-                   power_kind=POWER_KIND if given else NET_KIND)
+                   power_kind=POWER_KIND if given else _power_kind("net_power",
+                                                                   has_losses(cfg)))

@@ -236,8 +236,12 @@ def _cube_summary(data: dict, attrs: Mapping, name: str, per: str | None,
     metrics = _metric_order(k for k, (v, _) in data.items()
                             if k not in keys and k != "status" and np.shape(v) == shape)
     texts = _status_texts(attrs)
-    power = np.where(status == STATUS_OK, np.asarray(data["mean_power"][0], dtype=float),
-                     np.nan)
+    gross = np.asarray(data["mean_power"][0], dtype=float)
+    rank = "mean_power"  # with losses (the net power differs somewhere): best by net power
+    if "net_power" in data and np.shape(data["net_power"][0]) == shape and np.any(
+            (np.asarray(data["net_power"][0], dtype=float) != gross) & (status == STATUS_OK)):
+        rank = "net_power"
+    power = np.where(status == STATUS_OK, np.asarray(data[rank][0], dtype=float), np.nan)
     if per is not None and per not in keys:
         raise ConfigError(f"{per_flag} {per}: not an axis of {name}; its axes: "
                           f"{', '.join(keys)}")
@@ -277,8 +281,8 @@ def _cube_summary(data: dict, attrs: Mapping, name: str, per: str | None,
         row.append(", ".join(edge))
         rows.append(row)
     n_ok = int(np.sum(status == STATUS_OK))
-    what = (f"the best cell (highest mean_power of status ok) per {per}" if per else
-            "the best cell (highest mean_power of status ok)")
+    what = (f"the best cell (highest {rank} of status ok) per {per}" if per else
+            f"the best cell (highest {rank} of status ok)")
     title = (f"{name}: a sweep cube of {status.size} cells over {' x '.join(keys)} "
              f"({n_ok} ok); {what}")
     notes = []

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from conftest import SHORT_RUN
 
-from gyrowave.budget import GROSS_KIND, NET_KIND, POWER_KIND, UNITS, budget
+from gyrowave.budget import LOSSLESS_KIND, NET_KIND, POWER_KIND, UNITS, budget
 from gyrowave.config import ConfigError, MissionConfig, load_mission, mission_keys
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -283,7 +283,8 @@ def test_from_a_run_file_and_simulated(short_run, tmp_path, capsys):
     d = json.loads(out.read_text())
     assert d["harvested_power"] == p and d["source"]["kind"] == "run"
     # a run file holds the net power (= the gross mean power: no loss configured)
-    assert d["power_kind"] == NET_KIND and p == float(r.summary["net_power"])
+    assert d["power_kind"] == LOSSLESS_KIND and p == float(r.summary["net_power"])
+    assert d["source"]["power_metric"] == "net_power"
     assert d["source"]["file"] == str(path)
     assert d["recharge_time"] * (p - 0.1) == pytest.approx(648.0, rel=1e-12)
     cfg = tmp_path / "c.toml"
@@ -330,7 +331,8 @@ def test_from_tune_and_schedule_records(tune_records):
     point = gyrowave.mission(source=tune_records["point"])
     rec = tuner_record.read(tune_records["point"])["attrs"]
     assert point.source["kind"] == "tune"
-    assert point.power_kind == GROSS_KIND  # tuned for the gross power: no net power held
+    # tuned for the gross power, every loss off: the net power is the gross, exactly
+    assert point.power_kind == LOSSLESS_KIND
     assert point.values["harvested_power"] == float(rec["mean_power"])
     assert point.values["spin_rpm"] == float(rec["flywheel.spin_rpm"])
     sched = gyrowave.mission(source=tune_records["schedule"])
@@ -349,6 +351,124 @@ def test_from_tune_and_schedule_records(tune_records):
     assert d["schedule_units"]["flywheel.spin_rpm"] == "rpm"
     assert d["schedule_units"]["recharge_time"] == "h"
     assert set(d["schedule"][0]) <= set(d["schedule_units"])
+
+
+# ---- with losses: net power, the best cell by net power, a power matrix ---------------------
+
+# illustrative losses that leave the motion (and the compiled program) as the lossless one's:
+# a generator efficiency and the spin motor's bearing and windage (no friction, eta_m = 1)
+LOSSES = {"pto.efficiency": 0.9, "flywheel.bearing_torque": 2e-4, "flywheel.windage": 5e-11}
+
+
+def test_a_lossy_run_and_cube_are_budgeted_on_net_power(short_run, tmp_path):
+    """A run with losses: the net power (electrical less the spin motor's), said so, beside
+    the gross. A cube with losses: its best cell by net power, which the windage moves off
+    the gross best (40 000 rpm); the sweep's summary picks the same cell."""
+    import numpy as np
+
+    import gyrowave
+    from gyrowave.study.sweeper import summarize, summary_line
+
+    r0, _ = short_run
+    r = gyrowave.simulate(None, {**SHORT_RUN, **LOSSES})  # the same compiled program
+    assert r.summary["mean_power"] == r0.summary["mean_power"]  # the motion is unchanged
+    r.to_hdf5(tmp_path / "lossy.h5")
+    m = gyrowave.mission(source=tmp_path / "lossy.h5")
+    net, gross = float(r.summary["net_power"]), float(r.summary["mean_power"])
+    w = 30000.0 * math.pi / 30
+    assert net == pytest.approx(0.9 * gross - (2e-4 + 5e-11 * w**2) * w, rel=1e-12)
+    assert m.power_kind == NET_KIND and m.values["harvested_power"] == net
+    assert f"net power {net:.4g} W (gross {gross:.4g} W)" in m.source["description"]
+    cube = tmp_path / "lossy_cube.h5"
+    gyrowave.sweep(axes={"wave.omega": [3.0, 4.76], "pto.damping": {
+        "start": 0.3, "stop": 3.0, "num": 3, "spacing": "log"},
+        "flywheel.spin_rpm": [20000.0, 40000.0]}, out=cube,
+        overrides={**SHORT_RUN, **LOSSES}, progress=False)  # cube3's cells, with losses
+    ds = gyrowave.open_cube(cube)
+    ok = ds["status"].values == 0
+    netp = np.where(ok, ds["net_power"].values, np.nan)
+    grossp = np.where(ok, ds["mean_power"].values, np.nan)
+    i, j = (np.unravel_index(int(np.nanargmax(a)), a.shape) for a in (netp, grossp))
+    assert i != j  # the windage makes the gross best cell a poorer net one
+    m = gyrowave.mission(source=cube)
+    assert tuple(m.source["cell_index"]) == i and m.power_kind == NET_KIND
+    assert m.values["harvested_power"] == netp[i] and m.source["power_metric"] == "net_power"
+    s = summarize(cube)
+    assert s["best"]["by"] == "net_power" and s["best"]["net_power"] == netp[i]
+    assert s["best"]["mean_power"] == grossp[i]
+    assert f"best net power {netp[i]:.4g} W" in summary_line(s, cube)
+    assert "highest net_power" in gyrowave.summary(cube).title
+
+
+SEA_CONFIG = ('[wave]\nspectrum = "jonswap"\ngamma = 3.3\nsignificant_height = 0.1\n'
+              'energy_period = 2.0\n[simulation]\nradiation = "state-space"\n')
+
+
+def _pm_cube(path, config, losses=True):
+    """A power-matrix cube from known arrays (Hs x Te x 2 seeds; tests/test_power_matrix.py's
+    layout): gross and net power, every cell ok."""
+    import h5py
+    import numpy as np
+
+    axes = [("wave.significant_height", [0.1, 0.2]), ("wave.energy_period", [1.5, 2.5]),
+            ("wave.seed", [1.0, 2.0])]
+    gross = np.array([[[0.1, 0.3], [0.2, 0.4]], [[0.5, 0.7], [0.6, 0.8]]])
+    net = gross * np.array([[[0.5]], [[0.1]]]) - 0.01 if losses else gross + 0.0
+    # (with losses the larger sea loses more here)
+    with h5py.File(path, "w") as f:
+        scales = []
+        for key, values in axes:
+            d = f.create_dataset(key, data=np.asarray(values, dtype=float))
+            d.make_scale(key)
+            scales.append(d)
+        for name, a in {"mean_power": gross, "net_power": net,
+                        "status": np.zeros(gross.shape, np.int8)}.items():
+            d = f.create_dataset(name, data=a)
+            for i, s in enumerate(scales):
+                d.dims[i].attach_scale(s)
+        f.attrs["sweep"] = json.dumps({"axes": [[k, list(v)] for k, v in axes]})
+        f.attrs["swept_keys"] = json.dumps([k for k, _ in axes])
+        f.attrs["config"] = config
+        f.attrs["gyrowave_version"] = "test"
+    return gross, net
+
+
+def test_from_a_power_matrix_its_largest_bin_or_its_site(tmp_path, capsys):
+    """--from PM.h5: without a site the largest bin of the net power's mean over seeds (not
+    the gross's), with a site the site's net mean power; the budget says which."""
+    from gyrowave.cli import main
+    from gyrowave.study import power_matrix as pmx
+    from gyrowave.study.scatter import write_scatter
+
+    lossy = SEA_CONFIG + '[pto]\nefficiency = 0.9\n'
+    gross, net = _pm_cube(tmp_path / "c.h5", lossy)
+    pmx.power_matrix(tmp_path / "c.h5").to_hdf5(tmp_path / "pm.h5")
+    out = tmp_path / "m.json"
+    assert main(["mission", "--from", str(tmp_path / "pm.h5"), "--out", str(out)]) == 0
+    d = json.loads(out.read_text())
+    mean_net = net.mean(-1)  # Hs 0.1 m, Te 2.5 s: 0.14 W net (gross 0.3 W; Hs 0.2 has 0.7)
+    assert d["harvested_power"] == pytest.approx(mean_net[0, 1], rel=1e-15)
+    assert d["source"]["sea_state"] == {"wave.significant_height": 0.1,
+                                        "wave.energy_period": 2.5}
+    assert d["power_kind"] == NET_KIND and d["source"]["power_metric"] == "net_power"
+    assert d["source"]["seeds"] == 2 and "largest bin" in d["source"]["description"]
+    write_scatter(tmp_path / "s.csv", [0.05, 0.15, 0.25], [1.0, 2.0, 3.0],
+                  [[0.1, 0.2], [0.3, 0.4]])
+    pm = pmx.power_matrix(tmp_path / "c.h5", scatter=tmp_path / "s.csv")
+    pm.to_hdf5(tmp_path / "site.h5")
+    occ = [[0.1, 0.2], [0.3, 0.4]]
+    want = sum(mean_net[i, j] * occ[i][j] for i in range(2) for j in range(2))
+    assert float(pm.site.net_power) == pytest.approx(want, rel=1e-14)
+    assert any(f"site net power {want:.4g} W" in ln for ln in pm.lines())
+    m = __import__("gyrowave").mission(source=tmp_path / "site.h5")
+    assert m.values["harvested_power"] == pytest.approx(want, rel=1e-14)
+    assert m.source["site"] is True and m.power_kind == NET_KIND
+    assert f"gross {float(pm.site.mean_power):.4g} W" in m.source["description"]
+    # the same matrix without losses in its config: net = gross, said so
+    _pm_cube(tmp_path / "c0.h5", SEA_CONFIG, losses=False)
+    pmx.power_matrix(tmp_path / "c0.h5").to_hdf5(tmp_path / "pm0.h5")
+    assert __import__("gyrowave").mission(source=tmp_path / "pm0.h5").power_kind == \
+        LOSSLESS_KIND
 
 
 # ---- the documents ---------------------------------------------------------------------------
@@ -411,7 +531,7 @@ def test_from_a_file_that_is_not_a_result(tmp_path, capsys):
     text.write_text("[mission]\n")
     for path, words in ((tmp_path / "none.h5", "no such file"),
                         (other, "an HDF5 file of another kind; expected a run file, a sweep "
-                                "cube or a tune record"),
+                                "cube, a tune record or a power matrix"),
                         (text, "not a readable HDF5 file")):
         assert main(["mission", "--from", str(path)]) == 2
         err = capsys.readouterr().err

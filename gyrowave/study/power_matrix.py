@@ -23,8 +23,12 @@ bins, normalised to 1), each matrix value is placed in the scatter bin that hold
     site mean power  P_site = sum over bins of P(bin) x occurrence(bin)     [W]
     mean annual energy  E = 8 766 h x P_site                               [Wh]
 
-(8 766 h = 365.25 days). A scatter bin with occurrence but no matrix value (outside the
-cube's grid, or no ok seed there) is *uncovered*: its share is reported, and P_site is then
+(8 766 h = 365.25 days). The cube's ``electrical_power`` and ``net_power`` [W] (the losses,
+docs/theory.md "Losses and net power") are reduced like the sea's metrics (their mean over
+the ok seeds), and with a site ``site_net_power`` [W] is the same sum of the net power
+(equal to the gross with every loss off). A scatter bin with occurrence but no matrix
+value (outside the cube's grid, or no ok seed there) is *uncovered*: its share is
+reported, and P_site is then
 a **lower bound** (the PTO power B_g beta_dot^2 is never negative, so the missing bins can
 only add), never a value; ``site_kind`` says which. No bin of the scatter matching any
 matrix value is refused (the bins do not match).
@@ -78,6 +82,9 @@ POWER_MATRIX_MARK = "power_matrix"  # the file attribute that says what PM.h5 is
 # the ok seeds, where the cube has them: the record's realised Hm0 [m], the energy flux J
 # [W/m], the capture width P / J [m], the share of the absorption limit [-]
 SEA_TABLES = ("hm0_record", "energy_flux", "capture_width", "bound_share")
+# with losses (docs/theory.md, "Losses and net power"): the electrical and the net power [W],
+# their mean over the ok seeds likewise (and with a site, the site's net mean power)
+LOSS_TABLES = ("electrical_power", "net_power")
 
 
 def reduce_seeds(power, status, axis: int = -1) -> dict[str, np.ndarray]:
@@ -127,6 +134,7 @@ class Site:
     conversion: str  # "" or how the periods were converted
     mean_power: np.ndarray  # (*kept) [W]
     uncovered: np.ndarray  # (*kept) share of the occurrence without a matrix value [-]
+    net_power: np.ndarray | None  # (*kept) [W] the same sum of the net power (None: no net)
     covered: np.ndarray  # (*kept, scatter n_h, scatter n_t) bool: the bin has a value
 
     @property
@@ -245,7 +253,8 @@ def power_matrix(cube_path: str | Path, select: dict | None = None,
     cube that is not a power-matrix cube, naming the missing axis; a bad selection; a
     scatter whose bins do not match) or InputFileError (a missing or corrupt file)."""
     path = expect_kind(cube_path, "cube")
-    axes, data, attrs = _cube_arrays(path, ("mean_power", "status", *SEA_TABLES))
+    axes, data, attrs = _cube_arrays(path, ("mean_power", "status", *SEA_TABLES,
+                                            *LOSS_TABLES))
     period_key = _matrix_axes(axes, path)
     index = _selection(axes, dict(select or {}), path)
     names = list(axes)
@@ -263,7 +272,7 @@ def power_matrix(cube_path: str | Path, select: dict | None = None,
     status = arrange(data["status"])
     tables = reduce_seeds(arrange(data["mean_power"]), status)
     extra = {}
-    for name in SEA_TABLES:  # the mean over the ok seeds (as the power's)
+    for name in (*SEA_TABLES, *LOSS_TABLES):  # the mean over the ok seeds (as the power's)
         if name in data:
             ok = status == STATUS_OK
             v = np.where(ok, arrange(data[name]), 0.0).sum(-1)
@@ -345,8 +354,10 @@ def place_site(pm: PowerMatrix, sc: Scatter) -> Site:
     ii, jj = np.nonzero(inside)
     covered[..., hb[ii], tb[jj]] = np.isfinite(mean[..., ii, jj])
     uncovered = np.where(covered, 0.0, sc.occurrence).sum((-2, -1))
+    net = pm.extra.get("net_power")  # the same bins (net is finite where the mean is)
     return Site(scatter=sc, occurrence=occ, h_bin=hb, t_bin=tb, periods=periods,
-                conversion=how, mean_power=p_site, uncovered=uncovered, covered=covered)
+                conversion=how, mean_power=p_site, uncovered=uncovered, covered=covered,
+                net_power=None if net is None else site_power(net[0], occ)[0])
 
 
 def _scale(f: h5py.File, name: str, values, unit: str, doc: str = "") -> h5py.Dataset:
@@ -433,6 +444,8 @@ def _write_site(f: h5py.File, pm: PowerMatrix, scales) -> None:
         "uncovered_occurrence": s.uncovered, "units_uncovered_occurrence": "1",
         "annual_energy": s.annual_energy_wh, "units_annual_energy": "Wh",
         "hours_per_year": HOURS_PER_YEAR, "period_conversion": s.conversion})
+    if s.net_power is not None:
+        f.attrs.update({"site_net_power": s.net_power, "units_site_net_power": "W"})
 
 
 def _unit(key: str) -> str:
@@ -532,6 +545,10 @@ def _site_lines(pm: PowerMatrix, idx) -> list[str]:
         out.append(f"  site mean power {p:.4g} W (every bin with occurrence has a matrix "
                    f"value); annual energy {_fmt_energy(HOURS_PER_YEAR * p)} (8 766 h x "
                    "the mean power)")
+    if s.net_power is not None and float(s.net_power[idx]) != p:  # losses on
+        n = float(s.net_power[idx])
+        out.append(f"  site net power {n:.4g} W (electrical less the spin motor's, over the "
+                   f"same bins); net annual energy {_fmt_energy(HOURS_PER_YEAR * n)}")
     return out
 
 
@@ -550,7 +567,8 @@ def read_power_matrix(path: str | Path) -> dict:
             out = {"axes": {k: f[k][()] for k in (*kept, HEIGHT_KEY, pk)},
                    "tables": {k: f[k][()] for k in (*POWER_TABLES, *COUNT_TABLES)},
                    "attrs": attrs, "kept": kept, "period_key": pk,
-                   "sea": {k: f[k][()] for k in SEA_TABLES if k in f}}
+                   "sea": {k: f[k][()] for k in SEA_TABLES if k in f},
+                   "losses": {k: f[k][()] for k in LOSS_TABLES if k in f}}
             if "scatter" in f:
                 g = f["scatter"]
                 out["occurrence"] = f["occurrence"][()]

@@ -194,15 +194,19 @@ def _record(writer, prior, plan, executor, wall, compile_s, cells, first_chunk_s
 
 
 def summarize(path: str | Path, wall: float | None = None, computed: int | None = None) -> dict:
-    """Counts, failures, cells outside the model and the best mean power of a cube (where,
-    and the limit there): the best over the cells of status ok only."""
+    """Counts, failures, cells outside the model and the best cell of a cube (where, its
+    mean power and the limit there): the best over the cells of status ok only, by the net
+    power where the cube holds it (``best["by"]``; with every loss off it is the mean power,
+    exactly: the same cell), else by the mean power."""
     counts: dict[int, int] = {}
     best = (-np.inf, None)
     n = unsettled = partial = 0
     drift_max = 0.0  # the largest |power_drift_share| of the cells not settled
-    for sl, d in cube.blocks(path, ("status", "mean_power", "transient_share",
+    with cube.open_h5(path) as f:
+        rank = "net_power" if "net_power" in f else "mean_power"  # losses: docs/theory.md
+    for sl, d in cube.blocks(path, ("status", rank, "transient_share",
                                     "power_drift_share", "window_periods")):
-        status, power = d["status"], d["mean_power"]  # one HDF5 chunk: bounded memory
+        status, power = d["status"], d[rank]  # one HDF5 chunk: bounded memory
         n += status.size
         # cells whose statistics window has not settled (solve.not_settled)
         flag = (status == STATUS_OK) & not_settled(d["transient_share"], d["power_drift_share"])
@@ -230,9 +234,10 @@ def summarize(path: str | Path, wall: float | None = None, computed: int | None 
     if best[1] is not None:
         with cube.open_h5(path) as f:
             keys = [k for k, _ in json.loads(f.attrs["sweep"])["axes"]]
-            summary["best"] = dict(mean_power=best[0],
+            summary["best"] = dict(mean_power=float(f["mean_power"][best[1]]),
                                    power_bound=float(f["power_bound"][best[1]]),
-                                   at={k: float(f[k][i]) for k, i in zip(keys, best[1])})
+                                   at={k: float(f[k][i]) for k, i in zip(keys, best[1])},
+                                   by=rank)
             if "net_power" in f:  # the best cell's net power (losses; docs/theory.md)
                 summary["best"]["net_power"] = float(f["net_power"][best[1]])
             # the best cell's wave as stated (H = 0.3 m), the axes' keys left out
@@ -244,7 +249,8 @@ def summarize(path: str | Path, wall: float | None = None, computed: int | None 
 
 
 def summary_line(summary: dict, out: str | Path) -> str:
-    """One line: cells, failures, time, and the best mean power with its absorption limit."""
+    """One line: cells, failures, time, and the best cell's mean power with its absorption
+    limit (with losses: the best net power, the gross and the limit there)."""
     failed = sum(summary["failed"].values())
     detail = (" (" + ", ".join(f"{v} {k}" for k, v in summary["failed"].items()) + ")"
               if failed else "")
@@ -254,7 +260,8 @@ def summary_line(summary: dict, out: str | Path) -> str:
                      "--resume)")
     if summary.get("outside_model"):
         parts.append(f"{summary['outside_model']} OUTSIDE THE MODEL (pitch or roll "
-                     f"amplitude > simulation.max_hull_angle, or precession leaving (0, pi); "
+                     f"amplitude > simulation.max_hull_angle, precession leaving (0, pi), or a "
+                     "sea record's trough uncovering the hull; "
                      "metrics kept, not used as results)")
     if summary.get("not_settled"):
         parts.append(f"{summary['not_settled']} not settled: their halves' means within "
@@ -270,10 +277,13 @@ def summary_line(summary: dict, out: str | Path) -> str:
         b = summary["best"]
         where = ", ".join(f"{k}={v:g}" for k, v in b["at"].items())
         wave = f"{b['wave']}; " if b.get("wave") else ""
-        net = (f", net power there {b['net_power']:.4g} W" if "net_power" in b
-               and b["net_power"] != b["mean_power"] else "")
-        parts.append(f"best mean power {b['mean_power']:.4g} W at {where} "
-                     f"({wave}absorption limit there {b['power_bound']:.4g} W{net})")
+        if "net_power" in b and b["net_power"] != b["mean_power"]:  # losses: best by net
+            parts.append(f"best net power {b['net_power']:.4g} W at {where} ({wave}gross "
+                         f"mean power there {b['mean_power']:.4g} W, absorption limit "
+                         f"{b['power_bound']:.4g} W)")
+        else:
+            parts.append(f"best mean power {b['mean_power']:.4g} W at {where} "
+                         f"({wave}absorption limit there {b['power_bound']:.4g} W)")
     if summary.get("step_note"):
         parts.append(summary["step_note"])
     return "; ".join(parts) + f" -> {out}"
