@@ -17,6 +17,18 @@
    --per wave.omega``), into ``DIR/schedule.h5`` and ``schedule.png``.
 5. The headline: the best mean power, where it is, and the absorption limit there; what
    the schedule gains over the grid.
+6. Losses and the mission (issue 19): every phase runs with the illustrative losses of
+   :data:`DEMO_LOSSES` (a generator efficiency, a spin motor's bearing torque and efficiency;
+   no friction, so the gross power and the figures are the lossless ones), so every cube
+   and run carries the electrical and the net power; the sweep's best cell is the best by
+   net power, the schedule is tuned for the net power (``tune --objective net_power``), and
+   the mission budget (``gyrowave mission``) of the grid's best cell, of the schedule and of
+   the sea's schedule is printed and written to ``DIR/mission.json``.
+7. One irregular sea (issue 18): JONSWAP at Tp 2.5 s over three Hs and two seeds, at two
+   dampings (:data:`SEA`, :data:`SEA_GRID`; short records), into ``DIR/sea.h5``, and its
+   schedule, B_g and the spin tuned per Hs for the mean over the seeds of the mean power
+   (``tune --from sea.h5 --per wave.significant_height``; over seeds the tuner takes the
+   gross power only), into ``DIR/sea_schedule.h5``.
 """
 
 from __future__ import annotations
@@ -45,11 +57,34 @@ COUPLING_RPM = 40000.0
 LOW_FREQUENCY = {"wave.omega": 0.88, "flywheel.spin_rpm": 40000.0}
 LOW_FREQUENCY_DAMPING = 0.1
 SCHEDULE_TUNE = {"pto.damping": (0.1, 10.0), "flywheel.spin_rpm": (5000.0, 40000.0)}
+# Illustrative losses, NOT measured for this device: no bearing, windage, friction or drive
+# figures for ISWEC's gyroscope or a flywheel of this size were found (docs/theory.md section
+# 14, "Typical values"); orders of magnitude only: a generator of efficiency 0.9 and a spin
+# drive of efficiency 0.9 (brushless drives reach 0.8 to 0.95), a precision bearing pair's
+# friction torque 2e-4 N m (1e-4 to 1e-3 N m). No gimbal friction: the motion, the gross
+# power and the figures stay the lossless ones. gyrowave's defaults stay the ideal device.
+DEMO_LOSSES = {"pto.efficiency": 0.9, "flywheel.bearing_torque": 2e-4,
+               "flywheel.motor_efficiency": 0.9}
+OBJECTIVE = "net_power"  # the schedules' objective, with the losses
+# The irregular sea: JONSWAP (gamma 3.3) at Tp 2.5 s; short records (40 components on
+# 0.2-8 rad/s, T_r = 32.2 s; two repeat periods averaged after 15 s), the radiation with
+# memory; Hs below the trough limit of the default hull (docs/theory.md section 11)
+SEA = {"wave.spectrum": "jonswap", "wave.peak_period": 2.5, "wave.gamma": 3.3,
+       "wave.significant_height": 0.1, "wave.components": 40, "simulation.duration": 80.0,
+       "simulation.average_from": 15.0, "simulation.ramp": 10.0,
+       "simulation.radiation": "state-space"}
+SEA_GRID = {"axes": {"wave.significant_height": [0.05, 0.1, 0.15],
+                     "pto.damping": [0.3, 3.0], "wave.seed": [0, 1]}}
+SEA_PER = "wave.significant_height"
+# over a cube's seeds the tuner takes the mean of mean_power only (gyrowave.tuning.tuner): the
+# sea's schedule is tuned for the gross power, its net power left to its cube
+SEA_OBJECTIVE = "mean_power"
 
 
 PHASES = ("the paper's grid", "the headline case in three readings",
           "the 40 000 rpm plane in the published and literal readings",
-          "the control schedule (tuned beside the sweeps)", "the figures")
+          "the control schedules (tuned beside the sweeps) and the irregular sea",
+          "the figures and the mission budget")
 
 
 def _phase(progress, i: int) -> None:
@@ -85,19 +120,76 @@ def _warm_up(readings: dict, per_values: int) -> None:
 
     plan = prepare(readings["literal"])
     precompile(broadcast_params(plan.params, {}, n=CHUNK), plan.table, plan.settings)
-    warm_up(readings["conservative"], SCHEDULE_TUNE, lanes=per_values)
+    warm_up(readings["conservative"], SCHEDULE_TUNE, lanes=per_values, objective=OBJECTIVE)
 
 
-def _schedule(cube_path: Path, out: Path, stop: threading.Event):
+def _schedule(cube_path: Path, out: Path, stop: threading.Event, per: str = "wave.omega",
+              name: str = "schedule.h5", objective: str = OBJECTIVE):
+    """The schedule tuned from ``cube_path`` per value of ``per`` for ``objective`` (its
+    cube's config: the losses), into ``out / name``."""
     from .tuning import tune
 
     def check(*_):  # called every iteration
         if stop.is_set():
             raise _Stopped
 
-    sched = tune(None, tune=SCHEDULE_TUNE, source=cube_path, per="wave.omega", progress=check)
-    sched.to_hdf5(out / "schedule.h5")
+    sched = tune(None, tune=SCHEDULE_TUNE, source=cube_path, per=per, objective=objective,
+                 progress=check)
+    sched.to_hdf5(out / name)
     return sched
+
+
+def losses_line() -> str:
+    """What the demo's losses are and where their numbers come from (one line)."""
+    return ("losses (illustrative orders of magnitude, not measured for this device; "
+            "docs/theory.md section 14): " + ", ".join(f"{k} = {v:g}" for k, v in
+                                                       DEMO_LOSSES.items())
+            + "; no gimbal friction (the gross power is the lossless model's)")
+
+
+def _sea(cfg, out: Path, progress):
+    """The irregular sea's cube (:data:`SEA` over :data:`SEA_GRID`, with ``cfg``'s losses)."""
+    from .study.sweeper import summary_line
+
+    sea_cfg = cfg.replace(**SEA)
+    spec = sweep_spec(SEA_GRID, sea_cfg)
+    summary = _sweep(sea_cfg, spec, out / "sea.h5", progress)
+    print(summary_line(summary, out / "sea.h5"))
+    return summary
+
+
+def _missions(out: Path, sources: dict) -> None:
+    """The mission budget (gyrowave mission, the [mission] defaults: the paper's Delphin2
+    example) of each of ``sources`` (label -> file), printed and written to
+    ``out / mission.json``."""
+    import json
+
+    from .budget import mission
+
+    books = {}
+    for label, path in sources.items():
+        m = mission(source=path)
+        books[label] = m.to_dict()
+        print(f"mission budget, {label}:\n{m.table()}")
+    (out / "mission.json").write_text(json.dumps(books, indent=2, allow_nan=False) + "\n")
+    print(f"-> {out / 'mission.json'}")
+
+
+def _schedule_line(sched, label: str) -> str:
+    """One line: the schedule's objective against the cube's best cell at each value (a
+    difference [W]: a net power may be negative), and where the tuned spin sits."""
+    key, values = sched.per
+    gain = sched.objective - sched.cube_best
+    spin = np.asarray(sched.values["flywheel.spin_rpm"], float)
+    k = int(np.nanargmax(sched.objective))
+    on_bound = int(np.sum(spin >= SCHEDULE_TUNE["flywheel.spin_rpm"][1] * (1 - 1e-9)))
+    what = sched.objective_name.replace("_", " ")
+    return (f"{label}: tuned at each of {len(values)} values of {key} for the {what}, "
+            f"{np.nanmin(gain):+.3g} to {np.nanmax(gain):+.3g} W over the cube's best cell "
+            f"there (best at {key} = {values[k]:g}: {what} {sched.objective[k]:.3g} W"
+            + (f", gross {sched.mean_power[k]:.3g} W" if what != "mean power" else "")
+            + f"); tuned spin {np.nanmin(spin):.0f} to "
+            f"{np.nanmax(spin):.0f} rpm, on the 40 000 rpm bound at {on_bound} of them")
 
 
 def _draw(make, path: Path, *args, **kw):
@@ -130,13 +222,14 @@ def run_demo(out: Path, progress: bool | None = None) -> int:
             raise
 
 
-def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
+def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:  # long: the phases
     from . import plots
     from .api import open_cube
     from .study.run import simulate
     from .study.sweeper import summary_line
 
-    cfg = load_config()
+    cfg = load_config(None, DEMO_LOSSES)
+    print(losses_line())
     readings = {c: cfg.replace(**{"simulation.coupling": c}) for c in READINGS}
     spec = sweep_spec({**PAPER_GRID, "chunk_size": CHUNK}, cfg)
     warmed = tuner.submit(_warm_up, readings, len(dict(spec.axes)["wave.omega"]))
@@ -150,7 +243,8 @@ def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
     results = {}
     _phase(progress, 1)
     for coupling in READINGS:
-        r = simulate(load_config(None, [*HEADLINE, f"simulation.coupling={coupling}"]))
+        r = simulate(load_config(None, [*HEADLINE, f"simulation.coupling={coupling}",
+                                        *(f"{k}={v!r}" for k, v in DEMO_LOSSES.items())]))
         path = out / f"run_{coupling}.h5"
         r.to_hdf5(path)
         results[coupling] = r
@@ -188,37 +282,57 @@ def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:
                                    note=note))
 
     _phase(progress, 3)
+    summaries.append(_sea(cfg, out, progress))  # while the tuner tunes the grid's schedule
+    sea_scheduled = tuner.submit(_schedule, out / "sea.h5", out, stop, SEA_PER,
+                                 "sea_schedule.h5", SEA_OBJECTIVE)
     sched = scheduled.result()
     warmed.result()  # done before the schedule began; raises what it raised, if anything
     print(f"{sched.summary_line()} -> {out / 'schedule.h5'}")
     figures.append(draw.submit(_draw, plots.schedule, out / "schedule.png",
                                out / "schedule.h5"))
+    sea_sched = sea_scheduled.result()
+    print(f"{sea_sched.summary_line()} -> {out / 'sea_schedule.h5'}")
     _phase(progress, 4)
     low_data = low.result()[1]
     paths = [f.result()[0] for f in figures]
+    _headlines(cons, summary, results, low_data)
+    print(_schedule_line(sched, "schedule"))
+    print(_schedule_line(sea_sched, "sea schedule (mean over the seeds)"))
+    print("figures: " + ", ".join(str(f) for f in paths))
+    _missions(out, {"the grid's best cell (by net power)": cube_path,
+                    "the schedule (its best frequency)": out / "schedule.h5",
+                    "the sea's schedule (its best Hs)": out / "sea_schedule.h5"})
+    failed = sum(sum(s["failed"].values()) for s in summaries)
+    ok = all(r.ok for r in results.values()) and all(
+        bool(np.all(s.objective >= s.cube_best)) for s in (sched, sea_sched))
+    return 0 if failed == 0 and ok else 1
 
-    best = summary.get("best")
-    if best:
-        where = ", ".join(f"{k} = {v:g}" for k, v in best["at"].items())
-        print(f"headline: best mean power {best['mean_power']:.3g} W at {where}; the "
-              f"absorption limit there is {best['power_bound']:.3g} W "
-              f"({best['mean_power'] / best['power_bound']:.0%} of it)")
+
+def _headlines(cons, summary: dict, results: dict, low_data: dict) -> None:
+    """The headline lines: the grid's best gross and net cells, the headline case in two
+    readings (gross and net), the low-frequency claim."""
+    ok = cons["status"] == 0
+    gross = cons["mean_power"].where(ok)
+    at = gross.where(gross == gross.max(), drop=True)
+    where = ", ".join(f"{k} = {float(at[k].values[0]):g}" for k in gross.dims)
+    best, bound = float(gross.max()), float(cons["power_bound"].where(gross == gross.max(),
+                                                                      drop=True).values.flat[0])
+    print(f"headline: best mean power {best:.3g} W at {where}; the absorption limit there is "
+          f"{bound:.3g} W ({best / bound:.0%} of it)")
+    b = summary.get("best")
+    if b and "net_power" in b:
+        where = ", ".join(f"{k} = {v:g}" for k, v in b["at"].items())
+        print(f"with the losses: best net power {b['net_power']:.3g} W at {where} (gross "
+              f"{b['mean_power']:.3g} W there; net = electrical less the spin motor's)")
     c, p = results["conservative"].summary, results["published"].summary
     print(f"headline case (Fig. 9): {c['mean_power']:.3g} W energy-consistent vs "
           f"{p['mean_power']:.3g} W with the published equations, whose coupling created "
-          f"{p['energy_residual']:.0%} of the dissipated energy")
+          f"{p['energy_residual']:.0%} of the dissipated energy; with the losses the "
+          f"energy-consistent case nets {c['net_power']:.3g} W (electrical "
+          f"{c['electrical_power']:.3g} W, spin motor {c['spin_motor_power']:.3g} W)")
     i = list(low_data["dampings"]).index(LOW_FREQUENCY_DAMPING)
     lc, lp = (low_data["results"][k] for k in ("conservative", "published"))
     print(f"low frequency ({LOW_FREQUENCY['wave.omega']:g} rad/s, B_g "
           f"{LOW_FREQUENCY_DAMPING:g} N m s, {LOW_FREQUENCY['flywheel.spin_rpm']:g} rpm): "
           f"published {lp['mean_power'][i]:.3g} W mean ({lp['rms_power'][i]:.3g} W rms) vs "
           f"energy-consistent {lc['mean_power'][i]:.2g} W")
-    gain = sched.mean_power / sched.cube_best
-    k = int(np.nanargmax(gain))
-    print(f"schedule: tuned at each of {len(gain)} frequencies, {np.nanmin(gain):.4f} to "
-          f"{np.nanmax(gain):.4f} x the grid's best cell there (most at wave.omega = "
-          f"{sched.per[1][k]:g} rad/s: {sched.mean_power[k]:.3g} W)")
-    print("figures: " + ", ".join(str(f) for f in paths))
-    failed = sum(sum(s["failed"].values()) for s in summaries)
-    ok = all(r.ok for r in results.values()) and bool(np.all(gain >= 1.0))
-    return 0 if failed == 0 and ok else 1

@@ -16,6 +16,8 @@ def small_grid(monkeypatch):
         "pto.damping": {"start": 0.3, "stop": 3.0, "num": 2, "spacing": "log"},
         "flywheel.spin_rpm": [20000.0, 40000.0],
     }})
+    monkeypatch.setattr(demo, "SEA_GRID", {"axes": {  # the demo's sea, two Hs, one B_g
+        "wave.significant_height": [0.05, 0.1], "pto.damping": [0.3], "wave.seed": [0, 1]}})
 
 
 def test_demo_writes_cube_runs_figures_and_the_headline(small_grid, tmp_path, capsys):
@@ -25,12 +27,23 @@ def test_demo_writes_cube_runs_figures_and_the_headline(small_grid, tmp_path, ca
     for name in ("paper_grid.h5", "published_40000rpm.h5", "literal_40000rpm.h5",
                  "run_conservative.h5", "run_literal.h5", "run_published.h5", "power_map.png",
                  "coupling.png", "response.png", "low_frequency.png", "schedule.h5",
-                 "schedule.png"):
+                 "schedule.png", "sea.h5", "sea_schedule.h5", "mission.json"):
         assert (out / name).stat().st_size > 0, name
     with h5py.File(out / "paper_grid.h5", "r") as f:
         power, bound = f["mean_power"][()], f["power_bound"][()]
+        net, electrical, motor = (f[k][()] for k in ("net_power", "electrical_power",
+                                                     "spin_motor_power"))
+        status = f["status"][()]
         omega, damping, rpm = f["wave.omega"][()], f["pto.damping"][()], \
             f["flywheel.spin_rpm"][()]
+        assert "motor_efficiency = 0.9" in f.attrs["config"]
+    # the demo's losses (a generator efficiency, the spin motor's bearing and efficiency):
+    # electrical = eta P exactly, the motor draws at least the bearing's holding power
+    assert any(ln.startswith("losses (illustrative") for ln in text.splitlines())
+    np.testing.assert_array_equal(electrical, 0.9 * power)
+    w = rpm * np.pi / 30
+    assert np.all(status == 0) and np.all(motor >= 2e-4 * w / 0.9)
+    np.testing.assert_array_equal(net, electrical - motor)
     i = np.unravel_index(np.nanargmax(power), power.shape)
     line = next(ln for ln in text.splitlines() if ln.startswith("headline: best"))
     assert f"best mean power {power[i]:.3g} W" in line
@@ -53,19 +66,51 @@ def test_demo_writes_cube_runs_figures_and_the_headline(small_grid, tmp_path, ca
     with h5py.File(out / "literal_40000rpm.h5", "r") as f:  # the third reading, same plane
         np.testing.assert_array_equal(f["wave.omega"][()], omega[::2])
         assert "literal" in f.attrs["config"]
-    # the schedule: tuned at every frequency of the grid, each at least its best cell there
+    # the best cell by net power (the losses move it), its gross beside it
+    ok_net = np.where(status == 0, net, np.nan)
+    j = np.unravel_index(np.nanargmax(ok_net), net.shape)
+    line = next(ln for ln in text.splitlines() if ln.startswith("with the losses: best net"))
+    assert f"best net power {net[j]:.3g} W" in line and f"gross {power[j]:.3g} W" in line
+    # the schedule: tuned for the net power at every frequency of the grid, each at least
+    # its best cell there
     with h5py.File(out / "schedule.h5", "r") as f:
         np.testing.assert_array_equal(f["wave.omega"][()], omega)
-        tuned, best = f["mean_power"][()], f["cube_best"][()]
-        assert f.attrs["status"] == "complete"
-    np.testing.assert_allclose(best, np.nanmax(power, axis=(1, 2)), rtol=1e-12)
+        tuned, best = f["objective"][()], f["cube_best"][()]
+        assert f.attrs["status"] == "complete" and f.attrs["objective"] == "net_power"
+    np.testing.assert_allclose(best, np.nanmax(ok_net, axis=(1, 2)), rtol=1e-12)
     assert np.all(tuned >= best)
     line = next(ln for ln in text.splitlines() if ln.startswith("schedule: tuned"))
-    assert f"{np.min(tuned / best):.4f} to {np.max(tuned / best):.4f} x" in line
+    gain = tuned - best
+    assert f"{np.min(gain):+.3g} to {np.max(gain):+.3g} W over" in line
+    # the irregular sea and its schedule over Hs (the mean over the seeds)
+    with h5py.File(out / "sea.h5", "r") as f:
+        sea_power, sea_status = f["mean_power"][()], f["status"][()]
+        assert f["hm0_record"].shape == sea_power.shape
+    with h5py.File(out / "sea_schedule.h5", "r") as f:
+        np.testing.assert_array_equal(f["wave.significant_height"][()], [0.05, 0.1])
+        sea_tuned, sea_best = f["objective"][()], f["cube_best"][()]
+    assert np.all(sea_status == 0)
+    np.testing.assert_allclose(sea_best, sea_power.mean(axis=-1).max(axis=-1), rtol=1e-12)
+    assert np.all(sea_tuned >= sea_best)
+    # the mission budgets: the grid's best cell and the schedule on net power, the sea's
+    # schedule on the gross (the tuner's objective over seeds)
+    import json
+
+    from gyrowave.budget import GROSS_KIND, NET_KIND
+
+    books = json.loads((out / "mission.json").read_text())
+    cell, sched, sea = books.values()
+    assert cell["harvested_power"] == net[j] and cell["power_kind"] == NET_KIND
+    assert cell["source"]["cell_index"] == [int(i) for i in j]
+    assert sched["harvested_power"] == np.max(tuned) and sched["power_kind"] == NET_KIND
+    assert sea["harvested_power"] == np.max(sea_tuned) and sea["power_kind"] == GROSS_KIND
+    assert cell["recharge_time"] == pytest.approx(648.0 / net[j], rel=1e-12)  # Delphin2
+    assert "mission budget, the grid's best cell (by net power):" in text
     # a second demo resumes the finished cube instead of recomputing it
     assert main(["demo", "--quiet", "--out", str(out)]) == 0
     again = capsys.readouterr().out
-    assert "8 cells, 0 failed" in again and again.count("1 cells, 0 failed") == 2
+    assert again.count("8 cells, 0 failed") == 1 and again.count("1 cells, 0 failed") == 2
+    assert again.count("4 cells, 0 failed") == 1  # the sea
     assert "computed in" not in again  # none recomputed
     with h5py.File(out / "paper_grid.h5", "r") as f:
         assert f.attrs["cells_computed"] == 8 and f.attrs["runs"] == 2  # a no-op resume adds 0
