@@ -66,6 +66,10 @@ SCHEDULE_TUNE = {"pto.damping": (0.1, 10.0), "flywheel.spin_rpm": (5000.0, 40000
 DEMO_LOSSES = {"pto.efficiency": 0.9, "flywheel.bearing_torque": 2e-4,
                "flywheel.motor_efficiency": 0.9}
 OBJECTIVE = "net_power"  # the schedules' objective, with the losses
+# one start per value (the cube's best cell there): with the net power the spin's optimum
+# leaves the bound and the starts iterate; on the paper grid one start gives the schedule
+# that four do (the same 50 values to print precision, 2026-12-18) at a third of the time
+SCHEDULE_SETTINGS = {"starts": 1}
 # The irregular sea: JONSWAP (gamma 3.3) at Tp 2.5 s; short records (40 components on
 # 0.2-8 rad/s, T_r = 32.2 s; two repeat periods averaged after 15 s), the radiation with
 # memory; Hs below the trough limit of the default hull (docs/theory.md section 11)
@@ -134,7 +138,7 @@ def _schedule(cube_path: Path, out: Path, stop: threading.Event, per: str = "wav
             raise _Stopped
 
     sched = tune(None, tune=SCHEDULE_TUNE, source=cube_path, per=per, objective=objective,
-                 progress=check)
+                 settings=SCHEDULE_SETTINGS, progress=check)
     sched.to_hdf5(out / name)
     return sched
 
