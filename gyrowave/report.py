@@ -5,7 +5,8 @@ result: a run file, a sweep cube or a tune record (or the objects behind them:
 
     run file     one row: the cell (ω, B_g, spin, coupling), every metric, the share of the
                  absorption limit, the status
-    sweep cube   the best cell (highest ``mean_power`` among the cells of status ok) over
+    sweep cube   the best cell (highest ``mean_power``, or with losses ``net_power``, among
+                 the cells of status ok) over
                  the whole cube, or one per value of ``per`` (a cube axis); every metric
                  there, the share of the absorption limit, the status, the grid edge the
                  cell sits on (a best cell on an edge may have its optimum beyond it), and
