@@ -68,8 +68,8 @@ DEMO_LOSSES = {"pto.efficiency": 0.9, "flywheel.bearing_torque": 2e-4,
 OBJECTIVE = "net_power"  # the schedules' objective, with the losses
 # one start per value (the cube's best cell there): with the net power the spin's optimum
 # leaves the bound and the starts iterate; on the paper grid one start gives the schedule
-# that four do (the same net power range, bounds and convergence counts, 2026-12-18) at a
-# third of the tuning time (48 s against 141 s on the loaded 2-core machine)
+# that four do (the same schedule line: net power range, bounds, convergence, gains,
+# 2026-12-18) at a sixth of the tuning time (25 s against 145 s in the demo, loaded 2 cores)
 SCHEDULE_SETTINGS = {"starts": 1}
 # The irregular sea: JONSWAP (gamma 3.3) at Tp 2.5 s; short records (40 components on
 # 0.2-8 rad/s, T_r = 32.2 s; two repeat periods averaged after 15 s), the radiation with
