@@ -236,11 +236,14 @@ def _study(out: Path, progress, tuner, draw, stop: threading.Event) -> int:  # l
     cfg = load_config(None, DEMO_LOSSES)
     print(losses_line())
     readings = {c: cfg.replace(**{"simulation.coupling": c}) for c in READINGS}
-    spec = sweep_spec({**PAPER_GRID, "chunk_size": CHUNK}, cfg)
+    # the grid with the chaos indicator (the exponent and the regime of every cell, theory
+    # section 15; exprk4 and regular waves only, so the readings' planes and the sea do without)
+    grid_cfg = cfg.replace(**{"simulation.lyapunov": True})
+    spec = sweep_spec({**PAPER_GRID, "chunk_size": CHUNK}, grid_cfg)
     warmed = tuner.submit(_warm_up, readings, len(dict(spec.axes)["wave.omega"]))
     cube_path = out / "paper_grid.h5"
     _phase(progress, 0)
-    summary = _sweep(cfg, spec, cube_path, progress)
+    summary = _sweep(grid_cfg, spec, cube_path, progress)
     print(summary_line(summary, cube_path))
     figures = [draw.submit(_draw, plots.power_map, out / "power_map.png", cube_path)]
     scheduled = tuner.submit(_schedule, cube_path, out, stop)

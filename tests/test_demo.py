@@ -34,6 +34,10 @@ def test_demo_writes_cube_runs_figures_and_the_headline(small_grid, tmp_path, ca
         net, electrical, motor = (f[k][()] for k in ("net_power", "electrical_power",
                                                      "spin_motor_power"))
         status = f["status"][()]
+        # the chaos indicator's regime (theory section 15): every cell judged, none chaotic
+        # in the 1-DOF model, and the exponent beside it
+        regime, exponent = f["regime"][()], f["lyapunov"][()]
+        assert set(np.unique(regime)) <= {0, 1} and np.all(np.isfinite(exponent))
         omega, damping, rpm = f["wave.omega"][()], f["pto.damping"][()], \
             f["flywheel.spin_rpm"][()]
         assert "motor_efficiency = 0.9" in f.attrs["config"]
