@@ -262,8 +262,15 @@ def test_a_1e8_cell_sweep_starts_in_bounded_memory(tmp_path):
     client's memory stays far below one array over the grid (763 MiB)."""
     cfg = load_config(None, SHORT)
     spec = _big_spec(cfg, 10000)
+    # the chunk's program compiled first, untraced, from a 10^5-cell grid over the same ranges
+    # (the same step and lanes: one program). Compiling it under tracemalloc, which traces
+    # every allocation of JAX's tracing and lowering, took 968 s of CI (load average ~12);
+    # what is measured here is the client's data path, not the compiler's.
+    small = plan_sweep(cfg, _big_spec(cfg, 10))
+    plan_module.compute_chunk(small.base, small.table, small.settings, small.lanes(0))
     tracemalloc.start()
     plan = plan_sweep(cfg, spec)
+    assert (plan.settings, plan.chunk_size) == (small.settings, small.chunk_size)
     out = tmp_path / "huge.h5"
     cube.create(out, cfg, spec, plan.settings, plan.n_chunks, "default", None,
                 plan.provenance())
