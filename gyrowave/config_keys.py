@@ -173,7 +173,7 @@ class WaveConfig:
     omega_min: float = key(0.2, "rad/s", "lowest component frequency (inside the "
                             "hydrodynamic table)", lo=0.0, lo_open=True)
     omega_max: float = key(8.0, "rad/s", "highest component frequency (inside the "
-                            "hydrodynamic table: 0.2 to 8 rad/s for the shipped one)",
+                            "hydrodynamic table: 0.2 to 16 rad/s for the shipped one)",
                             lo=0.0, lo_open=True)
     spectrum_file: str | None = key(None, "", "CSV for wave.spectrum = 'file', its header "
                                      "saying what it holds: S(omega), 'omega [rad/s],S "

@@ -70,8 +70,9 @@ def test_every_documented_attribute_reads_back(run_file):
     created = datetime.datetime.fromisoformat(a["created"])
     assert created.tzinfo is not None
     assert abs((datetime.datetime.now(datetime.UTC) - created).total_seconds()) < 3600
+    # every setting, but the chaos indicator's only when on (a file without it is as before)
     assert {k.removeprefix("solver_"): a[k] for k in a if k.startswith("solver_")} == \
-        dataclasses.asdict(r.solver)
+        {k: v for k, v in dataclasses.asdict(r.solver).items() if k != "lyapunov" or v}
     assert config_from_toml(a["config"]) == r.config
     back = RunResult.from_hdf5(run_file)
     np.testing.assert_equal(back.summary, {k: r.summary[k] for k in back.summary})  # NaN: NaN
