@@ -491,12 +491,14 @@ def _best_over_damping(ax, grids: dict, metric: str) -> None:
     readings = list(grids)
     for k, name in enumerate(readings):
         g, x, y = grids[name]
-        ax.semilogy(g[x].values, np.nanmax(g[metric].values, axis=0),
+        # fmax: NaN (a gap in the line) where every B_g of an omega is NaN, without nanmax's
+        # "All-NaN slice" warning
+        ax.semilogy(g[x].values, np.fmax.reduce(g[metric].values, axis=0),
                     color=style.COUPLING_COLORS.get(name, style.COLORS[k]),
                     ls=style.LINESTYLES[k % 4], marker="o", ms=2.5,
                     label=style.coupling_name(name))
     g, x, y = grids[readings[0]]
-    ax.semilogy(g[x].values, np.nanmax(g["power_bound"].values, axis=0), color="k", lw=1,
+    ax.semilogy(g[x].values, np.fmax.reduce(g["power_bound"].values, axis=0), color="k", lw=1,
                 ls=":", label="absorption limit")
     style.scale_axis(ax, "x", g[x].values)
     ax.set(xlabel=style.label(x), ylabel=f"best {metric.replace('_', ' ')} over B_g [W]")
