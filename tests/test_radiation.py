@@ -279,3 +279,36 @@ def test_impulse_response_of_a_repeated_pole(synthetic):
                                  B=np.array([[0.0], [1.0]]), C=np.array([[1.0, 0.0]]))
     t = np.linspace(0.0, 10.0, 41)
     np.testing.assert_allclose(jordan.impulse_response(t), t * np.exp(-t), atol=1e-12)
+
+
+def test_the_shipped_fit_is_the_fit_of_the_shipped_table(table, monkeypatch):
+    """The fit stored beside the shipped table (done offline: tools/make_radiation_fit.py)
+    is what fitting the table as shipped gives, and radiation_fit reads it instead of
+    fitting; a table that differs from the shipped one is fitted, never served it."""
+    from gyrowave.hydro import radiation, shipped_fit
+    from gyrowave.hydro import table as table_mod
+
+    a_inf = table_mod.radiation_a_inf(table)
+    cols = [np.asarray(getattr(table, c), np.float64)
+            for c in ("omega", "added_mass", "radiation_damping")]
+    stored = shipped_fit.shipped_fit(shipped_fit.table_key(*cols, a_inf), cols[0])
+    assert stored is not None, "the stored fit is stale: python tools/make_radiation_fit.py"
+    fresh = radiation.fit_radiation(*cols, a_inf)
+    assert (stored.order, stored.blocks, stored.history) == \
+        (fresh.order, fresh.blocks, fresh.history)
+    for name in ("A", "B", "C", "numerator", "denominator", "poles"):
+        a, b = getattr(stored, name), getattr(fresh, name)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12 * np.abs(b).max(), err_msg=name)
+    w = np.linspace(0.2, 16.0, 200)
+    np.testing.assert_allclose(stored.transfer(w), fresh.transfer(w), rtol=1e-9)
+    assert (stored.r2_added_mass, stored.r2_damping) == pytest.approx(
+        (fresh.r2_added_mass, fresh.r2_damping), abs=1e-12)
+
+    def no_fitting(*args, **kw):
+        raise AssertionError("the shipped table was fitted at run time")
+
+    monkeypatch.setattr(table_mod, "_FITS", {})
+    monkeypatch.setattr(radiation, "fit_radiation", no_fitting)
+    np.testing.assert_array_equal(table_mod.radiation_fit(table).A, stored.A)
+    changed = shipped_fit.table_key(cols[0], cols[1] * (1 + 1e-12), cols[2], a_inf)
+    assert shipped_fit.shipped_fit(changed, cols[0]) is None

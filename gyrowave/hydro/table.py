@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import hashlib
 import json
 from importlib import resources
 from pathlib import Path
@@ -554,20 +553,20 @@ def radiation_fit(table: HydroTable):
     """The state-space fit (:func:`gyrowave.hydro.radiation.fit_radiation`, its defaults:
     R^2 >= 0.999 on A55 and B55, stable, passive) of ``table``'s pitch A55 and B55 with
     :func:`radiation_a_inf`, computed once per table content (cached by the SHA-256 of the
-    frequencies, both columns and A_inf). A poor fit is a ConfigError that names
-    ``simulation.radiation`` and carries the fit's own account (every order's R^2)."""
+    frequencies, both columns and A_inf); the shipped table's is read from
+    :data:`gyrowave.hydro.shipped_fit.SHIPPED`, fitted offline. A poor fit is a ConfigError
+    that names ``simulation.radiation`` and carries the fit's own account (every order's
+    R^2)."""
     from . import radiation  # scipy: imported when a state-space model is asked for
+    from .shipped_fit import shipped_fit, table_key
 
     a_inf = radiation_a_inf(table)
     cols = [np.asarray(getattr(table, c), dtype=np.float64)
             for c in ("omega", "added_mass", "radiation_damping")]
-    h = hashlib.sha256(np.float64(a_inf).tobytes())
-    for c in cols:
-        h.update(np.ascontiguousarray(c).tobytes())
-    key = h.hexdigest()
-    if key not in _FITS:
+    key = table_key(*cols, a_inf)
+    if key not in _FITS:  # the shipped table's fit was done offline (hydro/shipped_fit.py)
         try:
-            _FITS[key] = radiation.fit_radiation(*cols, a_inf)
+            _FITS[key] = shipped_fit(key, cols[0]) or radiation.fit_radiation(*cols, a_inf)
         except radiation.RadiationFitError as exc:
             raise ConfigError(f"simulation.radiation = 'state-space': the hydrodynamic table "
                               f"({table.source}) admits no acceptable radiation fit; "
