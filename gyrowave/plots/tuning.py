@@ -321,7 +321,7 @@ def schedule(record):
         ax.set_title(f"limit on {metric.replace('_', ' ')}", loc="left")
         ax.legend(loc="best", fontsize=7)
     fig.suptitle(f"Schedule over {per}: {a['objective'].replace('_', ' ')} tuned by "
-                 f"{', '.join(tuned)}; {a['stop_reason']}"
+                 f"{', '.join(tuned)}\n{a['stop_reason']}"
                  + ("" if a["trustworthy"] else " [UNTRUSTWORTHY]"))
     fig.gyrowave_data = dict(per=per, x=xs, flagged=flagged, limits=limits)
     return fig
