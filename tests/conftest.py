@@ -161,3 +161,29 @@ def regime_cube(tmp_path_factory):
                          "flywheel.spin_rpm": [20000.0, 40000.0]}, out=out,
                    overrides={**SHORT_RUN, "simulation.lyapunov": True}, progress=False)
     return out
+
+
+def write_cube(path, axes, arrays, config):
+    """A cube from known arrays in the layout of gyrowave.study.cube (axes as dimension
+    scales named by their keys, one dataset per metric, status, the sweep and config
+    attributes): the power-matrix and mission tests' stand-in for a sweep."""
+    import json
+
+    import h5py
+    import numpy as np
+
+    with h5py.File(path, "w") as f:
+        scales = []
+        for key, values in axes:
+            d = f.create_dataset(key, data=np.asarray(values, dtype=float))
+            d.make_scale(key)
+            scales.append(d)
+        for name, a in arrays.items():
+            d = f.create_dataset(name, data=a)
+            for i, s in enumerate(scales):
+                d.dims[i].attach_scale(s)
+        f.attrs["sweep"] = json.dumps({"axes": [[k, list(v)] for k, v in axes]})
+        f.attrs["swept_keys"] = json.dumps([k for k, _ in axes])
+        f.attrs["config"] = config
+        f.attrs["gyrowave_version"] = "test"
+    return path

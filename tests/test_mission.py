@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import SHORT_RUN
+from conftest import SHORT_RUN, write_cube
 
 from gyrowave.budget import LOSSLESS_KIND, NET_KIND, POWER_KIND, UNITS, budget
 from gyrowave.config import ConfigError, MissionConfig, load_mission, mission_keys
@@ -405,9 +405,8 @@ SEA_CONFIG = ('[wave]\nspectrum = "jonswap"\ngamma = 3.3\nsignificant_height = 0
 
 
 def _pm_cube(path, config, losses=True):
-    """A power-matrix cube from known arrays (Hs x Te x 2 seeds; tests/test_power_matrix.py's
-    layout): gross and net power, every cell ok."""
-    import h5py
+    """A power-matrix cube from known arrays (Hs x Te x 2 seeds; tests/conftest.py's
+    write_cube): gross and net power, every cell ok."""
     import numpy as np
 
     axes = [("wave.significant_height", [0.1, 0.2]), ("wave.energy_period", [1.5, 2.5]),
@@ -415,21 +414,8 @@ def _pm_cube(path, config, losses=True):
     gross = np.array([[[0.1, 0.3], [0.2, 0.4]], [[0.5, 0.7], [0.6, 0.8]]])
     net = gross * np.array([[[0.5]], [[0.1]]]) - 0.01 if losses else gross + 0.0
     # (with losses the larger sea loses more here)
-    with h5py.File(path, "w") as f:
-        scales = []
-        for key, values in axes:
-            d = f.create_dataset(key, data=np.asarray(values, dtype=float))
-            d.make_scale(key)
-            scales.append(d)
-        for name, a in {"mean_power": gross, "net_power": net,
-                        "status": np.zeros(gross.shape, np.int8)}.items():
-            d = f.create_dataset(name, data=a)
-            for i, s in enumerate(scales):
-                d.dims[i].attach_scale(s)
-        f.attrs["sweep"] = json.dumps({"axes": [[k, list(v)] for k, v in axes]})
-        f.attrs["swept_keys"] = json.dumps([k for k, _ in axes])
-        f.attrs["config"] = config
-        f.attrs["gyrowave_version"] = "test"
+    write_cube(path, axes, {"mean_power": gross, "net_power": net,
+                            "status": np.zeros(gross.shape, np.int8)}, config)
     return gross, net
 
 

@@ -3,16 +3,15 @@ the reduction over seeds against an independent computation, excluded cells coun
 site's mean power and annual energy, the Tp -> Te conversion, the CLI and the figure, bad
 input refused. Fast: cubes written from known arrays, no solve."""
 
-import json
 import math
 import statistics
 import subprocess
 import sys
 from pathlib import Path
 
-import h5py
 import numpy as np
 import pytest
+from conftest import write_cube as write_any_cube
 
 from gyrowave.cli import main
 from gyrowave.config import ConfigError
@@ -29,23 +28,8 @@ JONSWAP = '[wave]\nspectrum = "jonswap"\ngamma = 3.3\n'
 
 
 def write_cube(path, axes, arrays, config=JONSWAP):
-    """A cube in the layout of gyrowave.study.cube (axes as dimension scales named by their
-    keys, one dataset per metric, status, the sweep and config attributes)."""
-    with h5py.File(path, "w") as f:
-        scales = []
-        for key, values in axes:
-            d = f.create_dataset(key, data=np.asarray(values, dtype=float))
-            d.make_scale(key)
-            scales.append(d)
-        for name, a in arrays.items():
-            d = f.create_dataset(name, data=a)
-            for i, s in enumerate(scales):
-                d.dims[i].attach_scale(s)
-        f.attrs["sweep"] = json.dumps({"axes": [[k, list(v)] for k, v in axes]})
-        f.attrs["swept_keys"] = json.dumps([k for k, _ in axes])
-        f.attrs["config"] = config
-        f.attrs["gyrowave_version"] = "test"
-    return path
+    """tests/conftest.py's cube from known arrays, of a JONSWAP sea unless ``config``."""
+    return write_any_cube(path, axes, arrays, config)
 
 
 @pytest.fixture

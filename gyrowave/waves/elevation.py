@@ -36,7 +36,6 @@ Units: t [s], eta [m], omega [rad/s], amplitudes [m], phases [rad], S [m^2 s/rad
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,39 +54,18 @@ MIN_SAMPLES = 8
 UNIFORM_TOL = 1e-6
 
 
-def _rows(path: Path):
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as e:
-        raise ConfigError(f"wave.spectrum_file: cannot read {path}: {e}") from None
-    return [(i, ln) for i, ln in enumerate(text.splitlines(), start=1)
-            if ln.strip() and not ln.lstrip().startswith("#")]
-
-
 def read_elevation_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """(t [s], eta [m]) of an elevation CSV (header :data:`ELEVATION_HEADER`; '#' lines are
     comments): at least :data:`MIN_SAMPLES` rows, every value finite, t uniformly sampled
     (|t_j - t_0 - j dt_f| <= 1e-6 dt_f, dt_f = (t_last - t_0) / (N - 1) > 0). Errors name the
     file, the line and the accepted rule."""
     path = Path(path)
-    rows = _rows(path)
-    if not rows:
-        raise ConfigError(f"{path}: empty elevation file")
-    line, head = rows[0]
-    header = tuple(h.strip() for h in next(csv.reader([head])))
+    header, rows = records.csv_rows(path, "elevation")
     if header != ELEVATION_HEADER:
-        raise ConfigError(f"{path}, line {line}: header is {','.join(header)}; expected "
+        raise ConfigError(f"{path}, line {rows[0][0]}: header is {','.join(header)}; expected "
                           f"{','.join(ELEVATION_HEADER)} (a measured elevation)")
     values, lines = [], []
-    for line, text_row in rows[1:]:
-        cells = next(csv.reader([text_row]))
-        if len(cells) != 2:
-            raise ConfigError(f"{path}, line {line}: {len(cells)} value(s); expected 2 "
-                              f"({','.join(ELEVATION_HEADER)})")
-        try:
-            t, eta = (float(c) for c in cells)
-        except ValueError:
-            raise ConfigError(f"{path}, line {line}: not numbers: {text_row.strip()}") from None
+    for line, _, t, eta in records.number_pairs(path, rows, header):
         for name, v in (("t [s]", t), ("eta [m]", eta)):
             if not math.isfinite(v):
                 raise ConfigError(f"{path}, line {line}: {name} = {v}; accepted: finite")

@@ -293,13 +293,10 @@ SPECTRUM_HEADERS = {
 }
 
 
-def read_spectrum_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """(omega [rad/s], S [m^2 s/rad]) from a CSV whose header is one of
-    :data:`SPECTRUM_HEADERS` (``omega [rad/s],S [m^2 s/rad]``, or MHKiT's convention
-    ``f [Hz],S [m^2/Hz]``, converted: omega = 2 pi f, S(omega) = S(f) / (2 pi)). Lines
-    starting with '#' are comments. Frequencies positive and strictly increasing, S finite
-    and >= 0, at least 2 rows; errors name the file and the line."""
-    path = Path(path)
+def csv_rows(path: Path, what: str) -> tuple[tuple[str, ...], list[tuple[int, str]]]:
+    """A two-column CSV's header (its first non-comment line, split) and its other
+    non-comment lines as (line number, text); '#' lines are comments. ``what`` names the
+    file's kind in the errors ("spectrum", "elevation")."""
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as e:
@@ -307,24 +304,41 @@ def read_spectrum_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     rows = [(i, ln) for i, ln in enumerate(text.splitlines(), start=1)
             if ln.strip() and not ln.lstrip().startswith("#")]
     if not rows:
-        raise ConfigError(f"{path}: empty spectrum file")
-    accepted = " or ".join(",".join(h) for h in SPECTRUM_HEADERS)
-    line, head = rows[0]
-    header = tuple(h.strip() for h in next(csv.reader([head])))
-    if header not in SPECTRUM_HEADERS:
-        raise ConfigError(f"{path}, line {line}: header is {','.join(header)}; expected "
-                          f"{accepted} (units in the header)")
-    fw, fs = SPECTRUM_HEADERS[header]
-    values = []
+        raise ConfigError(f"{path}: empty {what} file")
+    return tuple(h.strip() for h in next(csv.reader([rows[0][1]]))), rows
+
+
+def number_pairs(path: Path, rows, header: tuple[str, ...]):
+    """Yield (line, cells, x, y) for each data row of :func:`csv_rows`, one at a time (so a
+    caller's checks of a row come before the next row's parse errors): two values a row,
+    both numbers; errors name the file and the line."""
     for line, text_row in rows[1:]:
         cells = next(csv.reader([text_row]))
         if len(cells) != 2:
             raise ConfigError(f"{path}, line {line}: {len(cells)} value(s); expected 2 "
                               f"({','.join(header)})")
         try:
-            x, s = (float(c) for c in cells)
+            x, y = (float(c) for c in cells)
         except ValueError:
             raise ConfigError(f"{path}, line {line}: not numbers: {text_row.strip()}") from None
+        yield line, cells, x, y
+
+
+def read_spectrum_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """(omega [rad/s], S [m^2 s/rad]) from a CSV whose header is one of
+    :data:`SPECTRUM_HEADERS` (``omega [rad/s],S [m^2 s/rad]``, or MHKiT's convention
+    ``f [Hz],S [m^2/Hz]``, converted: omega = 2 pi f, S(omega) = S(f) / (2 pi)). Lines
+    starting with '#' are comments. Frequencies positive and strictly increasing, S finite
+    and >= 0, at least 2 rows; errors name the file and the line."""
+    path = Path(path)
+    header, rows = csv_rows(path, "spectrum")
+    accepted = " or ".join(",".join(h) for h in SPECTRUM_HEADERS)
+    if header not in SPECTRUM_HEADERS:
+        raise ConfigError(f"{path}, line {rows[0][0]}: header is {','.join(header)}; expected "
+                          f"{accepted} (units in the header)")
+    fw, fs = SPECTRUM_HEADERS[header]
+    values = []
+    for line, cells, x, s in number_pairs(path, rows, header):
         if not (math.isfinite(x) and x > 0):
             raise ConfigError(f"{path}, line {line}: {header[0]} = {cells[0].strip()}; "
                               "accepted: finite and > 0")
