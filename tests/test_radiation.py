@@ -296,6 +296,8 @@ def test_the_shipped_fit_is_the_fit_of_the_shipped_table(table, monkeypatch):
     fresh = radiation.fit_radiation(*cols, a_inf)
     assert (stored.order, stored.blocks, stored.history) == \
         (fresh.order, fresh.blocks, fresh.history)
+    # 1e-9: the stored record is exact on the machine that made it (JSON keeps every bit);
+    # another machine's BLAS and LAPACK may differ in the last bits of the refit
     for name in ("A", "B", "C", "numerator", "denominator", "poles"):
         a, b = getattr(stored, name), getattr(fresh, name)
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12 * np.abs(b).max(), err_msg=name)
