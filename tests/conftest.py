@@ -47,7 +47,7 @@ _enable_suite_cache()
 # ran out and crashed inside XLA's compiler (a segmentation fault in CI, 2026-12-18, at 85 %
 # of the suite). Past MAP_GUARD regions, the test's teardown drops JAX's compiled programs
 # (jax.clear_caches: the next test that needs one compiles it again, which the guard prints).
-MAP_GUARD = 40_000
+MAP_GUARD = int(os.environ.get("GYROWAVE_MAP_GUARD", 40_000))  # lower it to test the guard
 
 
 def mapped_regions() -> int:

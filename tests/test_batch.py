@@ -1,47 +1,55 @@
-"""The batch's "already compiled" record (gyrowave.solvers.batch.jit_key): keyed on what
-eqx.filter_jit keys its programs on, so it never says compiled for a program that would
-trace again.
+"""The batch's precompile: what it compiles is what the next call runs, and its time is
+true after ``jax.clear_caches()``.
 
-Oracle: the jit's own rule (arrays by shape and dtype, everything else by value, the
-pytree structure with every static field of a module) applied by hand to pairs of
-arguments that differ in one thing each. Nothing is compiled.
+It once kept its own record of the programs it had compiled and returned 0 for them; after
+``jax.clear_caches()`` (the suite's memory guard runs it) the record said compiled while JAX
+had dropped the program, and a dry run timed a compilation inside its calibration round
+(2.47 s estimated against 0.105 s real, CI 2026-12-18).
+
+Oracle: JAX's own compile log (``jax.log_compiles``) names every program it compiles: the
+solve's appears under precompile and never under the call after it.
 """
 
-import numpy as np
+import logging
+
+import jax
+from conftest import SHORT_SWEEP
 
 from gyrowave.config import load_config
 from gyrowave.edge import system_params
-from gyrowave.hydro.table import HydroTable
-from gyrowave.solvers.batch import broadcast_params, jit_key
+from gyrowave.solvers.batch import broadcast_params, precompile, solve_batch
 from gyrowave.solvers.solve import SolverSettings
 
 
-def _key(sps, table, settings=SolverSettings(), series=False):
-    return jit_key(sps, table, settings, np.asarray(3, np.int32), series)
+class _Compiles(logging.Handler):
+    def __init__(self):
+        super().__init__(logging.DEBUG)
+        self.names = []
+
+    def emit(self, record):
+        message = record.getMessage()
+        if message.startswith("Compiling "):
+            self.names.append(message.split()[1])
 
 
-def test_jit_key_follows_what_the_jit_keys_on(table):
-    base = broadcast_params(system_params(load_config()), {}, n=8)
-    # new values of traced leaves: the same program
-    other_values = broadcast_params(system_params(load_config(None, {"wave.omega": 3.0})), {},
-                                    n=8)
-    assert _key(base, table) == _key(other_values, table)
-    # a static field of the table (its source) traces again: the old key left it out
-    renamed = HydroTable(**{c: getattr(table, c) for c in table.columns}, source="other")
-    assert _key(base, table) != _key(base, renamed)
-    # a table without its roll columns: another pytree structure
-    no_roll = HydroTable(**{c: getattr(table, c) for c in table.columns
-                            if not c.startswith("roll_")}, source=table.source)
-    assert _key(base, table) != _key(base, no_roll)
-    # another lane count, another static structure of the params, settings, series
-    assert _key(base, table) != _key(broadcast_params(system_params(load_config()), {}, n=16),
-                                     table)
-    none = broadcast_params(system_params(load_config(None, {"pto.restoring_law": "none"})),
-                            {}, n=8)
-    assert _key(base, table) != _key(none, table)
-    assert _key(base, table) != _key(base, table, SolverSettings(duration=100.0))
-    assert _key(base, table) != _key(base, table, series=True)
-    # another table length: other array shapes
-    short = HydroTable(**{c: np.asarray(getattr(table, c))[:-1] for c in table.columns},
-                       source=table.source)
-    assert _key(base, table) != _key(base, short)
+def _compiled_during(fn):
+    handler = _Compiles()
+    root = logging.getLogger("jax")
+    root.addHandler(handler)
+    try:
+        with jax.log_compiles(True):
+            fn()
+    finally:
+        root.removeHandler(handler)
+    return [n for n in handler.names if "solve_batch" in n]
+
+
+def test_precompile_leaves_the_program_the_call_runs_even_after_clear_caches(table):
+    cfg = load_config(None, SHORT_SWEEP)
+    settings = SolverSettings.from_config(cfg)
+    sps = broadcast_params(system_params(cfg), {"omega": [3.0, 4.76]})
+    precompile(sps, table, settings)
+    jax.clear_caches()  # what the suite's memory guard does between tests
+    assert _compiled_during(lambda: precompile(sps, table, settings)), \
+        "precompile after clear_caches compiled nothing: it trusted a stale record"
+    assert _compiled_during(lambda: solve_batch(sps, table, settings)) == []

@@ -285,9 +285,10 @@ def _best_over_y(ax, first, right, dims, xs, values, bound, metric):
     against the absorption limit ``bound`` (shaped like ``values``) there; x shared with the
     maps' ``first`` axes; its y axis on the right when it ends the last column."""
     x, y, panels = dims
-    best_x = np.nanmax(np.where(np.isfinite(values), values, np.nan), axis=(0, 1))
-    bound_x = np.nanmax(np.where(np.isfinite(values), np.broadcast_to(bound, values.shape),
-                                 np.nan), axis=(0, 1))
+    # fmax: NaN where no cell of an x is valid, without nanmax's All-NaN warning
+    best_x = np.fmax.reduce(np.where(np.isfinite(values), values, np.nan), axis=(0, 1))
+    bound_x = np.fmax.reduce(np.where(np.isfinite(values), np.broadcast_to(bound, values.shape),
+                                      np.nan), axis=(0, 1))
     ax.semilogy(xs, best_x, "o-", ms=3, color=style.COLORS[0],
                 label=f"best {metric.replace('_', ' ')}")
     ax.semilogy(xs, bound_x, "--", color="k", lw=1, label="absorption limit")
@@ -445,7 +446,9 @@ def _power_row(top, maps, grids: dict, metric: str) -> None:
             ax.tick_params(labelleft=False)
         else:
             ax.set_ylabel(style.label(y))
-        ax.set_title(f"{style.coupling_name(name)}\nbest cell {np.nanmax(g[metric].values):.3g} W",
+        best = np.fmax.reduce(np.ravel(g[metric].values))
+        ax.set_title(f"{style.coupling_name(name)}\n"
+                     + (f"best cell {best:.3g} W" if np.isfinite(best) else "no cell valid"),
                      loc="left")
     style.colorbar(top, mesh, ax=maps, label=style.label(metric), shrink=0.9, extend="min")
 

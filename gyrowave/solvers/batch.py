@@ -86,40 +86,23 @@ def _solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings,
                                           substeps=substeps))(sps)
 
 
-def jit_key(*args) -> tuple:
-    """What :func:`eqx.filter_jit` keys a compiled program of ``args`` on: the pytree
-    structure of the arguments (every static field of a module included: the restoring
-    law, the first-order and roll flags, the table's source, its roll columns' presence and
-    its radiation memory's order), the shape and dtype of every array leaf (traced) and
-    the value of every other leaf (static: the settings, ``with_series``). Equal keys find
-    the same program."""
-    leaves, treedef = jax.tree_util.tree_flatten(args)
-    return treedef, tuple(("array", tuple(np.shape(x)), np.dtype(x.dtype).str)
-                          if eqx.is_array(x) else x for x in leaves)
-
-
-_PRECOMPILED: set = set()  # jit_key of every program precompile compiled in this process
-
-
 def precompile(sps: SystemParams, table: HydroTable, settings: SolverSettings, *,
                with_series: bool = False) -> float:
     """Compile :func:`solve_batch` for this batch shape and settings without running it,
     so that threads calling it next share one compilation instead of racing to compile.
 
-    Returns the seconds spent (tracing, lowering, XLA compilation; 0 if this process has
-    already compiled that program: the same :func:`jit_key` of the arguments): the one
-    compilation a sweep waits for.
+    Returns the seconds spent (tracing, lowering, XLA compilation): the one compilation a
+    sweep waits for; about a millisecond where this process holds the program already (JAX's
+    own caches answer), and the full time again after ``jax.clear_caches()``. It does not
+    keep a record of its own, which ``jax.clear_caches()`` would leave stale: a dry run
+    then counted a compile inside its timed round (22 x the real run's time, CI 2026-12-18).
     """
     sps, _ = _pad(sps)
     static, substeps = _compiled(settings, sps)
     args = (sps, table, static, substeps, bool(with_series))
-    key = jit_key(*args)
-    if key in _PRECOMPILED:
-        return 0.0
     t0 = time.perf_counter()
     with jax.enable_x64(True):
         _solve_batch.lower(*args).compile()
-    _PRECOMPILED.add(key)
     return time.perf_counter() - t0
 
 

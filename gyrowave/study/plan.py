@@ -255,11 +255,12 @@ def estimate_sweep(cfg: Config, spec: SweepSpec, out: str | Path | None = None, 
     ``samples`` (per lane), ``call_bytes`` (working memory of one call: lanes x samples x
     states x 8 B x 4 working copies), ``memory_bytes`` (``threads`` calls at once plus the
     results in flight), ``cube_bytes`` (the datasets of the finished cube on disk), and with
-    ``calibrate`` the measurement: ``compile_s`` (compiling the sweep's program now, 0 if
-    this process has it), ``round_s`` (one round: ``threads`` chunks of real cells from the
-    middle of the processing order computed at once, one a thread, as the sweep runs them,
-    timed after compiling), ``calibration_chunks``, ``commit_s`` (committing one such chunk,
-    timed in memory: :func:`gyrowave.study.cube.commit_seconds`), ``wall_s`` (the estimate:
+    ``calibrate`` the measurement: ``compile_s`` (compiling the sweep's program now, about a
+    millisecond if this process has it), ``round_s`` (one round: ``threads`` chunks of real
+    cells from the middle of the processing order computed at once, one a thread, as the
+    sweep runs them, timed after compiling), ``calibration_chunks``, ``commit_s``
+    (committing one such chunk, timed in memory: :func:`gyrowave.study.cube.commit_seconds`),
+    ``wall_s`` (the estimate:
     ``planning_s`` (planning the grid, measured now, with JAX's import if it came first) +
     ``compile_s`` + ceil(``todo_chunks`` / ``threads``) x ``round_s`` + ``todo_chunks`` x
     ``commit_s``, the commits counted as if they did not overlap the computing) [s].
