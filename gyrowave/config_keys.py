@@ -214,8 +214,10 @@ class SimulationConfig:
     coupling: str = key("conservative", "", "gyroscopic coupling reading",
                          choices=("conservative", "published", "literal"))
     solver: str = key("exprk4", "", "integrator: 'exprk4' (fixed-step exponential, "
-                       "stiff-aware) or a diffrax adaptive solver",
-                       choices=("exprk4", "tsit5", "dopri8", "kvaerno5"))
+                       "stiff-aware), 'exprk4g' (the same fixed step with the gyroscopic "
+                       "(phi_dot, beta, beta_dot) block as its linear part: docs/theory.md "
+                       "section 7) or a diffrax adaptive solver",
+                       choices=("exprk4", "exprk4g", "tsit5", "dopri8", "kvaerno5"))
     rtol: float = key(1e-8, "", "relative tolerance of the adaptive step control",
                        lo=0.0, lo_open=True, hi=1.0)
     atol: float = key(1e-9, "", "absolute tolerance of the adaptive step control",

@@ -100,6 +100,13 @@ def _coefficients(p, q):
     return a, b
 
 
+def coefficients(p, q):
+    """The tableau's ``(a, b)`` from ``p`` = (phi_1, phi_2, phi_3)(z) and ``q`` the same at
+    z / 2: linear combinations only, so scalars, lane arrays or matrices (one per lane, for
+    a matrix linear part: :mod:`gyrowave.solvers.expgyro`) all serve."""
+    return _coefficients(p, q)
+
+
 def _explicit_tableau():
     # The tableau at z = 0 (a classical RK4), phi_k(0) = 1/k!, as Python floats so XLA
     # folds them.
@@ -160,7 +167,7 @@ def _window_identity(s0, mp: ModelParams, window_start) -> dict:
 
 def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_start,
               keep_series: bool = False, passive: tuple[int, ...] | None = None,
-              marks: tuple = (), y_init=None, lyapunov: bool = False):
+              marks: tuple = (), y_init=None, lyapunov: bool = False, stepper=None):
     """One trajectory on the output grid t_i = i dt, i < n_out, reduced over its window.
 
     Returns ``(window, ys)``: ``window`` is the :func:`gyrowave.solvers.solve.summarize_window` of
@@ -187,7 +194,9 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
     a tangent vector and the precession's spectral sums too
     (:func:`gyrowave.solvers.chaos.advance`, over the window from the first mark, t_w, on),
     returned as ``window["chaos"]``; False
-    leaves the program as it was.
+    leaves the program as it was. ``stepper``: None (this module's step), or another linear
+    part's (:func:`gyrowave.solvers.expgyro.stepper`): ``stepper(mp, n_state, passive)``
+    returns ``make(h)``, and that the step ``step(y, t)`` of length h [s] on the components.
     """
     # Strict dtype promotion: the casts standard promotion would insert, written once
     # (substeps and window_start may be per-lane int32; the output index i is int64).
@@ -205,7 +214,9 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
         return [jax.lax.stop_gradient(o) if m in (passive or ()) else o
                 for m, o in enumerate(out)]
 
-    step = _stepper(rhs, lam, n_state, h)
+    make = (stepper(mp, n_state, passive) if stepper is not None  # a step of length h
+            else lambda h: _stepper(rhs, lam, n_state, h))
+    step = make(h)
     # the output step j_k at or before each mark, and what is left to it [s]
     mark_step = [jnp.clip(jnp.floor(t / dt), 0, n_out - 1).astype(jnp.int32) for t in marks]
 
@@ -248,7 +259,7 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
             # cast here, not substeps_f: XLA compiled the shared cast to other last bits
             hk = (t - t_j) / (substeps if isinstance(substeps, int)
                               else jnp.asarray(substeps, float))
-            part = _stepper(rhs, lam, n_state, hk)
+            part = make(hk)
             snap = jax.lax.fori_loop(0, substeps, lambda k, y, t_j=t_j, hk=hk, part=part:
                                      part(y, t_j + jnp.asarray(k, float) * hk), snap)
             at.append(observed(jnp.stack(snap), mp))

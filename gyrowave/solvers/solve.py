@@ -45,7 +45,7 @@ from ..physics.model import (
 )
 from ..physics.steady import steady_start_state
 from ..sea import SEA_METRICS, window_periods
-from . import chaos, expint, resolution
+from . import chaos, expgyro, expint, resolution
 
 # Status codes stored with every result (their one home, JAX-free: gyrowave.solvers.status)
 from .status import (  # noqa: E402
@@ -67,6 +67,9 @@ TRANSIENT_FLAG = 0.01
 # |power_drift_share| above this flags a cell as not settled too (:func:`not_settled`).
 DRIFT_FLAG = 0.01
 
+# The fixed-step solvers: exprk4 (gyrowave.solvers.expint) and exprk4g, its step with the
+# gyroscopic block as the linear part (gyrowave.solvers.expgyro)
+FIXED_STEP = {"exprk4": None, expgyro.SOLVER: expgyro.stepper}
 _SOLVERS = {"kvaerno5": diffrax.Kvaerno5, "tsit5": diffrax.Tsit5, "dopri8": diffrax.Dopri8}
 
 
@@ -94,8 +97,9 @@ class SolverSettings:
 
     @property
     def fixed_step(self) -> bool:
-        """True for exprk4 (every cell takes the same steps; no save buffers)."""
-        return self.solver == "exprk4"
+        """True for exprk4 and exprk4g (every cell takes the same steps; no save
+        buffers)."""
+        return self.solver in FIXED_STEP
 
     @classmethod
     def from_config(cls, cfg) -> SolverSettings:
@@ -482,7 +486,7 @@ def trajectory(mp: ModelParams, s: SolverSettings, full_series: bool = True,
         substeps = s.substeps if substeps is None else substeps
         window, ys = expint.integrate(mp, s.dt, substeps, s.n_out, i_w, full_series, passive,
                                       marks=(t_w, t_m), y_init=y_init,
-                                      lyapunov=s.lyapunov)
+                                      lyapunov=s.lyapunov, stepper=FIXED_STEP[s.solver])
         window["y_first"] = window["y_start"]
         window["y_start"], window["y_mid"] = window["marks"][0], window["marks"][1]
         num_steps = jnp.asarray((s.n_out - 1) * substeps)
