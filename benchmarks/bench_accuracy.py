@@ -16,7 +16,8 @@ In one run, on this machine (issue 20, "Accuracy of the default"):
    quantiles of the mean power's relative error for both solvers at the default step
    (3 substeps: the same five right-hand sides per step, the same steps per cell), and for
    exprk4g at 2 substeps too (a third fewer);
-4. the cost: both solvers on the same lanes at 3 substeps, compiled first, timed warm,
+4. the cost: both solvers on the same lanes (every ``--cost-stride``-th cell of the
+   subset) at 3 substeps, compiled first, timed warm,
    interleaved, best of ``--repeats``: wall and process CPU time, ns per trajectory-step,
    the machine's load average beside them.
 
@@ -135,15 +136,10 @@ def orders(table, rtol: float) -> dict:
     return out
 
 
-def timed(sps, table, settings, repeats: int) -> dict:
-    solve_batch(sps, table, settings)  # compile
-    wall, cpu = [], []
-    for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        solve_batch(sps, table, settings)
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    return dict(wall=min(wall), cpu=min(cpu))
+def timed(sps, table, settings) -> dict:
+    t0, c0 = time.perf_counter(), time.process_time()
+    solve_batch(sps, table, settings)
+    return dict(wall=time.perf_counter() - t0, cpu=time.process_time() - c0)
 
 
 def cost(sps, table, repeats: int) -> dict:
@@ -154,7 +150,7 @@ def cost(sps, table, repeats: int) -> dict:
         solve_batch(sps, table, SolverSettings(solver=s, substeps=3))
     for _ in range(repeats):  # interleaved
         for s in SOLVERS:
-            r = timed(sps, table, SolverSettings(solver=s, substeps=3), 1)
+            r = timed(sps, table, SolverSettings(solver=s, substeps=3))
             res[s]["wall"].append(r["wall"])
             res[s]["cpu"].append(r["cpu"])
     out = {s: dict(wall_s=min(v["wall"]), cpu_s=min(v["cpu"]),
@@ -173,18 +169,42 @@ def main() -> None:
     ap.add_argument("--rtol", type=float, default=1e-10)
     ap.add_argument("--check", type=int, default=3)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--cost-stride", type=int, default=4,
+                    help="the cost is timed on every n-th cell of the subset")
     ap.add_argument("--json", default=str(ROOT / "benchmarks" / "accuracy_results.json"))
+    ap.add_argument("--parts", default="order,grid,cost",
+                    help="comma-separated parts to run; the others are kept from --json")
     args = ap.parse_args()
+    parts = set(args.parts.split(","))
     table = default_table()
-    result = dict(machine=f"{platform.processor() or platform.machine()}, "
+    result = {} if parts == {"order", "grid", "cost"} or not Path(args.json).exists() \
+        else json.loads(Path(args.json).read_text())
+    result.update(machine=f"{platform.processor() or platform.machine()}, "
                           f"{os.cpu_count()} cores, {platform.platform()}",
-                  jax=jax.__version__, load_before=os.getloadavg(), rtol=args.rtol)
-    print("order by step halving", flush=True)
-    result["order"] = orders(table, args.rtol)
+                  jax=jax.__version__, rtol=args.rtol)
+    result[f"load_before_{args.parts}"] = os.getloadavg()
+    if "order" in parts:
+        print("order by step halving", flush=True)
+        result["order"] = orders(table, args.rtol)
     cells = grid_cells(args.stride_omega, args.stride_damping)
     # the stiff corner first: the reference check starts there
     cells = cells[np.argsort([tuple(c) != STIFF for c in cells], kind="stable")]
     sps = params(cells)
+    if "grid" in parts:
+        grid(result, cells, sps, table, args)
+    if "cost" in parts:
+        print("cost (3 substeps both)", flush=True)
+        some = params(cells[::args.cost_stride])
+        result["cost"] = cost(some, table, args.repeats)
+        print(json.dumps(result["cost"], indent=1))
+    result[f"load_after_{args.parts}"] = os.getloadavg()
+    print(f"load {os.getloadavg()}")
+    Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
+    print(f"written {args.json}")
+
+
+def grid(result: dict, cells, sps, table, args) -> None:
+    """The paper grid subset: the reference, its check, both solvers' errors."""
     print(f"paper grid subset: {len(cells)} cells; reference", flush=True)
     t0 = time.perf_counter()
     ref = solve_batch(sps, table, SolverSettings(solver="tsit5", rtol=args.rtol,
@@ -207,12 +227,6 @@ def main() -> None:
                                                           .max()))
         print(f"  {solver}@{n}: {grid[f'{solver}@{n}']}", flush=True)
     result["grid"] = grid
-    print("cost (3 substeps both)", flush=True)
-    result["cost"] = cost(sps, table, args.repeats)
-    result["load_after"] = os.getloadavg()
-    print(json.dumps(result["cost"], indent=1), f"load {result['load_after']}")
-    Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
-    print(f"written {args.json}")
 
 
 if __name__ == "__main__":

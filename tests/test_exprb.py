@@ -146,29 +146,40 @@ def test_order_four_at_the_stiff_corner(table):
     assert np.all(orders["exprk4"][0][4:] < 2.7), orders  # measured 2.1-2.3
 
 
-CELLS = [STIFF, MILD, (4.76, 0.3, 30000.0), (4.72, 2.3, 40000.0)]
-
-
-def test_agrees_with_the_independent_reference(table):
-    """A short run (20 s) of four cells, the stiff corner and exprk4's worst paper-grid
-    cells among them: exprk4g at the default step within 2e-6 of SciPy in mean power
-    (measured at most 6e-7), and nearer than exprk4 at each."""
+def _agreement(table, cells, bound):
+    # a short run (20 s) of ``cells``: exprk4g at the default step against SciPy (DOP853,
+    # or Radau with the exact Jacobian where B_g >= 3 N m s), nearer than exprk4 at each
     cfg = load_config(None).replace(**SHORT_RUN)
-    c = np.array(CELLS)
+    c = np.array(cells)
     sps = broadcast_params(system_params(cfg), {"omega": c[:, 0], "pto_damping": c[:, 1],
                                                  "spin_rpm": c[:, 2]})
     short = dict(duration=20.0, average_from=10.0)
     out = {s: solve_batch(sps, table, SolverSettings(solver=s, **short))
            for s in ("exprk4g", "exprk4")}
-    for i, cell in enumerate(CELLS):
+    for i, cell in enumerate(cells):
         mp = _mp(table, cell, [f"{k}={v}" for k, v in SHORT_RUN.items()])
         stiff = cell[1] >= 3.0
         ref = reference_solve(mp, 20.0, 0.05, 10.0, method="Radau" if stiff else "DOP853",
-                              rtol=1e-11, atol=1e-13)
+                              rtol=1e-10 if stiff else 1e-11, atol=1e-13)
         err = {s: abs(float(o["mean_power"][i]) / ref["mean_power"] - 1) for s, o in out.items()}
         assert out["exprk4g"]["status"][i] == STATUS_OK
-        assert err["exprk4g"] < 2e-6, (cell, err)
+        assert err["exprk4g"] < bound, (cell, err)
         assert err["exprk4g"] < err["exprk4"], (cell, err)
+
+
+@pytest.mark.long
+def test_agrees_with_the_independent_reference(table):
+    """Three cells, exprk4's worst paper-grid cells among them: exprk4g at the default step
+    within 1e-6 of SciPy's DOP853 in mean power, and nearer than exprk4 at each (24 s here,
+    most of it compiling two short programs: long)."""
+    _agreement(table, [MILD, (4.76, 0.3, 30000.0), (4.72, 2.3, 40000.0)], 1e-6)
+
+
+@pytest.mark.long
+def test_agrees_with_the_independent_reference_at_the_stiff_corner(table):
+    """The stiff corner against Radau with the exact Jacobian (the SciPy solve is most of
+    this test's time)."""
+    _agreement(table, [STIFF], 1e-6)
 
 
 def test_small_damping_and_no_spin_limit(table):

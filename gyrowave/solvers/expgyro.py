@@ -160,12 +160,16 @@ def stepper(mp: ModelParams, n_state: int, passive, block: tuple[int, ...] = BLO
     # Jacobian exactly (0, ..., 1 at beta_dot), N = 0 there
     linear = (2,) if not mp.first_order and 2 in block and BETA_DOT in block else ()
 
+    # L's entries as lane arrays, taken once here: outside the loop (slices of the (k, k)
+    # matrices inside it were strided reads at every stage)
+    entry = [[lin[r, q] for q in range(k)] for r in range(k)]
+
     def rhs(t, y):
         f = vector_field(t, jnp.stack(y), mp)
         out = [f[i] for i in range(n_state)]
         for r, m in enumerate(block):
             out[m] = (jnp.zeros_like(out[m]) if m in linear else
-                      out[m] - sum(lin[r, q] * y[block[q]] for q in range(k)))
+                      out[m] - sum(entry[r][q] * y[block[q]] for q in range(k)))
         return [jax.lax.stop_gradient(o) if m in (passive or ()) else o
                 for m, o in enumerate(out)]
 
