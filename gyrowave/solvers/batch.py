@@ -19,6 +19,7 @@ import numpy as np
 
 from ..hydro.table import HydroTable
 from ..physics.model import SystemParams, resolve
+from . import expint
 from .solve import METRICS, SolverSettings, trajectory
 
 OUTPUTS = (*METRICS, "status", "num_steps")
@@ -79,7 +80,7 @@ def _compiled(settings: SolverSettings, sps: SystemParams | None = None
     return dataclasses.replace(settings, substeps=0), np.asarray(settings.substeps, np.int32)
 
 
-@eqx.filter_jit
+@eqx.filter_jit(compiler_options=expint.COMPILER_OPTIONS)
 def _solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings,
                  substeps, with_series: bool) -> dict:
     return jax.vmap(lambda sp: trajectory(resolve(sp, table), settings, full_series=with_series,

@@ -46,6 +46,14 @@ from ..physics.model import (
 )
 from . import chaos
 
+# XLA's options for a compiled program that runs this loop (jax.jit's ``compiler_options``):
+# 512-bit vectors on a CPU that has them (AVX-512; XLA prefers 256 by default), so each fusion
+# of the step runs its lanes in half the vector instructions. Elementwise arithmetic only:
+# the same operations per lane, so bit-identical results, 6-8 % less CPU time per stage
+# here (benchmarks/README.md, "Per-step cost"). XLA parses every backend's options on every
+# backend (one DebugOptions), so a GPU compile accepts and ignores this one.
+COMPILER_OPTIONS = {"xla_cpu_prefer_vector_width": "512"}
+
 # phi_k(z) = sum_j z^j / (j + k)!; Taylor terms used below |z| = 1 (truncation < 1e-25).
 _TAYLOR_TERMS = 25
 
