@@ -24,13 +24,18 @@ In one run, on this machine, on the same lanes (issue 20, "Per-step cost"):
    units x cores x clock, from /proc/cpuinfo and lscpu; the assumption is printed and
    stored).
 
+5. beside them, the same gyrowave program compiled with XLA's default 256-bit vectors (as
+   before :data:`gyrowave.solvers.expint.COMPILER_OPTIONS`), timed in the same rounds, and
+   a census of one exprk4 step in each optimised program (:func:`hlo_census`: fusions,
+   arrays read and written, sincos, divisions per step).
+
 Figures: ns per trajectory-stage and per trajectory-step (5 stages a step) in core time
 (wall time x threads / (lanes x steps)), and gyrowave's over numba's.
 
 Usage::
 
     pip install -e '.[bench]'         # numba: a benchmark dependency, not the package's
-    python benchmarks/bench_numba.py [--lanes 1024] [--repeats 5]
+    python benchmarks/bench_numba.py [--lanes 1024] [--repeats 5] [--one-core]
                                      [--json benchmarks/numba_results.json]
 """
 
@@ -369,13 +374,95 @@ def best_of(fn, repeats: int) -> tuple[list[float], list[float]]:
     return wall, cpu
 
 
+def hlo_census(text: str) -> dict:
+    """What one exprk4 step costs in XLA's optimised program ``text`` (its HLO): per step
+    (the body of the step loop), its fusions (each a pass over
+    the lanes), the arrays they read and write (lane vectors: the passes over memory), the
+    sincos reductions (``round-nearest-even``: one per sin/cos polynomial pair evaluated),
+    divisions and the other arithmetic inside them."""
+    import re
+    comps, cur = {}, None
+    for line in text.splitlines():
+        if not line.startswith(" ") and line.endswith("{"):
+            cur = re.match(r"^(?:ENTRY )?%?(\S+) ", line).group(1)
+            comps[cur] = []
+        elif cur and line.strip() == "}":
+            cur = None
+        elif cur:
+            comps[cur].append(line)
+
+    def ops(name):
+        k = {}
+        for line in comps.get(name, ()):
+            m = re.search(r"= (?:\([^=]*\)|\S+) ([a-z][\w-]*)\(", line)
+            if m:
+                k[m.group(1)] = k.get(m.group(1), 0) + 1
+        return k
+
+    def census(body):
+        out = dict(fusions=0, arrays_read=0, arrays_written=0)
+        for line in comps[body]:
+            m = re.search(r"= (\S+|\([^=]*\)) fusion\(.*calls=%?([\w.\-]+)", line)
+            if not m:
+                continue
+            out["fusions"] += 1
+            out["arrays_written"] += max(1, m.group(1).count("f64["))
+            for k, v in ops(m.group(2)).items():
+                key = {"parameter": "arrays_read", "round-nearest-even": "sincos",
+                       "divide": "divides", "multiply": "multiplies", "add": "adds",
+                       "subtract": "subtracts", "select": "selects"}.get(k)
+                if key:
+                    out[key] = out.get(key, 0) + v
+        return out
+
+    # the step loop's body: the while body whose fusions evaluate the most sincos (the
+    # output step's body around it evaluates the field once more, for the drive power)
+    bodies = sorted(set(re.findall(r"body=%?([\w.\-]+)", text)))
+    return max((census(b) for b in bodies), key=lambda c: (c.get("sincos", 0), c["fusions"]))
+
+
+def gyrowave_program(sps, table, settings, options: dict):
+    """solve_batch's program (the vmapped trajectory, substeps traced) compiled with the
+    XLA ``options`` given, from public names: (run, optimised HLO text). ``run()`` solves
+    every lane and waits for the result."""
+    import dataclasses
+
+    import jax
+
+    from gyrowave.physics.model import resolve
+    from gyrowave.solvers.solve import trajectory
+
+    static = dataclasses.replace(settings, substeps=0)
+    sub = np.asarray(settings.substeps, np.int32)
+    with jax.enable_x64(True):
+        fn = jax.jit(jax.vmap(lambda sp, k: trajectory(resolve(sp, table), static,
+                                                       full_series=False, substeps=k),
+                              in_axes=(0, None)), compiler_options=options)
+        compiled = fn.lower(sps, sub).compile()
+
+    def run():
+        with jax.enable_x64(True):
+            jax.block_until_ready(compiled(sps, sub))
+    return run, compiled.as_text()
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--lanes", type=int, default=1024)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--rtol", type=float, default=1e-10)
-    ap.add_argument("--json", default=str(ROOT / "benchmarks" / "numba_results.json"))
+    ap.add_argument("--json", default=None,
+                    help="default benchmarks/numba_results.json (numba_one_core.json with "
+                         "--one-core)")
+    ap.add_argument("--one-core", action="store_true",
+                    help="pin this process to CPU 0 first (before XLA sizes its thread pool "
+                         "from the affinity): one call of gyrowave then runs on one core, "
+                         "as numba's one thread does; the threaded rows are left out")
     args = ap.parse_args(argv)
+    if args.one_core:
+        os.sched_setaffinity(0, {0})
+    args.json = args.json or str(ROOT / "benchmarks" / ("numba_one_core.json" if args.one_core
+                                                         else "numba_results.json"))
     if args.lanes % (2 * BLOCK):
         ap.error(f"--lanes must be a multiple of {2 * BLOCK}")
 
@@ -403,6 +490,15 @@ def main(argv=None) -> int:
     parts = [jax.tree_util.tree_map(lambda v, a=a: np.asarray(v)[a:a + n // cores], sps)
              for a in range(0, n, n // cores)]
     solve_batch(parts[0], table, settings)  # compiles the per-core program
+    # the same program with XLA's default 256-bit vectors (main before 2026-12-18) beside it,
+    # and both programs' step censuses from their optimised HLO
+    from gyrowave.solvers.expint import COMPILER_OPTIONS
+    gw_256, hlo_256 = gyrowave_program(sps, table, settings,
+                                       {"xla_cpu_prefer_vector_width": "256"})
+    _, hlo_now = gyrowave_program(sps, table, settings, COMPILER_OPTIONS)
+    census = {"256-bit vectors": hlo_census(hlo_256), "as solve_batch": hlo_census(hlo_now)}
+    for k, v in census.items():
+        print(f"HLO, one exprk4 step ({k}): {v}")
 
     def gw_threads():
         ts = [threading.Thread(target=solve_batch, args=(part, table, settings))
@@ -446,11 +542,15 @@ def main(argv=None) -> int:
     for _ in range(2):  # interleaved, twice, on a shared machine
         numba.set_num_threads(1)
         record("numba, 1 thread", 1, best_of(lambda: solve(*args_nb), args.repeats))
-        numba.set_num_threads(cores)
-        record(f"numba, {cores} threads", cores, best_of(lambda: solve(*args_nb), args.repeats))
+        if not args.one_core:
+            numba.set_num_threads(cores)
+            record(f"numba, {cores} threads", cores,
+                   best_of(lambda: solve(*args_nb), args.repeats))
         record("gyrowave, 1 call", 1, best_of(lambda: solve_batch(sps, table, settings),
                                               args.repeats))
-        record(f"gyrowave, {cores} threads", cores, best_of(gw_threads, args.repeats))
+        if not args.one_core:
+            record(f"gyrowave, {cores} threads", cores, best_of(gw_threads, args.repeats))
+        record("gyrowave, 256-bit", 1, best_of(gw_256, args.repeats))
     rows = {}
     for name, (threads, wall, cpu) in samples.items():
         # core time = the process's CPU time (on a shared machine the wall time of a
@@ -469,9 +569,13 @@ def main(argv=None) -> int:
     mach = machine()
     limit = FLOPS_PER_STAGE / mach["peak_gflops"] * cores  # core-ns per stage at the peak
     ratio_1 = rows["gyrowave, 1 call"]["ns_per_stage"] / rows["numba, 1 thread"]["ns_per_stage"]
-    ratio_n = (rows[f"gyrowave, {cores} threads"]["ns_per_stage"]
-               / rows[f"numba, {cores} threads"]["ns_per_stage"])
-    print(f"gyrowave / numba per stage: {ratio_1:.2f} (1 thread), {ratio_n:.2f} ({cores} threads)")
+    ratios = {"1 thread": ratio_1}
+    if not args.one_core:
+        ratios[f"{cores} threads"] = (rows[f"gyrowave, {cores} threads"]["ns_per_stage"]
+                                      / rows[f"numba, {cores} threads"]["ns_per_stage"])
+    print("gyrowave / numba per stage: "
+          + ", ".join(f"{v:.2f} ({k})" for k, v in ratios.items())
+          + (" (pinned to one core)" if args.one_core else ""))
     print(f"arithmetic limit: {FLOPS_PER_STAGE:.0f} flops a stage at "
           f"{mach['peak_gflops'] / cores:.1f} GFLOP/s a core = {limit:.2f} core-ns per stage "
           f"({mach['peak_assumption']})")
@@ -479,9 +583,10 @@ def main(argv=None) -> int:
                   dt=settings.dt, substeps=settings.substeps, steps_per_lane=steps,
                   block=BLOCK, compile_numba_s=compile_nb, correctness_worst_rel=worst,
                   correctness_lanes=int(ok.sum()), rows=rows,
-                  ratio_gyrowave_over_numba={"1 thread": ratio_1, f"{cores} threads": ratio_n},
+                  ratio_gyrowave_over_numba=ratios, one_core=args.one_core,
                   flops_per_stage=FLOPS_PER_STAGE, flops_breakdown=FLOPS,
                   arithmetic_limit_ns_per_stage=limit, machine=mach,
+                  xla_options=COMPILER_OPTIONS, hlo_step_census=census,
                   load_after=os.getloadavg(),
                   date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
     Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
