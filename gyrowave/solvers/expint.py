@@ -49,9 +49,9 @@ from . import chaos
 # XLA's options for a compiled program that runs this loop (jax.jit's ``compiler_options``):
 # 512-bit vectors on a CPU that has them (AVX-512; XLA prefers 256 by default), so each fusion
 # of the step runs its lanes in half the vector instructions. Elementwise arithmetic only:
-# the same operations per lane, so bit-identical results, 6-8 % less CPU time per stage
-# here (benchmarks/README.md, "Per-step cost"). XLA parses every backend's options on every
-# backend (one DebugOptions), so a GPU compile accepts and ignores this one.
+# the same operations per lane, so bit-identical results; 10.8 -> 8.9 core-ns a stage on one
+# core here (benchmarks/README.md, "Per-step cost against a numba baseline"). XLA parses
+# every backend's options on every backend (one DebugOptions): a GPU compile ignores it.
 COMPILER_OPTIONS = {"xla_cpu_prefer_vector_width": "512"}
 
 # phi_k(z) = sum_j z^j / (j + k)!; Taylor terms used below |z| = 1 (truncation < 1e-25).
