@@ -80,8 +80,10 @@ def _spline_slopes(x, y, xp):
     """Node slopes [unit of y per rad/s] of the not-a-knot cubic spline through (x, y)
     (scipy's ``CubicSpline`` default: the third derivative continuous at the second and
     last-but-one nodes); a parabola through 3 nodes, a straight line through 2. ``xp`` is
-    numpy or jax.numpy (the same arithmetic: the system is solved densely, n <= a few
-    hundred)."""
+    numpy or jax.numpy: jax.numpy solves the tridiagonal system densely (n <= a few hundred,
+    traced once into the program), numpy as a band (LAPACK's gtsv, single-threaded: the
+    configuration edge solves it for every block of a sweep's cells, and a dense solve on
+    OpenBLAS's threads cost 2-18 ms each on this 2-core machine, 0.1 ms on one thread)."""
     n = x.shape[0]
     h = xp.diff(x)
     s = xp.diff(y) / h
@@ -97,6 +99,11 @@ def _spline_slopes(x, y, xp):
     bn = (h[-1] ** 2 * s[-2] + (2 * (h[-2] + h[-1]) + h[-1]) * h[-2] * s[-1]) / (h[-2] + h[-1])
     rhs = xp.concatenate([xp.stack([b0]), 3 * (h[1:] * s[:-1] + h[:-1] * s[1:]),
                           xp.stack([bn])])
+    if xp is np:
+        from scipy.linalg import solve_banded
+
+        bands = np.stack([np.concatenate([[0.0], upper]), main, np.concatenate([lower, [0.0]])])
+        return solve_banded((1, 1), bands, rhs)
     a = xp.diag(main) + xp.diag(upper, 1) + xp.diag(lower, -1)
     return xp.linalg.solve(a, rhs)
 
@@ -112,6 +119,23 @@ def spline(x, y, xe, xp=jnp):
     t2, t3 = t * t, t * t * t
     return ((2 * t3 - 3 * t2 + 1) * y[i] + (t3 - 2 * t2 + t) * hh * d[i]
             + (3 * t2 - 2 * t3) * y[i + 1] + (t3 - t2) * hh * d[i + 1])
+
+
+def _per_distinct(f, omega):
+    """``f(omega)`` (an array or a tuple of arrays shaped like ``omega``) evaluated once per
+    distinct value of a numpy ``omega``: a sweep's cells repeat its few frequencies (10^8
+    cells, 100 frequencies), and interpolating each cell again was most of planning them.
+    Each value's result is the same numbers as the whole array's."""
+    omega = np.asarray(omega, dtype=np.float64)
+    if omega.size < 4096:
+        return f(omega)
+    distinct, where = np.unique(omega.ravel(), return_inverse=True)
+    if 4 * distinct.size > omega.size:
+        return f(omega)
+    out = f(distinct)
+    if isinstance(out, tuple):
+        return tuple(v[where].reshape(omega.shape) for v in out)
+    return out[where].reshape(omega.shape)
 
 
 # Hull keys a table was computed for; a config that differs from a table's provenance is refused.
@@ -172,6 +196,11 @@ class HydroTable(eqx.Module):
         [rad/s], by :data:`INTERPOLATION`; NaN outside the table's range (never
         extrapolated). ``xp``: jax.numpy (traceable, differentiable in ``omega``) or numpy
         (the configuration edge's image of the same numbers)."""
+        if xp is np and np.ndim(omega):
+            return _per_distinct(lambda w: self._interp(column, w, np), omega)
+        return self._interp(column, omega, xp)
+
+    def _interp(self, column: str, omega, xp):
         x = xp.asarray(self.omega)
         omega = xp.asarray(omega, dtype=x.dtype)
         inside = (omega >= x[0]) & (omega <= x[-1])
@@ -193,6 +222,11 @@ class HydroTable(eqx.Module):
         differentiable in ``omega`` (``xp`` = jax.numpy, the default; numpy gives the same
         numbers): NaN outside the table range, so a jitted sweep marks the cell failed.
         """
+        if xp is np and np.ndim(omega):
+            return _per_distinct(lambda w: self._at(w, np), omega)
+        return self._at(omega, xp)
+
+    def _at(self, omega, xp):
         x = xp.asarray(self.omega)
         omega = xp.asarray(omega, dtype=x.dtype)
         inside = (omega >= x[0]) & (omega <= x[-1])
