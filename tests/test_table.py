@@ -105,7 +105,7 @@ def test_spline_is_scipys_not_a_knot_spline_in_numpy_and_jax(n):
     nodes; its jax derivative in omega equals scipy's; it passes through the nodes."""
     from scipy.interpolate import CubicSpline
 
-    from gyrowave.hydro.table import spline
+    from gyrowave.hydro.spline import spline
 
     rng = np.random.default_rng(n)
     x = np.sort(rng.uniform(0.2, 8.0, n))

@@ -75,7 +75,8 @@ from gyrowave.hydro.convergence import (  # noqa: E402
     observed_order,
     richardson,
 )
-from gyrowave.hydro.table import INTERPOLATION, from_columns, spline, write_csv  # noqa: E402,E501
+from gyrowave.hydro.spline import spline  # noqa: E402
+from gyrowave.hydro.table import INTERPOLATION, from_columns, write_csv  # noqa: E402
 
 #: Panel sizes [m] of the Richardson sequence, coarse to fine (1080, 2184, 4320 panels).
 MESHES = (0.04, 0.028, 0.02)
