@@ -28,7 +28,7 @@ whether the package itself works there is what ``--tests`` answers.
 
 Usage (venvs made as in benchmarks/README.md, "JAX versions")::
 
-    python benchmarks/bench_jax_versions.py [--venv /work/venvs/jax-0.10.2 ...]
+    python benchmarks/bench_jax_versions.py (--venvs-dir DIR | --venv VENV ...)
         [--lanes 1024] [--repeats 3] [--rounds 2] [--no-thunk]
         [--tests tests/test_expint.py tests/test_api.py]
         [--json benchmarks/jax_versions_results.json]
@@ -200,8 +200,9 @@ def summarise(runs: dict, ref_key: str) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--venv", action="append", help="a virtual environment (repeatable); "
-                    "the first is the reference of the results; default: /work/venvs/jax-*, "
-                    "newest first")
+                    "the first is the reference of the results")
+    ap.add_argument("--venvs-dir", help="every DIR/jax-<version> venv, newest first (the "
+                    "newest is the reference)")
     ap.add_argument("--lanes", type=int, default=1024)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--rounds", type=int, default=2, help="0: no timing (with --tests)")
@@ -217,7 +218,10 @@ def main(argv=None) -> int:
 
     def key(v):
         return tuple(int(x) if x.isdigit() else 0 for x in Path(v).name.split("-")[-1].split("."))
-    venvs = args.venv or sorted(glob.glob("/work/venvs/jax-*"), key=key, reverse=True)
+    venvs = args.venv or sorted(glob.glob(str(Path(args.venvs_dir or ".") / "jax-*")), key=key,
+                                reverse=True)
+    if not venvs:
+        ap.error("no venvs: give --venv or a --venvs-dir holding jax-<version> venvs")
     versions = {v: version_of(v) for v in venvs}
     specs = [(f"jax {versions[v]}", v, "") for v in venvs]
     if args.no_thunk:
