@@ -106,7 +106,7 @@ def test_a_short_run_agrees_with_the_hand_loop_to_rounding(runs):
 def test_the_per_step_tableau_on_diffraxs_own_layout_agrees_too(table):
     """ExpRK4(constant_step=False) on one state array (diffrax's usual layout): the tableau
     from every step's own length t1 - t0 (which differs from h in its last bits) gives the
-    same window to 1e-12, in the same 1 200 steps. About 15 s: a program of its own."""
+    same window to 1e-12, in the same 1 200 steps. 9-18 s here: a program of its own."""
     out, n = _runs(table, per_step=True)
     _assert_agree(out)
     assert np.all(out["num_steps"] == n)
