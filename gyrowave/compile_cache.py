@@ -43,6 +43,12 @@ def set_error_mode(always: bool = False) -> bool:
     return os.environ.get("EQX_ON_ERROR") == "nan"
 
 
+def enabled_dir() -> str | None:
+    """The cache directory enabled in this process (:func:`enable_compile_cache`), or None:
+    where stored programs (:mod:`gyrowave.solvers.programs`) are kept too."""
+    return _enabled[-1] if _enabled else None
+
+
 def enable_compile_cache() -> None:
     """JAX's persistent compilation cache, so a repeated run skips compilation (see the
     module docstring for the location and the opt-out). Cheap after the first call."""

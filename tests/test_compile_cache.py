@@ -1,16 +1,25 @@
 """The Python API uses JAX's persistent compilation cache as the CLI does, with the same
-opt-out (``GYROWAVE_CACHE_DIR=off``, which the suite sets: tests/conftest.py)."""
+opt-out (``GYROWAVE_CACHE_DIR=off``), and a second process runs the stored program
+(gyrowave.solvers.programs) without tracing the solve again."""
 
+import json
 import os
 import subprocess
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SIMULATE = ("import gyrowave, os; "
+# a fresh process's simulate: ok, equinox's error mode, what gyrowave.solvers.programs did
+# (STATS), the mean power (repr: every digit) and the functions JAX traced (its compile log)
+SIMULATE = ("import json, logging, os, gyrowave, jax; names = []; h = logging.Handler(); "
+            "h.emit = lambda r: names.append(r.getMessage()); "
+            "logging.getLogger('jax').addHandler(h); jax.config.update('jax_log_compiles', True); "
             "r = gyrowave.simulate(None, {'simulation.duration': 20.0, "
             "'simulation.average_from': 10.0, 'simulation.ramp': 5.0}); "
-            "print(r.ok, os.environ.get('EQX_ON_ERROR'))")
+            "from gyrowave.solvers.programs import STATS; "
+            "print(json.dumps({'ok': r.ok, 'mode': os.environ.get('EQX_ON_ERROR'), "
+            "'stats': dict(STATS), 'power': repr(r.summary['mean_power']), "
+            "'traced': [n.split()[2] for n in names if n.startswith('Finished tracing')]}))")
 OFF = ("import os, gyrowave, jax; from gyrowave.compile_cache import enable_compile_cache; "
        "enable_compile_cache(); "
        "print(os.environ.get('EQX_ON_ERROR'), jax.config.jax_compilation_cache_dir)")
@@ -25,12 +34,23 @@ def _fresh_process(code: str, cache: str) -> str:
     return out.stdout.strip()
 
 
-def test_simulate_fills_the_cache_directory(tmp_path):
+def test_simulate_fills_the_cache_and_a_second_process_skips_tracing(tmp_path):
     """A fresh process's gyrowave.simulate stores its program where GYROWAVE_CACHE_DIR says
-    (equinox's checks compiled to NaN, so that JAX stores it)."""
+    (equinox's checks compiled to NaN, so that JAX stores it): XLA's executable and the
+    exported program (gyrowave.solvers.programs). A second process loads the exported
+    program, traces only its small wrapper, not the solve, and gets the same mean power to
+    the bit."""
     cache = tmp_path / "jax"
-    assert _fresh_process(SIMULATE, str(cache)) == "True nan"
-    assert cache.is_dir() and any(p.is_file() for p in cache.rglob("*"))
+    first = json.loads(_fresh_process(SIMULATE, str(cache)).splitlines()[-1])
+    assert first["ok"] and first["mode"] == "nan"
+    assert any(p.name.endswith("-cache") for p in cache.iterdir())  # XLA's
+    assert first["stats"] == {"built": 1} and "_solve_batch" in first["traced"]
+    assert len(list((cache / "programs").iterdir())) == 1
+    second = json.loads(_fresh_process(SIMULATE, str(cache)).splitlines()[-1])
+    assert second["stats"] == {"loaded": 1}, second
+    assert "_solve_batch" not in second["traced"], second["traced"]
+    assert "_solve_batch_stored" in second["traced"]
+    assert second["power"] == first["power"]
 
 
 def test_off_turns_it_off():

@@ -262,9 +262,11 @@ def test_cli_sweep_error_and_summary(config_file, tmp_path, capsys):
 
 
 def test_a_sweep_compiles_once_not_per_chunk(reference_cube, config_file, tmp_path):
-    """Two chunks (the last one padded) of 11 cells, calls of 16 lanes, a lane count no
-    other test uses: exactly one XLA compilation of the solve; the cube equals the
-    reference (2-cell chunks, 8-lane calls) to the bit."""
+    """Two chunks (the last one padded) of 11 cells, each one call of 64 lanes (the lane
+    bucket of 9 to 64 cells, gyrowave.solvers.batch.LANE_BUCKETS): at most one XLA
+    compilation of the solve (none where another test of the run compiled that bucket and
+    the suite's cache holds it), not one per chunk; the cube equals the reference (2-cell
+    chunks, 8-lane calls)."""
     import jax
 
     compiles = []
@@ -273,12 +275,12 @@ def test_a_sweep_compiles_once_not_per_chunk(reference_cube, config_file, tmp_pa
         if name == "/jax/core/compile/backend_compile_duration" else None)
     cfg, spec = load_sweep(config_file, [*SHORT, "sweep.chunk_size=11"])
     plan = plan_sweep(cfg, spec)
-    assert plan.n_chunks == 2 and plan.lanes_per_call == 16  # 12 cells: 11 + 1 padded
+    assert plan.n_chunks == 2 and plan.lanes_per_call == 64  # 12 cells: 11 + 1 padded
     run_sweep(cfg, spec, tmp_path / "c.h5", progress=False)
     # counted by name, not by duration: on a loaded machine helper ops take > 0.3 s too
-    assert sum(1 for name in compiles if "_solve_batch" in str(name)) == 1, compiles
+    assert sum(1 for name in compiles if "_solve_batch" in str(name)) <= 1, compiles
     with h5py.File(tmp_path / "c.h5", "r") as a, h5py.File(reference_cube[0], "r") as b:
-        assert a.attrs["chunk_lanes"] == 16 and b.attrs["chunk_lanes"] == 8
+        assert a.attrs["chunk_lanes"] == 64 and b.attrs["chunk_lanes"] == 8
         for name in ("status", "num_steps"):
             np.testing.assert_array_equal(a[name][()], b[name][()], err_msg=name)
         for name in METRICS:

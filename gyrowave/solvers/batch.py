@@ -19,22 +19,38 @@ import numpy as np
 
 from ..hydro.table import HydroTable
 from ..physics.model import SystemParams, resolve
+from . import programs
 from .solve import METRICS, SolverSettings, trajectory
 
 OUTPUTS = (*METRICS, "status", "num_steps")
 # lanes of every compiled call are a multiple of this: 8 float64 = one AVX-512 register
 # (two AVX2 ones)
 LANE_MULTIPLE = 8
+# The lane counts of every compiled call (padded with copies of the last lane, which are
+# dropped): calls of any size share a few programs. Measured on 2 cores (2026-12-18, a
+# 200 s exprk4 run, CPU per lane): 6.3 ms at 8 lanes, 1.67 at 64, 1.48 at 256; a call of
+# 64 lanes costs about two of 8, so a batch of up to 64 rounds up to one call, and a larger
+# one runs in calls of the largest bucket that it fills (benchmarks/README.md, "Compilation").
+LANE_BUCKETS = (8, 64, 256, 1024)
 
 
 def padded_lanes(n: int) -> int:
-    """The lane count of a call for ``n`` trajectories: n rounded up to LANE_MULTIPLE."""
-    return -(-n // LANE_MULTIPLE) * LANE_MULTIPLE
+    """The lanes of each call for a batch of ``n`` trajectories: the smallest of
+    :data:`LANE_BUCKETS` that holds n where n <= 64, else the largest that n fills (the
+    batch then runs in several calls: :func:`lane_calls`)."""
+    if n <= LANE_BUCKETS[1]:
+        return next(b for b in LANE_BUCKETS if b >= n)
+    return max(b for b in LANE_BUCKETS if b <= n)
 
 
-def _pad(sps: SystemParams) -> tuple[SystemParams, int]:
+def lane_calls(n: int) -> int:
+    """The number of calls of :func:`padded_lanes` lanes that solve ``n`` trajectories."""
+    return -(-n // padded_lanes(n))
+
+
+def _pad(sps: SystemParams, lanes: int | None = None) -> tuple[SystemParams, int]:
     n = len(np.atleast_1d(sps.omega))
-    extra = padded_lanes(n) - n
+    extra = (lanes or padded_lanes(n)) - n
     if extra:
         sps = jax.tree_util.tree_map(
             lambda v: np.concatenate([np.asarray(v), np.repeat(np.asarray(v)[-1:], extra)]),
@@ -88,7 +104,8 @@ def _solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings,
 
 def precompile(sps: SystemParams, table: HydroTable, settings: SolverSettings, *,
                with_series: bool = False) -> float:
-    """Compile :func:`solve_batch` for this batch shape and settings without running it,
+    """Compile :func:`solve_batch` for this batch's calls (:func:`padded_lanes`) and settings
+    without running it,
     so that threads calling it next share one compilation instead of racing to compile.
 
     Returns the seconds spent (tracing, lowering, XLA compilation): the one compilation a
@@ -97,12 +114,15 @@ def precompile(sps: SystemParams, table: HydroTable, settings: SolverSettings, *
     keep a record of its own, which ``jax.clear_caches()`` would leave stale: a dry run
     then counted a compile inside its timed round (22 x the real run's time, CI 2026-12-18).
     """
-    sps, _ = _pad(sps)
+    n = len(np.atleast_1d(sps.omega))
+    per = padded_lanes(n)
+    sps, _ = _pad(jax.tree_util.tree_map(lambda v: np.asarray(v)[:per], sps), per)
     static, substeps = _compiled(settings, sps)
     args = (sps, table, static, substeps, bool(with_series))
     t0 = time.perf_counter()
     with jax.enable_x64(True):
-        _solve_batch.lower(*args).compile()
+        prog, leaves = programs.program("_solve_batch", _solve_batch, args)
+        prog.lower(*leaves).compile()
     return time.perf_counter() - t0
 
 
@@ -112,19 +132,22 @@ def solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings, 
     """Solve every lane of ``sps``; returns numpy arrays of :data:`OUTPUTS` over the lanes.
 
     Float64 is enabled for the call. ``with_series`` also returns ``ys`` (n, n_out, 9).
-    A failed lane has ``status != STATUS_OK`` and NaN metrics; the others are unaffected. The call
-    is padded to :func:`padded_lanes` lanes; only the n asked for are returned.
-    ``lanes_per_call`` (a multiple of LANE_MULTIPLE): solve in calls of that many lanes
-    instead, so that batches of any size share one compiled program (the figures' runs
-    share ``simulate``'s 8 lanes).
+    A failed lane has ``status != STATUS_OK`` and NaN metrics; the others are unaffected. The
+    batch runs in calls of :func:`padded_lanes` lanes (one of :data:`LANE_BUCKETS`: batches
+    of any size share a few programs), the last padded with copies of its last lane; only
+    the n asked for are returned. ``lanes_per_call`` (a multiple of LANE_MULTIPLE): calls of
+    that many lanes instead (the figures' runs share ``simulate``'s 8 lanes).
     """
     n = len(np.atleast_1d(sps.omega))
-    if lanes_per_call is not None and n > lanes_per_call:
-        cut = [jax.tree_util.tree_map(lambda v, a=a: np.asarray(v)[a:a + lanes_per_call], sps)
-               for a in range(0, n, lanes_per_call)]
-        parts = [solve_batch(c, table, settings, with_series=with_series) for c in cut]
+    per = lanes_per_call or padded_lanes(n)
+    if n > per:
+        cut = [jax.tree_util.tree_map(lambda v, a=a: np.asarray(v)[a:a + per], sps)
+               for a in range(0, n, per)]
+        parts = [solve_batch(c, table, settings, with_series=with_series, lanes_per_call=per)
+                 for c in cut]
         return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-    sps, n = _pad(sps)
+    sps, n = _pad(sps, per)
     with jax.enable_x64(True):
-        out = _solve_batch(sps, table, *_compiled(settings, sps), bool(with_series))
+        out = programs.run("_solve_batch", _solve_batch,
+                           (sps, table, *_compiled(settings, sps), bool(with_series)))
         return {k: np.asarray(v)[:n] for k, v in out.items()}

@@ -33,7 +33,7 @@ from ..edge import (
 from ..hydro.table import COLUMNS, HydroTable, for_radiation, load_table
 from ..physics.derived import pto_power
 from ..physics.model import SystemParams, n_states
-from ..solvers.batch import broadcast_params, padded_lanes, precompile, solve_batch
+from ..solvers.batch import LANE_BUCKETS, broadcast_params, padded_lanes, precompile, solve_batch
 from ..solvers.solve import METRICS, SolverSettings
 from ..solvers.status import STORED_STATUSES
 from . import cube
@@ -184,7 +184,7 @@ def plan_sweep(cfg: Config, spec: SweepSpec, table: HydroTable | None = None) ->
     size = spec.chunk_size or AUTO_CHUNK_SIZE["fixed" if settings.fixed_step else "adaptive"]
     chunk = max(1, min(size, cap, spec.n_cells))
     if padded_lanes(chunk) > cap:  # the lanes of a call must fit the budget too
-        chunk = cap // padded_lanes(1) * padded_lanes(1)
+        chunk = max(b for b in LANE_BUCKETS if b <= cap)
     n = spec.n_cells
     block = max(chunk, ORDER_BLOCK_CELLS // chunk * chunk)
     if cfg.simulation.substeps == 0 and settings.fixed_step:

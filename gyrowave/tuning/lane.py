@@ -26,6 +26,7 @@ import numpy as np
 from ..cpus import available_cpus
 from ..physics.derived import power_bound
 from ..physics.model import WINDOW_EXTREMA, SystemParams, resolve
+from ..solvers import programs
 from ..solvers.solve import outside_model, trajectory
 from ..solvers.status import STATUS_OK
 from .spec import Limit, Tuned
@@ -230,7 +231,9 @@ def evaluate(problem: Problem, u, args, pool: ThreadPoolExecutor | None = None):
             sub = tuple(a if ax is None or a is None
                         else jax.tree.map(lambda v: np.asarray(v)[idx], a)
                         for a, ax in zip(args, ARG_AXES))
-            return jax.tree.map(np.asarray, evaluate_batch(problem, u[idx], sub))
+            # the stored program where the cache is on (gyrowave.solvers.programs)
+            out = programs.run("evaluate_batch", evaluate_batch, (problem, u[idx], sub))
+            return jax.tree.map(np.asarray, out)
 
     key = (problem, per)
     first = [] if key in _COMPILED or calls == 1 else [part(0)]
