@@ -214,12 +214,16 @@ def evaluate(problem: Problem, u, args, pool: ThreadPoolExecutor | None = None):
     of 1 to 8 lanes share one compilation; the first call of a shape runs alone (no two
     threads compile it).
     """
-    from ..solvers.batch import padded_lanes
+    from ..solvers.batch import LANE_MULTIPLE
 
     n = u.shape[0]
     threads = lane_threads(n)
     calls = threads * -(-n // (threads * LANE_CHUNK))
-    per = padded_lanes(-(-n // calls))
+    # a multiple of 8 lanes, not the solve's buckets (gyrowave.solvers.batch.LANE_BUCKETS):
+    # rounding a thread's share of 9 to 32 lanes up to 64 would double its work, and its
+    # cost per lane does not fall with more lanes (above); a tune of the same size loads
+    # its stored program (gyrowave.solvers.programs)
+    per = -(-(-(-n // calls)) // LANE_MULTIPLE) * LANE_MULTIPLE
     calls = -(-n // per)
 
     u = np.asarray(u)
