@@ -14,8 +14,10 @@ alternating, each in fresh processes (``PYTHONPATH`` = the sources):
    of the wall time.
 2. A notebook's latencies: a cache filled by one process (``gyrowave.simulate()`` and a
    12-cell ``gyrowave.sweep``), then fresh processes that each time ``import gyrowave`` +
-   the first default ``gyrowave.simulate()`` (from the process's first line) and then a
-   sweep of a new size (20 cells) after it.
+   the first default ``gyrowave.simulate()`` (from the process's first line), then a sweep
+   of a size no earlier process ran (20, 28, 36, ... cells: new lane counts for the
+   baseline, which pads to multiples of 8), then the same sweep again (the floor: no
+   compilation).
 
 Each figure is the best of ``--repeats`` runs; the load average is recorded with each.
 """
@@ -41,15 +43,21 @@ NOTEBOOK = """
 import time
 t0 = time.perf_counter()
 import gyrowave
+ti = time.perf_counter()
 r = gyrowave.simulate()
 t1 = time.perf_counter()
 c1 = time.process_time()
-ds = gyrowave.sweep(None, axes={"wave.omega": {"start": 2.0, "stop": 5.5, "num": N}},
-                    progress=False)
+axes = {"wave.omega": {"start": 2.0, "stop": 5.5, "num": N}}
+ds = gyrowave.sweep(None, axes=axes, progress=False)
 t2 = time.perf_counter()
+c2 = time.process_time()
+ds = gyrowave.sweep(None, axes=axes, progress=False)  # the same again: no compilation
+t3 = time.perf_counter()
 import json
-print("RESULT", json.dumps({"simulate_s": t1 - t0, "simulate_cpu_s": c1,
-                            "sweep_s": t2 - t1, "sweep_cpu_s": time.process_time() - c1,
+print("RESULT", json.dumps({"import_s": ti - t0, "simulate_s": t1 - t0, "simulate_cpu_s": c1,
+                            "sweep_s": t2 - t1, "sweep_cpu_s": c2 - c1,
+                            "same_sweep_again_s": t3 - t2,
+                            "same_sweep_again_cpu_s": time.process_time() - c2,
                             "mean_power": repr(r.summary["mean_power"])}))
 """
 
@@ -125,7 +133,8 @@ def main() -> None:
     p.add_argument("--baseline", default="86821dd", help="git revision to compare with")
     p.add_argument("--repeats", type=int, default=2)
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "compile_results.json"))
-    p.add_argument("--skip-grid", action="store_true", help="the notebook part only")
+    p.add_argument("--skip-grid", action="store_true",
+                   help="the notebook part only (the grid's results kept from --out)")
     args = p.parse_args()
     work = Path(tempfile.mkdtemp(prefix="gyrowave-bench-compile-"))
     rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", args.baseline],
@@ -135,9 +144,13 @@ def main() -> None:
     sources = {"baseline": work / "baseline", "this": ROOT}
     for name in sources:
         (work / name).mkdir(exist_ok=True)
+    earlier = json.loads(Path(args.out).read_text()) if args.skip_grid else {}
     results: dict = {name: {"grid_cold": [], "grid_warm": [], "notebook": []}
                      for name in sources}
     try:
+        for name in sources if earlier else ():
+            for phase in ("grid_cold", "grid_warm"):
+                results[name][phase] = earlier["results"][name][phase]
         for _ in range(0 if args.skip_grid else args.repeats):
             for name, src in sources.items():
                 cache = work / f"grid-cache-{name}"
@@ -150,10 +163,10 @@ def main() -> None:
                 print(name, "grid warm", results[name]["grid_warm"][-1], flush=True)
         for name, src in sources.items():  # the notebook's earlier session fills its cache
             notebook(src, work / f"nb-cache-{name}", work / name, 12)
-        for _ in range(args.repeats + 1):
+        for i in range(args.repeats + 1):
             for name, src in sources.items():
                 results[name]["notebook"].append(
-                    notebook(src, work / f"nb-cache-{name}", work / name, 20))
+                    notebook(src, work / f"nb-cache-{name}", work / name, 20 + 8 * i))
                 print(name, "notebook", results[name]["notebook"][-1], flush=True)
         head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
                               capture_output=True, text=True).stdout.strip()
@@ -169,13 +182,20 @@ def main() -> None:
                          grid_warm_compile_share=warm["compile_share"])
             nb_sim = best(r["notebook"], "simulate_s")
             nb_sw = best(r["notebook"], "sweep_s")
-            s.update(first_simulate_s=nb_sim["simulate_s"],
+            nb_again = best(r["notebook"], "same_sweep_again_s")
+            s.update(import_s=best(r["notebook"], "import_s")["import_s"],
+                     first_simulate_s=nb_sim["simulate_s"],
                      first_simulate_cpu_s=nb_sim["simulate_cpu_s"],
-                     new_sweep_size_s=nb_sw["sweep_s"], new_sweep_size_cpu_s=nb_sw["sweep_cpu_s"])
+                     new_sweep_size_s=nb_sw["sweep_s"], new_sweep_size_cpu_s=nb_sw["sweep_cpu_s"],
+                     same_sweep_again_s=nb_again["same_sweep_again_s"],
+                     same_sweep_again_cpu_s=nb_again["same_sweep_again_cpu_s"])
             summary[name] = s
         powers = {name: {x["mean_power"] for x in results[name]["notebook"]} for name in sources}
-        report = {"machine": machine(), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        grid_from = earlier.get("grid_from", earlier.get("this")) if earlier else head
+        report = {"machine": machine(),
+                  "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                   "python": platform.python_version(), "this": head, "baseline": rev,
+                  "grid_from": grid_from,
                   "load_average_end": round(os.getloadavg()[0], 1), "summary": summary,
                   "simulate_mean_power_same": powers["this"] == powers["baseline"]
                   and len(powers["this"]) == 1, "results": results}
