@@ -44,7 +44,7 @@ def test_dry_run_prints_the_cost_and_writes_nothing(config_file, tmp_path, capsy
     out = capsys.readouterr().out
     assert sorted(tmp_path.iterdir()) == before  # nothing written
     assert "cells: 96 = 16 (wave.omega) x 6 (pto.damping)" in out
-    assert "chunks: 3 (32 cells each; calls of 32 lanes)" in out
+    assert "chunks: 3 (32 cells each; calls of 64 lanes)" in out  # the 9-64 bucket
     assert "memory: about" in out and "9 states" in out
     assert "cube on disk:" in out and "nothing written (dry run)" in out
     assert "wall time: about" in out and "an estimate" in out and "timed" in out
