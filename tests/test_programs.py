@@ -8,6 +8,7 @@ the plain jitted call (no stored program) for the results, compared bit for bit.
 
 import json
 import logging
+import os
 
 import jax
 import numpy as np
@@ -121,3 +122,14 @@ def test_batches_of_any_size_up_to_64_share_one_program(short_cells, table):
         assert len(out["mean_power"]) == n
         for k in out:
             np.testing.assert_array_equal(out[k], outs[64][k][:n], err_msg=f"{n}: {k}")
+
+
+def test_the_directory_keeps_the_most_recently_used(tmp_path, monkeypatch):
+    monkeypatch.setattr(programs, "MAX_FILES", 2)
+    for age, name in enumerate(["new", "mid", "old"]):
+        path = tmp_path / f"{name}.bin"
+        path.write_bytes(b"x")
+        os.utime(path, (1e9 - age * 100, 1e9 - age * 100))
+    (tmp_path / "other.txt").write_bytes(b"not a program")
+    programs._prune(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mid.bin", "new.bin", "other.txt"]

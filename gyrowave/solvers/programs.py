@@ -17,7 +17,8 @@ promotion, matmul precision), equinox's error mode, and a digest of gyrowave's o
 files. The file repeats the key in full and a SHA-256 of the module: a file whose key or
 digest does not match, that does not parse, or whose inputs differ from the call's, is
 refused (counted in :data:`STATS`, logged) and the program is built again: a stale or
-corrupt file costs a compilation, never a wrong program.
+corrupt file costs a compilation, never a wrong program. The directory keeps the
+:data:`MAX_FILES` most recently used programs.
 
 Programs are stored only where the persistent cache is enabled in this process
 (``GYROWAVE_CACHE_DIR``, ``off`` turns both off) and equinox's checks compile to NaN
@@ -48,6 +49,9 @@ import numpy as np
 from ..compile_cache import enabled_dir
 
 FORMAT = "gyrowave-program 1"
+# files kept in programs/ (the least recently used removed past it): every change of
+# gyrowave's sources or of a version makes new keys, and the old files would stay
+MAX_FILES = 256
 MAGIC = b"GYROWAVE-PROGRAM\n"
 # what happened to each program asked for in this process: built (traced, lowered and
 # exported), loaded (read from a stored file), refused (a stored file rejected, then
@@ -148,6 +152,16 @@ def _write(path: Path, text: str, exp) -> None:
     tmp = path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
     tmp.write_bytes(MAGIC + len(header).to_bytes(8, "little") + header + module)
     os.replace(tmp, path)  # readers see the old file or the whole new one
+    _prune(path.parent)
+
+
+def _prune(where: Path) -> None:
+    try:  # another process may be pruning too
+        files = sorted(where.glob("*.bin"), key=lambda p: p.stat().st_mtime)
+        for old in files[:max(0, len(files) - MAX_FILES)]:
+            old.unlink(missing_ok=True)
+    except OSError:
+        pass
 
 
 def _read(path: Path, text: str, leaves: list):
@@ -227,6 +241,7 @@ def _obtain(name: str, fn: Callable, text: str, leaves: list, static, treedef) -
         try:
             exp = _read(path, text, leaves)
             STATS["loaded"] += 1
+            os.utime(path)  # recently used: kept by _prune
             return _caller(exp, name)
         except Exception as e:  # noqa: BLE001  (any damage: refuse it and build again)
             STATS["refused"] += 1
