@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 # a fresh process's simulate: ok, equinox's error mode, what gyrowave.solvers.programs did
 # (STATS), the mean power (repr: every digit) and the functions JAX traced (its compile log)
@@ -34,6 +36,7 @@ def _fresh_process(code: str, cache: str) -> str:
     return out.stdout.strip()
 
 
+@pytest.mark.slow  # two fresh processes, the first compiling simulate's program
 def test_simulate_fills_the_cache_and_a_second_process_skips_tracing(tmp_path):
     """A fresh process's gyrowave.simulate stores its program where GYROWAVE_CACHE_DIR says
     (equinox's checks compiled to NaN, so that JAX stores it): XLA's executable and the

@@ -44,6 +44,7 @@ def _same(a, b):
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
+@pytest.mark.slow  # a plain compile (the oracle), a stored one and three rebuilds
 def test_a_damaged_or_stale_program_is_refused_and_built_again(tmp_path, monkeypatch,
                                                                short_cells, table):
     """A stored file that is truncated, altered in its module, or stored under another key
@@ -95,6 +96,7 @@ def test_lane_buckets():
     assert set(padded_lanes(n) for n in range(1, 3000)) == set(LANE_BUCKETS)
 
 
+@pytest.mark.slow  # the 64-lane program (shared with test_sweep's 11-cell chunks)
 def test_batches_of_any_size_up_to_64_share_one_program(short_cells, table):
     """9, 20 and 64 cells: one call of 64 lanes each, one program (at most one compile of
     the solve: none where another test of the run stored it); the lanes a batch shares
