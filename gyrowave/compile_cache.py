@@ -3,8 +3,10 @@
 ``gyrowave.simulate``, ``gyrowave.sweep``, ``gyrowave.tune`` and every ``gyrowave``
 command enable it on first use, so a restarted process (a new notebook kernel, the next
 command) finds the XLA programs an earlier one compiled. Location: ``$GYROWAVE_CACHE_DIR``
-(default ``~/.cache/gyrowave/jax``); ``GYROWAVE_CACHE_DIR=off`` disables it (the test suite
-does, tests/conftest.py).
+(default ``~/.cache/gyrowave/jax``); ``GYROWAVE_CACHE_DIR=off`` disables it. The same
+directory's ``programs/`` holds the exported programs of :mod:`gyrowave.solvers.programs`
+(where the cache is enabled), so that a restarted process skips tracing and lowering too.
+The test suite uses one fresh directory per run (tests/conftest.py).
 
 Equinox's runtime checks compile to host callbacks, which JAX's cache refuses to store;
 with the cache on, they should compile to NaN instead (``EQX_ON_ERROR=nan``: a failed check
