@@ -4,6 +4,7 @@ The library itself never flips JAX's global settings on import; its entry points
 x64 for their own calls. Tests call lower-level functions directly, so they set it here.
 """
 
+import logging
 import os
 
 import jax
@@ -187,3 +188,29 @@ def write_cube(path, axes, arrays, config):
         f.attrs["config"] = config
         f.attrs["gyrowave_version"] = "test"
     return path
+
+
+class _Compiles(logging.Handler):
+    def __init__(self):
+        super().__init__(logging.DEBUG)
+        self.names = []
+
+    def emit(self, record):
+        message = record.getMessage()
+        if message.startswith("Compiling "):
+            self.names.append(message.split()[1])
+
+
+def compiled_during(fn, name: str) -> list[str]:
+    """The programs whose name contains ``name`` that XLA compiled while ``fn()`` ran, by
+    JAX's own compile log (``jax.log_compiles``): the names of the jitted functions, a
+    stored program's with ``_stored`` (gyrowave.solvers.programs)."""
+    handler = _Compiles()
+    root = logging.getLogger("jax")
+    root.addHandler(handler)
+    try:
+        with jax.log_compiles(True):
+            fn()
+    finally:
+        root.removeHandler(handler)
+    return [n for n in handler.names if name in n]

@@ -13,6 +13,7 @@ import math
 import h5py
 import numpy as np
 import pytest
+from conftest import compiled_during
 
 from gyrowave.config import ConfigError, load_config
 from gyrowave.tuning import (
@@ -91,18 +92,18 @@ def test_linear_theory_one_case(linear_free):
 def test_warm_up_compiles_what_the_tune_calls(table):
     """tuner.warm_up compiles the forward-mode evaluation ahead (one new program), and the
     tune of the same problem then compiles none: it finds it. (Short runs of their own,
-    so that nothing else in the suite has compiled this program.)"""
-    from gyrowave.tuning import lane, tuner
+    so that nothing else in the suite has compiled this program. Counted by JAX's compile
+    log: the stored program, gyrowave.solvers.programs, is compiled under its own name.)"""
+    from gyrowave.tuning import tuner
 
     cfg = load_config(overrides=[*LINEAR, "simulation.duration=24", "simulation.average_from=12",
                                  "wave.omega=4.76"])
-    cached = lane.evaluate_batch._cached._cache_size
-    before = cached()
-    tuner.warm_up(cfg, LINEAR_BOUNDS, lanes=1)
-    assert cached() == before + 1
-    result = tune(cfg, tune=LINEAR_BOUNDS, settings={"iterations": 2})
-    assert cached() == before + 1
-    assert np.isfinite(result.mean_power)
+    # its program: lowered (exported, then the stored module) and compiled
+    assert compiled_during(lambda: tuner.warm_up(cfg, LINEAR_BOUNDS, lanes=1), "evaluate_batch")
+    results = []
+    assert compiled_during(lambda: results.append(
+        tune(cfg, tune=LINEAR_BOUNDS, settings={"iterations": 2})), "evaluate_batch") == []
+    assert np.isfinite(results[0].mean_power)
 
 
 @pytest.mark.slow

@@ -95,11 +95,13 @@ def _compiled(settings: SolverSettings, sps: SystemParams | None = None
     return dataclasses.replace(settings, substeps=0), np.asarray(settings.substeps, np.int32)
 
 
-@eqx.filter_jit(compiler_options=expint.COMPILER_OPTIONS)
-def _solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings,
+def _solve_lanes(sps: SystemParams, table: HydroTable, settings: SolverSettings,
                  substeps, with_series: bool) -> dict:
     return jax.vmap(lambda sp: trajectory(resolve(sp, table), settings, full_series=with_series,
                                           substeps=substeps))(sps)
+
+
+_solve_batch = eqx.filter_jit(_solve_lanes, compiler_options=expint.COMPILER_OPTIONS)
 
 
 def precompile(sps: SystemParams, table: HydroTable, settings: SolverSettings, *,
@@ -122,7 +124,7 @@ def precompile(sps: SystemParams, table: HydroTable, settings: SolverSettings, *
     t0 = time.perf_counter()
     with jax.enable_x64(True):
         prog, leaves = programs.program("_solve_batch", _solve_batch, args,
-                                        expint.COMPILER_OPTIONS)
+                                        expint.COMPILER_OPTIONS, _solve_lanes)
         prog.lower(*leaves).compile()
     return time.perf_counter() - t0
 
@@ -151,5 +153,5 @@ def solve_batch(sps: SystemParams, table: HydroTable, settings: SolverSettings, 
     with jax.enable_x64(True):
         out = programs.run("_solve_batch", _solve_batch,
                            (sps, table, *_compiled(settings, sps), bool(with_series)),
-                           expint.COMPILER_OPTIONS)
+                           expint.COMPILER_OPTIONS, _solve_lanes)
         return {k: np.asarray(v)[:n] for k, v in out.items()}

@@ -209,11 +209,11 @@ def _caller(exp, name: str, compiler_options: dict | None) -> Callable:
     return jax.jit(call, compiler_options=compiler_options)
 
 
-def _export(fn: Callable, static, treedef, leaves: list):
+def _export(name: str, fn: Callable, static, treedef, leaves: list):
     def flat(*xs):
         return fn(*eqx.combine(jax.tree_util.tree_unflatten(treedef, xs), static))
 
-    flat.__name__ = getattr(fn, "__name__", "program")
+    flat.__name__ = flat.__qualname__ = name  # the program's name, in JAX's logs too
     structs = [jax.ShapeDtypeStruct(np.shape(x), x.dtype if hasattr(x, "dtype")
                                     else np.asarray(x).dtype) for x in leaves]
     return jax.export.export(jax.jit(flat))(*structs)
@@ -241,6 +241,8 @@ def path_of(name: str, text: str) -> Path:
 
 def _obtain(name: str, fn: Callable, text: str, leaves: list, static, treedef,
             compiler_options: dict | None) -> Callable:
+    # fn is exported inside a jit of its own: given without its XLA options (a nested jit
+    # may not carry them), which the stored program's jit is given again (_caller)
     path = path_of(name, text)
     if path.is_file():
         try:
@@ -252,7 +254,7 @@ def _obtain(name: str, fn: Callable, text: str, leaves: list, static, treedef,
             STATS["refused"] += 1
             _log.warning("stored program %s refused (%s: %s); building it again",
                          path.name, type(e).__name__, e)
-    exp = _export(fn, static, treedef, leaves)
+    exp = _export(name, fn, static, treedef, leaves)
     try:
         _write(path, text, exp)
     except OSError as e:  # a read-only cache: the program still runs
@@ -261,15 +263,17 @@ def _obtain(name: str, fn: Callable, text: str, leaves: list, static, treedef,
     return _caller(exp, name, compiler_options)
 
 
-def program(name: str, fn: Callable, args: tuple, compiler_options: dict | None = None
-            ) -> tuple[Callable, list]:
+def program(name: str, fn: Callable, args: tuple, compiler_options: dict | None = None,
+            body: Callable | None = None) -> tuple[Callable, list]:
     """The compiled function to call for ``fn(*args)`` and the arrays to call it with:
     ``prog(*leaves)`` equals ``fn(*args)``. ``fn`` is a jitted function whose array
     arguments are traced and everything else static (``equinox.filter_jit``'s rule); the
     stored program where it can be stored (see the module docstring), else ``fn`` itself
     (called with ``args``: ``prog(*leaves)`` with leaves ``args``). ``compiler_options``:
     the XLA options ``fn``'s jit compiles with, which the exported module does not carry;
-    the stored program's jit is given them again (and they are part of its key)."""
+    the stored program's jit is given them again (and they are part of its key); ``body``,
+    ``fn`` without its jit, is then what is exported (JAX refuses XLA options on a jit
+    nested in another)."""
     if directory() is None or _error_mode() != "nan":
         STATS["plain"] += 1
         return fn, list(args)
@@ -287,7 +291,7 @@ def program(name: str, fn: Callable, args: tuple, compiler_options: dict | None 
             prog = _programs.get(key)
             if prog is None:
                 try:
-                    prog = _obtain(name, fn, text, leaves, static, treedef,
+                    prog = _obtain(name, body or fn, text, leaves, static, treedef,
                                    compiler_options)
                 except Exception as e:  # noqa: BLE001  (not exportable: run it as it is)
                     _log.warning("program %s not stored (%s: %s)", name, type(e).__name__, e)
@@ -297,7 +301,8 @@ def program(name: str, fn: Callable, args: tuple, compiler_options: dict | None 
     return prog, leaves
 
 
-def run(name: str, fn: Callable, args: tuple, compiler_options: dict | None = None):
+def run(name: str, fn: Callable, args: tuple, compiler_options: dict | None = None,
+        body: Callable | None = None):
     """``fn(*args)``, through the stored program where there is one (:func:`program`)."""
-    prog, leaves = program(name, fn, args, compiler_options)
+    prog, leaves = program(name, fn, args, compiler_options, body)
     return prog(*leaves)
