@@ -26,6 +26,7 @@ import numpy as np
 from ..cpus import available_cpus
 from ..physics.derived import power_bound
 from ..physics.model import WINDOW_EXTREMA, SystemParams, resolve
+from ..solvers import programs
 from ..solvers.solve import outside_model, trajectory
 from ..solvers.status import STATUS_OK
 from .spec import Limit, Tuned
@@ -213,12 +214,16 @@ def evaluate(problem: Problem, u, args, pool: ThreadPoolExecutor | None = None):
     of 1 to 8 lanes share one compilation; the first call of a shape runs alone (no two
     threads compile it).
     """
-    from ..solvers.batch import padded_lanes
+    from ..solvers.batch import LANE_MULTIPLE
 
     n = u.shape[0]
     threads = lane_threads(n)
     calls = threads * -(-n // (threads * LANE_CHUNK))
-    per = padded_lanes(-(-n // calls))
+    # a multiple of 8 lanes, not the solve's buckets (gyrowave.solvers.batch.LANE_BUCKETS):
+    # rounding a thread's share of 9 to 32 lanes up to 64 would double its work, and its
+    # cost per lane does not fall with more lanes (above); a tune of the same size loads
+    # its stored program (gyrowave.solvers.programs)
+    per = -(-(-(-n // calls)) // LANE_MULTIPLE) * LANE_MULTIPLE
     calls = -(-n // per)
 
     u = np.asarray(u)
@@ -230,7 +235,9 @@ def evaluate(problem: Problem, u, args, pool: ThreadPoolExecutor | None = None):
             sub = tuple(a if ax is None or a is None
                         else jax.tree.map(lambda v: np.asarray(v)[idx], a)
                         for a, ax in zip(args, ARG_AXES))
-            return jax.tree.map(np.asarray, evaluate_batch(problem, u[idx], sub))
+            # the stored program where the cache is on (gyrowave.solvers.programs)
+            out = programs.run("evaluate_batch", evaluate_batch, (problem, u[idx], sub))
+            return jax.tree.map(np.asarray, out)
 
     key = (problem, per)
     first = [] if key in _COMPILED or calls == 1 else [part(0)]
