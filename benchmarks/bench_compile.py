@@ -37,6 +37,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from bench_demo import machine  # noqa: E402
+
 LOG = re.compile(r"Finished (tracing|jaxpr to MLIR module conversion|XLA compilation) "
                  r"(?:of )?(\S+).* in ([0-9.e-]+) sec")
 NOTEBOOK = """
@@ -60,15 +63,6 @@ print("RESULT", json.dumps({"import_s": ti - t0, "simulate_s": t1 - t0, "simulat
                             "same_sweep_again_cpu_s": time.process_time() - c2,
                             "mean_power": repr(r.summary["mean_power"])}))
 """
-
-
-def machine() -> str:
-    model = "unknown CPU"
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            model = line.split(":", 1)[1].strip()
-            break
-    return f"{model}, {os.cpu_count()} cores, {platform.system()}"
 
 
 def _child(args: list[str], src: Path, cache: Path, cwd: Path) -> tuple[float, float, str, str]:

@@ -39,7 +39,7 @@ import jax
 import jax.numpy as jnp
 
 from ..physics.model import BETA_DOT, damping_rate, vector_field
-from .expint import NODES, tableau
+from .expint import NODES, combine, tableau
 
 
 @functools.cache
@@ -69,21 +69,6 @@ def coefficients(h, lam) -> dict:
     return dict(h=h, lam=lam, exp={c: jnp.exp(c * z) for c in nodes},
                 hea=tuple(_times_h(r, h) for r in ea), hsa=tuple(_times_h(r, h) for r in sa),
                 heb=_times_h(eb, h), hsb=_times_h(sb, h))
-
-
-def _combine(y, ci, coeff_e, coeff_s, ns, e_node, stiff):
-    # e^{c z} y + sum_j (h a_j) N_j componentwise (only the stiff one is exponential), in
-    # the hand loop's order of operations
-    out = []
-    for m in range(len(y)):
-        is_stiff = m == stiff
-        acc = e_node[ci] * y[m] if is_stiff else y[m]
-        for j, n_j in enumerate(ns):
-            w = coeff_s[j] if is_stiff else coeff_e[j]
-            if w is not None:
-                acc = acc + w * n_j[m]
-        out.append(acc)
-    return tuple(out)
 
 
 class StepEndInterpolation(diffrax.LocalLinearInterpolation):
@@ -137,10 +122,10 @@ class ExpRK4(diffrax.AbstractSolver):
 
         ns = []
         for i, ci in enumerate(NODES):
-            u = y if i == 0 else _combine(y, ci, co["hea"][i], co["hsa"][i], ns, co["exp"],
+            u = y if i == 0 else combine(y, ci, co["hea"][i], co["hsa"][i], ns, co["exp"],
                                           self.stiff)
             ns.append(rhs(t0 + ci * h, u))
-        y1 = _combine(y, 1.0, co["heb"], co["hsb"], ns, co["exp"], self.stiff)
+        y1 = combine(y, 1.0, co["heb"], co["hsb"], ns, co["exp"], self.stiff)
         y1 = jnp.stack(y1) if as_array else type(y0)(y1)
         return y1, None, dict(y0=y0, y1=y1), solver_state, diffrax.RESULTS.successful
 

@@ -122,7 +122,23 @@ def _explicit_tableau():
     return _coefficients(phi0, phi0)
 
 
-def _stepper(rhs, lam, n_state: int, h):
+def combine(y, ci, coeff_e, coeff_s, ns, e_node, stiff: int = BETA_DOT) -> tuple:
+    """A stage (or the step's end): e^{c z} y + sum_j (h a_j) N_j, componentwise; only the
+    ``stiff`` component is exponential (``e_node[ci]``, its weights ``coeff_s``), the others
+    take the explicit weights ``coeff_e`` (None: a zero weight, skipped)."""
+    out = []
+    for m in range(len(y)):
+        is_stiff = m == stiff
+        acc = e_node[ci] * y[m] if is_stiff else y[m]
+        for j, n_j in enumerate(ns):
+            w = coeff_s[j] if is_stiff else coeff_e[j]
+            if w is not None:
+                acc = acc + w * n_j[m]
+        out.append(acc)
+    return tuple(out)
+
+
+def _stepper(rhs, lam, h):
     # One step of length h [s] (traced allowed) of the scheme for the right-hand side
     # ``rhs`` (N, a list of components) with the stiff rate ``lam``: the stiff
     # coefficients depend on h.
@@ -137,25 +153,12 @@ def _stepper(rhs, lam, n_state: int, h):
     hea, hsa = [times_h(r) for r in ea], [times_h(r) for r in sa]
     heb, hsb = times_h(eb), times_h(sb)
 
-    def combine(y, ci, coeff_e, coeff_s, ns):
-        # e^{c z} y + sum_j (h a_j) N_j, componentwise (only BETA_DOT is exponential)
-        out = []
-        for m in range(n_state):
-            stiff = m == BETA_DOT
-            acc = e_node[ci] * y[m] if stiff else y[m]
-            for j, n_j in enumerate(ns):
-                w = coeff_s[j] if stiff else coeff_e[j]
-                if w is not None:
-                    acc = acc + w * n_j[m]
-            out.append(acc)
-        return tuple(out)
-
     def step(y, t):
         ns = []
         for i, ci in enumerate(NODES):
-            u = y if i == 0 else combine(y, ci, hea[i], hsa[i], ns)
+            u = y if i == 0 else combine(y, ci, hea[i], hsa[i], ns, e_node)
             ns.append(rhs(t + ci * h, u))
-        return combine(y, 1.0, heb, hsb, ns)
+        return combine(y, 1.0, heb, hsb, ns, e_node)
 
     return step
 
@@ -223,7 +226,7 @@ def integrate(mp: ModelParams, dt: float, substeps: int, n_out: int, window_star
                 for m, o in enumerate(out)]
 
     make = (stepper(mp, n_state, passive) if stepper is not None  # a step of length h
-            else lambda h: _stepper(rhs, lam, n_state, h))
+            else lambda h: _stepper(rhs, lam, h))
     step = make(h)
     # the output step j_k at or before each mark, and what is left to it [s]
     mark_step = [jnp.clip(jnp.floor(t / dt), 0, n_out - 1).astype(jnp.int32) for t in marks]

@@ -223,7 +223,8 @@ def evaluate(problem: Problem, u, args, pool: ThreadPoolExecutor | None = None):
     # rounding a thread's share of 9 to 32 lanes up to 64 would double its work, and its
     # cost per lane does not fall with more lanes (above); a tune of the same size loads
     # its stored program (gyrowave.solvers.programs)
-    per = -(-(-(-n // calls)) // LANE_MULTIPLE) * LANE_MULTIPLE
+    share = -(-n // calls)  # lanes a call, rounded up to the lane multiple
+    per = -(-share // LANE_MULTIPLE) * LANE_MULTIPLE
     calls = -(-n // per)
 
     u = np.asarray(u)
